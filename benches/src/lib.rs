@@ -1,0 +1,1 @@
+//! Benchmarks of hooke; see `benches/`.

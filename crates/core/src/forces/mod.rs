@@ -1,0 +1,317 @@
+//! Forces: springs with dampers, gravity, anchors and obstacle penalties, summed per particle.
+//!
+//! - [`spring`], [`gravity`], [`obstacle`]: pure per-element kernels and their energies.
+//! - [`ForceField`]: the loop over elements, parallel and bit-for-bit deterministic.
+//!
+//! # Determinism
+//! Particles are cut into chunks of [`CHUNK`] consecutive indices, a size fixed in the code and
+//! independent of the thread count. A spring with both ends in one chunk belongs to that chunk
+//! and is added to its two particles there, in a fixed order, by whichever thread owns the
+//! chunk (no two threads ever write the same particle). A spring whose ends lie in different
+//! chunks is evaluated once into a buffer, in parallel, and each particle then gathers its
+//! crossing springs in increasing spring order over a precomputed adjacency. Every particle's
+//! force is thus the same sum in the same order on 1 or 64 threads: the same bits.
+
+pub mod gravity;
+pub mod obstacle;
+pub mod spring;
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use crate::model::Model;
+use crate::state::State;
+
+/// Particles per chunk of the deterministic parallel loop (fixed: never derived from the
+/// thread count, so results do not depend on it).
+pub const CHUNK: usize = 2048;
+
+/// One spring, packed for the hot loop: ends, rest length, effective stiffness, damping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Packed {
+    i: u32,
+    j: u32,
+    rest: f64,
+    k: f64,
+    kd: f64,
+}
+
+impl Packed {
+    #[inline(always)]
+    fn force(&self, x: &[Vector3<f64>], v: &[Vector3<f64>], i: usize, j: usize) -> Vector3<f64> {
+        spring::spring_force(x[i], x[j], v[i], v[j], self.rest, self.k, self.kd)
+    }
+}
+
+#[derive(Debug, Clone, Default)]
+struct Chunk {
+    /// First particle of the chunk.
+    start: usize,
+    /// Springs with both ends in the chunk; indices relative to `start`.
+    springs: Vec<Packed>,
+    /// Anchors of the chunk's particles, as indices into the model's anchors.
+    anchors: Vec<u32>,
+    /// Range of `ForceField::rows` with this chunk's particles that have crossing springs.
+    rows: std::ops::Range<usize>,
+}
+
+/// A particle with crossing springs: its index and its range in `ForceField::codes`.
+#[derive(Debug, Clone, Copy)]
+struct Row {
+    particle: u32,
+    start: u32,
+    end: u32,
+}
+
+/// Evaluates the total force on every particle of a model; owns its scratch, so a step
+/// allocates nothing.
+#[derive(Debug, Clone)]
+pub struct ForceField {
+    chunks: Vec<Chunk>,
+    cross: Vec<Packed>,
+    cross_force: Vec<Vector3<f64>>,
+    rows: Vec<Row>,
+    /// `2 * s + side` for crossing spring `s`; side 0 is end `i` (adds), 1 is end `j` (subtracts).
+    codes: Vec<u32>,
+    parallel: bool,
+}
+
+impl ForceField {
+    /// Lays out the model's springs for the deterministic parallel loop.
+    pub fn new(model: &Model) -> Self {
+        let n = model.particle_count();
+        let nchunks = n.div_ceil(CHUNK).max(1);
+        let mut chunks: Vec<Chunk> =
+            (0..nchunks).map(|c| Chunk { start: c * CHUNK, ..Default::default() }).collect();
+        let sp = model.springs();
+        let mut cross = Vec::new();
+        for (s, &[i, j]) in sp.ends.iter().enumerate() {
+            let rest = sp.rest_length[s];
+            let p = Packed { i, j, rest, k: model.spring_law().effective_stiffness(sp.stiffness[s], rest), kd: sp.damping[s] };
+            let (ci, cj) = (i as usize / CHUNK, j as usize / CHUNK);
+            if ci == cj {
+                let base = (ci * CHUNK) as u32;
+                chunks[ci].springs.push(Packed { i: i - base, j: j - base, ..p });
+            } else {
+                cross.push(p);
+            }
+        }
+        // Locality: visit a chunk's springs in order of their lower end (a stable sort keeps
+        // the order fixed for equal keys).
+        for c in &mut chunks {
+            c.springs.sort_by_key(|p| p.i.min(p.j));
+        }
+        for (a, anchor) in model.anchors().iter().enumerate() {
+            chunks[anchor.particle as usize / CHUNK].anchors.push(a as u32);
+        }
+        // Adjacency of the crossing springs, rows in particle order, codes in spring order.
+        let mut incident: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for (s, p) in cross.iter().enumerate() {
+            incident[p.i as usize].push(2 * s as u32);
+            incident[p.j as usize].push(2 * s as u32 + 1);
+        }
+        let (mut rows, mut codes) = (Vec::new(), Vec::new());
+        for c in &mut chunks {
+            let first = rows.len();
+            for p in c.start..(c.start + CHUNK).min(n) {
+                if !incident[p].is_empty() {
+                    let start = codes.len() as u32;
+                    codes.extend_from_slice(&incident[p]);
+                    rows.push(Row { particle: p as u32, start, end: codes.len() as u32 });
+                }
+            }
+            c.rows = first..rows.len();
+        }
+        let cross_force = vec![Vector3::zeros(); cross.len()];
+        Self { chunks, cross, cross_force, rows, codes, parallel: nchunks > 1 }
+    }
+
+    /// Whether the loop runs on several threads (models of more than one chunk).
+    pub fn is_parallel(&self) -> bool {
+        self.parallel
+    }
+
+    /// Forces the loop to run on one thread or lets it use rayon (for benchmarks; the
+    /// result is the same bits either way).
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.parallel = parallel && self.chunks.len() > 1;
+    }
+
+    /// Writes the total force [N] on every particle at positions `x` and velocities `v` into `f`.
+    pub fn eval(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]) {
+        let n = model.particle_count();
+        assert!(x.len() == n && v.len() == n && f.len() == n, "force buffers must have one row per particle");
+        let cross = &self.cross;
+        let cross_kernel = |(p, out): (&Packed, &mut Vector3<f64>)| *out = p.force(x, v, p.i as usize, p.j as usize);
+        let (rows, codes) = (&self.rows, &self.codes);
+        let chunk_kernel = |(c, fc): (&Chunk, &mut [Vector3<f64>]), cross_force: &[Vector3<f64>]| {
+            chunk_forces(model, c, x, v, fc);
+            for r in &rows[c.rows.clone()] {
+                let mut acc = fc[r.particle as usize - c.start];
+                for &code in &codes[r.start as usize..r.end as usize] {
+                    let fs = cross_force[(code >> 1) as usize];
+                    if code & 1 == 0 { acc += fs } else { acc -= fs }
+                }
+                fc[r.particle as usize - c.start] = acc;
+            }
+        };
+        if self.parallel {
+            cross.par_iter().zip(self.cross_force.par_iter_mut()).with_min_len(1024).for_each(cross_kernel);
+            let cross_force = &self.cross_force;
+            self.chunks.par_iter().zip(f.par_chunks_mut(CHUNK)).for_each(|pair| chunk_kernel(pair, cross_force));
+        } else {
+            cross.iter().zip(self.cross_force.iter_mut()).for_each(cross_kernel);
+            let cross_force = &self.cross_force;
+            self.chunks.iter().zip(f.chunks_mut(CHUNK)).for_each(|pair| chunk_kernel(pair, cross_force));
+        }
+    }
+}
+
+/// Gravity, obstacles, anchors and the chunk's own springs, for one chunk's particles.
+#[inline]
+fn chunk_forces(model: &Model, c: &Chunk, x: &[Vector3<f64>], v: &[Vector3<f64>], fc: &mut [Vector3<f64>]) {
+    let range = c.start..c.start + fc.len();
+    let (xc, vc) = (&x[range.clone()], &v[range.clone()]);
+    let g = model.gravity();
+    for ((f, &m), (xi, vi)) in fc.iter_mut().zip(&model.masses()[range]).zip(xc.iter().zip(vc)) {
+        let mut acc = gravity::gravity_force(m, g);
+        for o in model.obstacles() {
+            acc += obstacle::obstacle_force(o, *xi, *vi);
+        }
+        *f = acc;
+    }
+    for &a in &c.anchors {
+        let a = &model.anchors()[a as usize];
+        let p = a.particle as usize;
+        fc[p - c.start] += spring::spring_force(x[p], a.target, v[p], Vector3::zeros(), 0.0, a.stiffness, a.damping);
+    }
+    for s in &c.springs {
+        let (i, j) = (s.i as usize, s.j as usize);
+        let fs = s.force(xc, vc, i, j);
+        fc[i] += fs;
+        fc[j] -= fs;
+    }
+}
+
+/// The energies of a state [J].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Energy {
+    /// `sum m |v|^2 / 2` over free particles.
+    pub kinetic: f64,
+    /// Springs and anchors: `sum k (L - l0)^2 / 2`.
+    pub spring: f64,
+    /// `-sum m g . x` over free particles.
+    pub gravity: f64,
+    /// Obstacle penalties: `sum k d^2 / 2` (and, with collisions, contact energy).
+    pub contact: f64,
+}
+
+impl Energy {
+    /// The sum of all four.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.spring + self.gravity + self.contact
+    }
+}
+
+/// Kinetic, spring, gravity and obstacle energy of a state (fixed particles, which never
+/// move, contribute neither kinetic nor gravitational energy).
+pub fn energy(model: &Model, state: &State) -> Energy {
+    let (x, v) = (&state.x, &state.v);
+    let mut e = Energy::default();
+    let g = model.gravity();
+    for i in 0..model.particle_count() {
+        if model.fixed()[i] {
+            continue;
+        }
+        let m = model.masses()[i];
+        e.kinetic += 0.5 * m * v[i].norm_squared();
+        e.gravity += gravity::gravity_energy(m, g, x[i]);
+        for o in model.obstacles() {
+            e.contact += obstacle::obstacle_energy(o, x[i]);
+        }
+    }
+    let sp = model.springs();
+    for (s, &[i, j]) in sp.ends.iter().enumerate() {
+        let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
+        e.spring += spring::spring_energy(x[i as usize], x[j as usize], sp.rest_length[s], k);
+    }
+    for a in model.anchors() {
+        e.spring += spring::spring_energy(x[a.particle as usize], a.target, 0.0, a.stiffness);
+    }
+    e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{Lcg, random_network};
+
+    /// The straightforward serial scatter that the chunked loop must reproduce.
+    fn reference(model: &Model, s: &State) -> Vec<Vector3<f64>> {
+        let mut f: Vec<_> = (0..model.particle_count())
+            .map(|i| {
+                let mut acc = model.gravity() * model.masses()[i];
+                for o in model.obstacles() {
+                    acc += obstacle::obstacle_force(o, s.x[i], s.v[i]);
+                }
+                acc
+            })
+            .collect();
+        for a in model.anchors() {
+            let p = a.particle as usize;
+            f[p] += spring::spring_force(s.x[p], a.target, s.v[p], Vector3::zeros(), 0.0, a.stiffness, a.damping);
+        }
+        let sp = model.springs();
+        for (k, &[i, j]) in sp.ends.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let ke = model.spring_law().effective_stiffness(sp.stiffness[k], sp.rest_length[k]);
+            let fs = spring::spring_force(s.x[i], s.x[j], s.v[i], s.v[j], sp.rest_length[k], ke, sp.damping[k]);
+            f[i] += fs;
+            f[j] -= fs;
+        }
+        f
+    }
+
+    #[test]
+    fn chunked_loop_matches_serial_scatter() {
+        for n in [5, CHUNK + 17, 3 * CHUNK + 5] {
+            let (model, state) = random_network(n, 4 * n, 11, true);
+            let mut ff = ForceField::new(&model);
+            let mut f = vec![Vector3::zeros(); n];
+            ff.eval(&model, &state.x, &state.v, &mut f);
+            let r = reference(&model, &state);
+            for i in 0..n {
+                assert!((f[i] - r[i]).norm() <= 1e-9 * (1.0 + r[i].norm()), "particle {i}: {} vs {}", f[i], r[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn serial_and_parallel_paths_give_the_same_bits() {
+        let n = 5 * CHUNK + 3;
+        let (model, state) = random_network(n, 6 * n, 5, true);
+        let mut ff = ForceField::new(&model);
+        assert!(ff.is_parallel());
+        let mut a = vec![Vector3::zeros(); n];
+        let mut b = vec![Vector3::zeros(); n];
+        ff.eval(&model, &state.x, &state.v, &mut a);
+        ff.set_parallel(false);
+        ff.eval(&model, &state.x, &state.v, &mut b);
+        assert!(a.iter().zip(&b).all(|(p, q)| p.iter().zip(q.iter()).all(|(u, w)| u.to_bits() == w.to_bits())));
+    }
+
+    #[test]
+    fn internal_forces_sum_to_zero() {
+        let mut rng = Lcg::new(1);
+        let (model, mut state) = random_network(300, 1200, 2, false);
+        for v in &mut state.v {
+            *v = rng.vec3(1.0);
+        }
+        let mut ff = ForceField::new(&model);
+        let mut f = vec![Vector3::zeros(); 300];
+        ff.eval(&model, &state.x, &state.v, &mut f);
+        let total: Vector3<f64> = f.iter().sum();
+        let scale: f64 = f.iter().map(|v| v.norm()).sum();
+        assert!(total.norm() < 1e-12 * scale, "{total}");
+    }
+}

@@ -1,0 +1,182 @@
+//! Time integrators, one per file, each a transcription of its formula in the seed
+//! (`shared/seed/SUMMARY.md`, parts 4 and 5):
+//!
+//! | integrator | file | order | force evaluations | stability (undamped, `w = sqrt(k/m)`) |
+//! |---|---|---|---|---|
+//! | explicit Euler | [`euler`] | 1 | 1 | none: energy grows by `1 + (w h)^2` every step |
+//! | symplectic Euler | [`symplectic_euler`] | 1 | 1 | `w h < 2` |
+//! | midpoint (the seed's RK2) | [`midpoint`] | 2 | 2 | none: energy grows by `1 + (w h)^4 / 4` |
+//! | RK4 | [`rk4`] | 4 | 4 | `w h < 2 sqrt(2)` |
+//! | position Verlet (+ constraints) | [`verlet`] | 2 | 1 | `w h < 2` |
+//! | velocity Verlet | [`velocity_verlet`] | 2 | 2 (1 without velocity forces) | `w h < 2` |
+//!
+//! An integrator reads the current [`State`] and writes the next one; it may keep scratch
+//! buffers but no physics state a user cannot read back. [`Simulation`](crate::Simulation)
+//! checks the result for non-finite values and keeps the last finite state.
+
+pub mod euler;
+pub mod midpoint;
+pub mod rk4;
+pub mod symplectic_euler;
+pub mod velocity_verlet;
+pub mod verlet;
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::forces::{CHUNK, ForceField};
+use crate::model::Model;
+use crate::state::State;
+
+/// What a step reports besides the new state.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepStats {
+    /// Solver or constraint iterations used by the step (0 for plain explicit schemes).
+    pub iterations: u32,
+    /// Final relative residual of an iterative solver (0 when there is none).
+    pub residual: f64,
+    /// Largest remaining constraint violation after projection [m] (0 without constraints).
+    pub constraint_error: f64,
+    /// Number of particles penetrating an obstacle at the end of the step.
+    pub contacts: u32,
+}
+
+/// One time-stepping scheme. `step` must write every particle of `next` (and `next.t`).
+pub trait Integrator: Send + std::fmt::Debug {
+    /// The name accepted by [`IntegratorConfig::from_name`].
+    fn name(&self) -> &'static str;
+    /// Writes the state `dt` seconds after `cur` into `next`.
+    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, dt: f64) -> StepStats;
+    /// Forgets anything derived from earlier steps (the state was set from outside).
+    fn reset(&mut self) {}
+}
+
+/// Options of position Verlet's constraint projection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VerletOptions {
+    /// Gauss-Seidel sweeps over all constraints per step (at least 1).
+    pub constraint_iterations: u32,
+    /// Stop sweeping once the largest violation is at most this [m] (0: always do all sweeps).
+    pub tolerance: f64,
+    /// Also project particles out of obstacles (non-penetration constraints).
+    pub project_obstacles: bool,
+}
+
+impl Default for VerletOptions {
+    fn default() -> Self {
+        Self { constraint_iterations: 20, tolerance: 0.0, project_obstacles: true }
+    }
+}
+
+/// Which integrator a [`Simulation`](crate::Simulation) uses, with its options.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IntegratorConfig {
+    /// [`euler::ExplicitEuler`].
+    Euler,
+    /// [`symplectic_euler::SymplecticEuler`].
+    SymplecticEuler,
+    /// [`midpoint::Midpoint`] (the seed's RK2).
+    Midpoint,
+    /// [`rk4::Rk4`].
+    Rk4,
+    /// [`verlet::Verlet`] with constraint projection.
+    Verlet(VerletOptions),
+    /// [`velocity_verlet::VelocityVerlet`].
+    VelocityVerlet,
+}
+
+/// The integrator names [`IntegratorConfig::from_name`] accepts.
+pub const INTEGRATOR_NAMES: &str = "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet";
+
+impl IntegratorConfig {
+    /// Parses an integrator name (`"rk2"` is an alias of `"midpoint"`).
+    pub fn from_name(name: &str) -> Result<Self> {
+        Ok(match name {
+            "euler" | "explicit_euler" => Self::Euler,
+            "symplectic_euler" | "semi_implicit_euler" => Self::SymplecticEuler,
+            "midpoint" | "rk2" => Self::Midpoint,
+            "rk4" => Self::Rk4,
+            "verlet" => Self::Verlet(VerletOptions::default()),
+            "velocity_verlet" => Self::VelocityVerlet,
+            _ => return Err(Error::UnknownName { what: "integrator", name: name.into(), expected: INTEGRATOR_NAMES }),
+        })
+    }
+
+    /// The canonical name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Euler => "euler",
+            Self::SymplecticEuler => "symplectic_euler",
+            Self::Midpoint => "midpoint",
+            Self::Rk4 => "rk4",
+            Self::Verlet(_) => "verlet",
+            Self::VelocityVerlet => "velocity_verlet",
+        }
+    }
+
+    /// Order of accuracy in `dt`.
+    pub fn order(&self) -> u32 {
+        match self {
+            Self::Euler | Self::SymplecticEuler => 1,
+            Self::Midpoint | Self::Verlet(_) | Self::VelocityVerlet => 2,
+            Self::Rk4 => 4,
+        }
+    }
+
+    /// Whether the scheme is explicit (subject to [`crate::critical_dt`]).
+    pub fn is_explicit(&self) -> bool {
+        true
+    }
+
+    /// How far past [`crate::critical_dt`] (the limit `w h < 2`) this scheme stays stable:
+    /// `sqrt(2)` for RK4, 1 for the others.
+    pub fn stability_factor(&self) -> f64 {
+        match self {
+            Self::Rk4 => std::f64::consts::SQRT_2,
+            _ => 1.0,
+        }
+    }
+
+    /// Whether the scheme projects distance constraints.
+    pub fn projects_constraints(&self) -> bool {
+        matches!(self, Self::Verlet(_))
+    }
+
+    /// A fresh integrator with scratch sized for `n` particles.
+    pub fn build(&self, n: usize) -> Box<dyn Integrator> {
+        match *self {
+            Self::Euler => Box::new(euler::ExplicitEuler::new(n)),
+            Self::SymplecticEuler => Box::new(symplectic_euler::SymplecticEuler::new(n)),
+            Self::Midpoint => Box::new(midpoint::Midpoint::new(n)),
+            Self::Rk4 => Box::new(rk4::Rk4::new(n)),
+            Self::Verlet(o) => Box::new(verlet::Verlet::new(n, o)),
+            Self::VelocityVerlet => Box::new(velocity_verlet::VelocityVerlet::new(n)),
+        }
+    }
+}
+
+/// Runs `op(i, &mut x[i], &mut v[i])` for every particle; on several threads for models of
+/// more than one [`CHUNK`]. Each particle is independent, so the result never depends on it.
+#[inline]
+pub(crate) fn update_particles<F>(x: &mut [Vector3<f64>], v: &mut [Vector3<f64>], op: F)
+where
+    F: Fn(usize, &mut Vector3<f64>, &mut Vector3<f64>) + Sync + Send,
+{
+    if x.len() > CHUNK {
+        x.par_chunks_mut(CHUNK).zip(v.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (xs, vs))| {
+            for (k, (xi, vi)) in xs.iter_mut().zip(vs.iter_mut()).enumerate() {
+                op(c * CHUNK + k, xi, vi);
+            }
+        });
+    } else {
+        for (i, (xi, vi)) in x.iter_mut().zip(v.iter_mut()).enumerate() {
+            op(i, xi, vi);
+        }
+    }
+}
+
+/// Scratch vector of `n` zeros.
+pub(crate) fn zeros(n: usize) -> Vec<Vector3<f64>> {
+    vec![Vector3::zeros(); n]
+}

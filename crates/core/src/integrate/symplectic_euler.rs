@@ -1,0 +1,44 @@
+//! Symplectic (semi-implicit) Euler: the velocity first, then the position with the new velocity,
+//!
+//! `v(t+h) = v(t) + h f(x(t), v(t)) / m`, `x(t+h) = x(t) + h v(t+h)`.
+//!
+//! First order, one force evaluation, symplectic: on an undamped spring the energy oscillates
+//! but does not drift, for `w h < 2` (`w = sqrt(k/m)`); above that it explodes.
+
+use nalgebra::Vector3;
+
+use super::{Integrator, StepStats, update_particles, zeros};
+use crate::forces::ForceField;
+use crate::model::Model;
+use crate::state::State;
+
+/// Symplectic Euler; scratch: one force buffer.
+#[derive(Debug, Clone)]
+pub struct SymplecticEuler {
+    f: Vec<Vector3<f64>>,
+}
+
+impl SymplecticEuler {
+    /// Scratch for `n` particles.
+    pub fn new(n: usize) -> Self {
+        Self { f: zeros(n) }
+    }
+}
+
+impl Integrator for SymplecticEuler {
+    fn name(&self) -> &'static str {
+        "symplectic_euler"
+    }
+
+    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, h: f64) -> StepStats {
+        forces.eval(model, &cur.x, &cur.v, &mut self.f);
+        let (f, w) = (&self.f, model.inv_masses());
+        update_particles(&mut next.x, &mut next.v, |i, x, v| {
+            let vn = cur.v[i] + f[i] * (h * w[i]);
+            *v = vn;
+            *x = cur.x[i] + vn * h;
+        });
+        next.t = cur.t + h;
+        StepStats::default()
+    }
+}

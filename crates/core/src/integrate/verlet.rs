@@ -1,0 +1,70 @@
+//! Position Verlet with constraint projection (seed parts 5 and 6).
+//!
+//! `x(t+h) = 2 x(t) - x(t-h) + h^2 f(t) / m`, started with
+//! `x(h) = x(0) + h v(0) + h^2/2 f(x(0), v(0)) / m`; after each step the constraints are
+//! projected ([`crate::constraints::project`]).
+//!
+//! **Velocity.** Verlet carries no velocity; hooke stores the backward difference
+//! `v(t) = (x(t) - x(t-h)) / h` (first-order accurate at `t`, second-order at `t - h/2`) in the
+//! state. It is what dampers and friction see and what `sim.velocities` reads back, and it
+//! makes the update `x(t+h) = x(t) + h v(t) + h^2 f(t) / m`, the same recurrence as above,
+//! with the projection's corrections folded into the velocity. After the state is set from
+//! outside, the next step is again the Taylor start, with the given velocity.
+//!
+//! Second order, one force evaluation, stable for `w h < 2`.
+
+use nalgebra::Vector3;
+
+use super::{Integrator, StepStats, VerletOptions, update_particles, zeros};
+use crate::constraints;
+use crate::forces::ForceField;
+use crate::model::Model;
+use crate::state::State;
+
+/// Position Verlet; scratch: one force buffer.
+#[derive(Debug, Clone)]
+pub struct Verlet {
+    f: Vec<Vector3<f64>>,
+    options: VerletOptions,
+    /// Whether `cur.v` is the backward difference of an earlier Verlet step.
+    started: bool,
+}
+
+impl Verlet {
+    /// Scratch for `n` particles.
+    pub fn new(n: usize, options: VerletOptions) -> Self {
+        Self { f: zeros(n), options, started: false }
+    }
+}
+
+impl Integrator for Verlet {
+    fn name(&self) -> &'static str {
+        "verlet"
+    }
+
+    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, h: f64) -> StepStats {
+        let w = model.inv_masses();
+        forces.eval(model, &cur.x, &cur.v, &mut self.f);
+        // Taylor start: h^2/2; afterwards the full h^2 of the recurrence.
+        let c = if self.started { h * h } else { 0.5 * h * h };
+        let f = &self.f;
+        update_particles(&mut next.x, &mut next.v, |i, x, _| {
+            *x = cur.x[i] + cur.v[i] * h + f[i] * (c * w[i]);
+        });
+        let (iterations, error) = constraints::project(model, &mut next.x, &self.options);
+        let inv_h = 1.0 / h;
+        let xn = &next.x;
+        let mut v = std::mem::take(&mut next.v);
+        update_particles(&mut v, &mut self.f, |i, v, _| {
+            *v = (xn[i] - cur.x[i]) * inv_h;
+        });
+        next.v = v;
+        next.t = cur.t + h;
+        self.started = true;
+        StepStats { iterations, constraint_error: error, ..Default::default() }
+    }
+
+    fn reset(&mut self) {
+        self.started = false;
+    }
+}

@@ -1,0 +1,216 @@
+//! A running simulation: a model, its state, an integrator and the force loop, with the
+//! divergence guard (a non-finite state is never kept).
+
+use nalgebra::Vector3;
+
+use crate::diagnostics;
+use crate::error::{Error, Result};
+use crate::forces::{self, Energy, ForceField};
+use crate::forces::obstacle::penetration;
+use crate::integrate::{Integrator, IntegratorConfig, StepStats};
+use crate::model::Model;
+use crate::state::State;
+
+/// Steps a [`Model`] forward in time.
+///
+/// ```
+/// use hooke_core::{ModelBuilder, Simulation, IntegratorConfig};
+/// let mut b = ModelBuilder::new();
+/// b.add_particle([0.0, 1.0, 0.0], 1.0, [0.0; 3]).unwrap();
+/// let mut sim = Simulation::new(b.build().unwrap(), IntegratorConfig::Rk4, 1e-3).unwrap();
+/// sim.step_n(1000).unwrap();
+/// // free fall: y = 1 - g t^2 / 2, exact for RK4
+/// assert!((sim.state().x[0].y - (1.0 - 0.5 * 9.81)).abs() < 1e-9);
+/// ```
+#[derive(Debug)]
+pub struct Simulation {
+    model: Model,
+    config: IntegratorConfig,
+    integrator: Box<dyn Integrator>,
+    forces: ForceField,
+    state: State,
+    next: State,
+    dt: f64,
+    steps: u64,
+    last: StepStats,
+    critical_dt: f64,
+}
+
+impl Simulation {
+    /// A simulation of `model` from its initial state with time step `dt` [s].
+    pub fn new(model: Model, config: IntegratorConfig, dt: f64) -> Result<Self> {
+        check_dt(dt)?;
+        if !model.constraints().is_empty() && !config.projects_constraints() {
+            return Err(Error::Unsupported(format!(
+                "the model has {} distance constraint(s), which only the \"verlet\" integrator projects; \
+                 got integrator \"{}\"",
+                model.constraints().len(),
+                config.name()
+            )));
+        }
+        if let IntegratorConfig::Verlet(o) = &config {
+            if o.constraint_iterations == 0 {
+                return Err(Error::InvalidParameter { name: "constraint_iterations", reason: "must be >= 1, got 0".into() });
+            }
+            if !(o.tolerance >= 0.0) {
+                return Err(Error::InvalidParameter { name: "tolerance", reason: format!("must be >= 0, got {}", o.tolerance) });
+            }
+        }
+        let n = model.particle_count();
+        let state = model.initial_state();
+        Ok(Self {
+            integrator: config.build(n),
+            forces: ForceField::new(&model),
+            next: state.clone(),
+            state,
+            critical_dt: diagnostics::critical_dt(&model),
+            model,
+            config,
+            dt,
+            steps: 0,
+            last: StepStats::default(),
+        })
+    }
+
+    /// The model being simulated.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+    /// The integrator configuration.
+    pub fn integrator(&self) -> &IntegratorConfig {
+        &self.config
+    }
+    /// The current state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+    /// Time step [s].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Changes the time step [s].
+    pub fn set_dt(&mut self, dt: f64) -> Result<()> {
+        check_dt(dt)?;
+        self.dt = dt;
+        self.integrator.reset();
+        Ok(())
+    }
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// Statistics of the last step.
+    pub fn last_step(&self) -> &StepStats {
+        &self.last
+    }
+    /// Estimated largest stable `dt` of the explicit integrators ([`diagnostics::critical_dt`]).
+    pub fn critical_dt(&self) -> f64 {
+        self.critical_dt
+    }
+    /// Whether `dt` exceeds what this simulation's explicit integrator is stable for.
+    pub fn dt_exceeds_critical(&self) -> bool {
+        self.config.is_explicit() && self.dt > self.critical_dt * self.config.stability_factor()
+    }
+
+    /// Advances one step of `dt`. If the new state is not finite, the last finite state is
+    /// kept and [`Error::Divergence`] names the step and the first bad particle.
+    pub fn step(&mut self) -> Result<StepStats> {
+        let mut stats = self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt);
+        if let Some((particle, quantity)) = self.next.first_non_finite() {
+            self.integrator.reset();
+            return Err(Error::Divergence {
+                step: self.steps + 1,
+                time: self.state.t,
+                particle,
+                quantity,
+                critical_dt: self.critical_dt,
+            });
+        }
+        std::mem::swap(&mut self.state, &mut self.next);
+        self.steps += 1;
+        stats.contacts = self.count_contacts();
+        self.last = stats;
+        Ok(stats)
+    }
+
+    /// Advances `n` steps (stopping at the first error).
+    pub fn step_n(&mut self, n: u64) -> Result<StepStats> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(self.last)
+    }
+
+    fn count_contacts(&self) -> u32 {
+        if self.model.obstacles().is_empty() {
+            return 0;
+        }
+        let fixed = self.model.fixed();
+        self.state
+            .x
+            .iter()
+            .enumerate()
+            .filter(|&(i, x)| !fixed[i] && self.model.obstacles().iter().any(|o| penetration(&o.shape, *x).is_some()))
+            .count() as u32
+    }
+
+    /// Replaces all positions [m] (fixed particles may be moved this way too).
+    pub fn set_positions(&mut self, x: &[Vector3<f64>]) -> Result<()> {
+        check_rows(x, self.model.particle_count(), "positions")?;
+        self.state.x.copy_from_slice(x);
+        self.integrator.reset();
+        Ok(())
+    }
+
+    /// Replaces all velocities [m/s]; fixed particles keep zero velocity.
+    pub fn set_velocities(&mut self, v: &[Vector3<f64>]) -> Result<()> {
+        check_rows(v, self.model.particle_count(), "velocities")?;
+        for (i, (dst, src)) in self.state.v.iter_mut().zip(v).enumerate() {
+            *dst = if self.model.fixed()[i] { Vector3::zeros() } else { *src };
+        }
+        self.integrator.reset();
+        Ok(())
+    }
+
+    /// The total force on every particle at the current state [N].
+    pub fn forces(&mut self) -> Vec<Vector3<f64>> {
+        let mut f = vec![Vector3::zeros(); self.model.particle_count()];
+        self.forces.eval(&self.model, &self.state.x, &self.state.v, &mut f);
+        f
+    }
+
+    /// Energies of the current state [J].
+    pub fn energy(&self) -> Energy {
+        forces::energy(&self.model, &self.state)
+    }
+    /// Total linear momentum [kg m/s].
+    pub fn momentum(&self) -> Vector3<f64> {
+        diagnostics::momentum(&self.model, &self.state)
+    }
+    /// Total angular momentum about the origin [kg m^2/s].
+    pub fn angular_momentum(&self) -> Vector3<f64> {
+        diagnostics::angular_momentum(&self.model, &self.state)
+    }
+}
+
+fn check_dt(dt: f64) -> Result<()> {
+    if dt.is_finite() && dt > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter { name: "dt", reason: format!("must be finite and > 0, got {dt}") })
+    }
+}
+
+fn check_rows(a: &[Vector3<f64>], n: usize, what: &'static str) -> Result<()> {
+    if a.len() != n {
+        return Err(Error::ShapeMismatch { what, expected: n, got: a.len() });
+    }
+    if let Some(i) = a.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+        let v = a[i];
+        return Err(Error::InvalidParticle {
+            particle: i,
+            reason: format!("{what} must be finite, got [{}, {}, {}]", v.x, v.y, v.z),
+        });
+    }
+    Ok(())
+}
