@@ -89,7 +89,7 @@ pub enum Error {
     Unsupported(String),
     /// The state became non-finite; the simulation kept the last finite state.
     #[error(
-        "simulation diverged at step {step} (t = {time} s): particle {particle} has a non-finite {quantity}; \
+        "simulation diverged at step {step} (t = {time:.6} s): particle {particle} has a non-finite {quantity}; \
          the last finite state was kept (reduce dt, below the critical dt of {critical_dt:.3e} s, or use a stabler integrator)"
     )]
     Divergence {

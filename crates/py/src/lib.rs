@@ -1,1 +1,23 @@
-//! placeholder
+//! hooke-py: the Python module `hooke._native`. A thin layer: each method converts its
+//! arguments, calls hooke-core and converts back; errors map through [`error::to_py`].
+
+mod convert;
+mod error;
+mod model;
+mod sim;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<model::ModelBuilder>()?;
+    m.add_class::<model::Model>()?;
+    m.add_class::<model::Body>()?;
+    m.add_class::<sim::Simulation>()?;
+    m.add_class::<sim::Verlet>()?;
+    m.add_class::<sim::Energy>()?;
+    m.add_class::<sim::StepStats>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("INTEGRATORS", hooke_core::INTEGRATOR_NAMES)?;
+    Ok(())
+}

@@ -43,7 +43,7 @@ pub struct StepStats {
 }
 
 /// One time-stepping scheme. `step` must write every particle of `next` (and `next.t`).
-pub trait Integrator: Send + std::fmt::Debug {
+pub trait Integrator: Send + Sync + std::fmt::Debug {
     /// The name accepted by [`IntegratorConfig::from_name`].
     fn name(&self) -> &'static str;
     /// Writes the state `dt` seconds after `cur` into `next`.

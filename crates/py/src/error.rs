@@ -1,0 +1,52 @@
+//! The one mapping from hooke-core's errors to Python exceptions.
+
+use hooke_core::Error;
+use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::PyType;
+
+static DIVERGENCE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static INVALID_INDEX: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+fn class<'py>(py: Python<'py>, cell: &'static PyOnceLock<Py<PyType>>, name: &str) -> PyResult<Bound<'py, PyType>> {
+    cell.import(py, "hooke._errors", name).cloned()
+}
+
+/// Converts a core error into the Python exception the API promises: out-of-range indices
+/// raise `hooke.InvalidIndexError` (an `IndexError` and a `ValueError`), divergence raises
+/// `hooke.DivergenceError` (an `ArithmeticError`), everything else `ValueError`.
+pub fn to_py(err: Error) -> PyErr {
+    let msg = err.to_string();
+    Python::attach(|py| {
+        let cls = match &err {
+            Error::IndexOutOfRange { .. } => class(py, &INVALID_INDEX, "InvalidIndexError"),
+            Error::Divergence { .. } => class(py, &DIVERGENCE, "DivergenceError"),
+            _ => return PyValueError::new_err(msg),
+        };
+        match cls {
+            Ok(cls) => PyErr::from_type(cls, msg),
+            Err(e) => PyOSError::new_err(format!("{msg} (and hooke._errors could not be imported: {e})")),
+        }
+    })
+}
+
+/// A `hooke.InvalidIndexError` with this message.
+pub fn invalid_index(msg: String) -> PyErr {
+    Python::attach(|py| match class(py, &INVALID_INDEX, "InvalidIndexError") {
+        Ok(cls) => PyErr::from_type(cls, msg),
+        Err(_) => pyo3::exceptions::PyIndexError::new_err(msg),
+    })
+}
+
+/// `.py()?` turns a core `Result` into a `PyResult`.
+pub trait IntoPyResult<T> {
+    /// Maps the error with [`to_py`].
+    fn py(self) -> PyResult<T>;
+}
+
+impl<T> IntoPyResult<T> for Result<T, Error> {
+    fn py(self) -> PyResult<T> {
+        self.map_err(to_py)
+    }
+}

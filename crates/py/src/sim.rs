@@ -1,0 +1,262 @@
+//! `Simulation`, its integrator options and the small result types.
+
+use std::ffi::CString;
+
+use hooke_core as core;
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn};
+use pyo3::exceptions::{PyRuntimeWarning, PyTypeError};
+use pyo3::prelude::*;
+
+use crate::convert::{rows3, to_numpy3, to_numpy_vec};
+use crate::error::IntoPyResult;
+use crate::model::Model;
+
+/// Position Verlet with constraint projection, as an integrator option object.
+///
+/// >>> import hooke
+/// >>> hooke.Verlet(constraint_iterations=10).constraint_iterations
+/// 10
+#[pyclass(module = "hooke._native", frozen)]
+#[derive(Clone)]
+pub struct Verlet {
+    inner: core::VerletOptions,
+}
+
+#[pymethods]
+impl Verlet {
+    #[new]
+    #[pyo3(signature = (constraint_iterations = 20, tolerance = 0.0, project_obstacles = true))]
+    fn new(constraint_iterations: u32, tolerance: f64, project_obstacles: bool) -> Self {
+        Self { inner: core::VerletOptions { constraint_iterations, tolerance, project_obstacles } }
+    }
+    /// Gauss-Seidel sweeps per step.
+    #[getter]
+    fn constraint_iterations(&self) -> u32 {
+        self.inner.constraint_iterations
+    }
+    /// Early-exit violation [m] (0: always all sweeps).
+    #[getter]
+    fn tolerance(&self) -> f64 {
+        self.inner.tolerance
+    }
+    /// Whether obstacles are projected as non-penetration constraints.
+    #[getter]
+    fn project_obstacles(&self) -> bool {
+        self.inner.project_obstacles
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Verlet(constraint_iterations={}, tolerance={}, project_obstacles={})",
+            self.inner.constraint_iterations,
+            self.inner.tolerance,
+            if self.inner.project_obstacles { "True" } else { "False" }
+        )
+    }
+}
+
+/// Energies of a state [J].
+#[pyclass(module = "hooke._native", frozen, get_all)]
+#[derive(Clone)]
+pub struct Energy {
+    /// Kinetic energy of the free particles.
+    kinetic: f64,
+    /// Elastic energy of springs and anchors.
+    spring: f64,
+    /// Gravitational potential energy (zero at y = 0 for gravity along -y).
+    gravity: f64,
+    /// Obstacle penalty (and contact) energy.
+    contact: f64,
+    /// The sum of the four.
+    total: f64,
+}
+
+#[pymethods]
+impl Energy {
+    /// The energies as a dict.
+    fn as_dict(&self) -> std::collections::BTreeMap<&'static str, f64> {
+        [("kinetic", self.kinetic), ("spring", self.spring), ("gravity", self.gravity), ("contact", self.contact), ("total", self.total)]
+            .into_iter()
+            .collect()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Energy(kinetic={:.6e}, spring={:.6e}, gravity={:.6e}, contact={:.6e}, total={:.6e})",
+            self.kinetic, self.spring, self.gravity, self.contact, self.total
+        )
+    }
+}
+
+/// What the last step reported.
+#[pyclass(module = "hooke._native", frozen, get_all)]
+#[derive(Clone)]
+pub struct StepStats {
+    /// Solver or constraint iterations used.
+    iterations: u32,
+    /// Final relative residual of an iterative solver (0 if none).
+    residual: f64,
+    /// Largest remaining constraint violation [m].
+    constraint_error: f64,
+    /// Particles penetrating an obstacle after the step.
+    contacts: u32,
+}
+
+#[pymethods]
+impl StepStats {
+    fn __repr__(&self) -> String {
+        format!(
+            "StepStats(iterations={}, residual={:e}, constraint_error={:e}, contacts={})",
+            self.iterations, self.residual, self.constraint_error, self.contacts
+        )
+    }
+}
+
+fn integrator_config(obj: &Bound<'_, PyAny>) -> PyResult<core::IntegratorConfig> {
+    if let Ok(name) = obj.extract::<String>() {
+        return core::IntegratorConfig::from_name(&name).py();
+    }
+    if let Ok(v) = obj.cast::<Verlet>() {
+        return Ok(core::IntegratorConfig::Verlet(v.get().inner));
+    }
+    Err(PyTypeError::new_err(format!(
+        "integrator must be a name ({}) or a hooke.Verlet, got {}",
+        core::INTEGRATOR_NAMES,
+        obj.get_type().name()?
+    )))
+}
+
+/// Steps a `Model` forward in time with one integrator.
+///
+/// >>> import hooke
+/// >>> b = hooke.ModelBuilder()
+/// >>> _ = b.add_particle((0, 1, 0))
+/// >>> sim = hooke.Simulation(b.build(), integrator="rk4", dt=1e-3)
+/// >>> sim.step(1000)
+/// >>> round(float(sim.positions[0, 1]), 6)  # 1 - g t^2 / 2
+/// -3.905
+#[pyclass(module = "hooke._native", subclass)]
+pub struct Simulation {
+    inner: core::Simulation,
+    model: Py<Model>,
+}
+
+#[pymethods]
+impl Simulation {
+    #[new]
+    #[pyo3(signature = (model, integrator = None, dt = 1e-3))]
+    fn new(py: Python<'_>, model: Py<Model>, integrator: Option<Bound<'_, PyAny>>, dt: f64) -> PyResult<Self> {
+        let config = match integrator {
+            Some(obj) => integrator_config(&obj)?,
+            None => core::IntegratorConfig::Rk4,
+        };
+        let inner = core::Simulation::new(model.get().inner.clone(), config, dt).py()?;
+        if inner.dt_exceeds_critical() {
+            let msg = format!(
+                "dt = {dt:e} s exceeds the estimated critical time step {:.3e} s of the explicit integrator \"{}\"; \
+                 the simulation will likely blow up (reduce dt or use a stabler integrator)",
+                inner.critical_dt() * config.stability_factor(),
+                config.name()
+            );
+            let category = py.get_type::<PyRuntimeWarning>();
+            PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
+        }
+        Ok(Self { inner, model })
+    }
+
+    /// Advances `n` steps of `dt` (the GIL is released meanwhile). Raises `DivergenceError`
+    /// if the state becomes non-finite; the last finite state is kept.
+    #[pyo3(signature = (n = 1))]
+    fn step(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
+        let sim = &mut self.inner;
+        py.detach(move || sim.step_n(n)).py()?;
+        Ok(())
+    }
+
+    /// The model being simulated.
+    #[getter]
+    fn model(&self, py: Python<'_>) -> Py<Model> {
+        self.model.clone_ref(py)
+    }
+    /// The integrator's name.
+    #[getter]
+    fn integrator(&self) -> &'static str {
+        self.inner.integrator().name()
+    }
+    /// Time step [s].
+    #[getter]
+    fn get_dt(&self) -> f64 {
+        self.inner.dt()
+    }
+    #[setter]
+    fn set_dt(&mut self, dt: f64) -> PyResult<()> {
+        self.inner.set_dt(dt).py()
+    }
+    /// Simulated time [s].
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.state().t
+    }
+    /// Steps taken.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.steps()
+    }
+    /// Positions [m], a fresh (N, 3) array.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_numpy3(py, &self.inner.state().x)
+    }
+    /// Velocities [m/s], a fresh (N, 3) array (Verlet: the backward difference of positions).
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_numpy3(py, &self.inner.state().v)
+    }
+    /// Replaces all positions, (N, 3).
+    fn set_positions(&mut self, x: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
+        let x = rows3(&x, "positions")?;
+        self.inner.set_positions(&x).py()
+    }
+    /// Replaces all velocities, (N, 3); pinned particles stay at rest.
+    fn set_velocities(&mut self, v: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
+        let v = rows3(&v, "velocities")?;
+        self.inner.set_velocities(&v).py()
+    }
+    /// Total force [N] on every particle at the current state, (N, 3).
+    fn forces<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let f = self.inner.forces();
+        to_numpy3(py, &f)
+    }
+    /// Kinetic, spring, gravity and contact energy [J] of the current state.
+    fn energy(&self) -> Energy {
+        let e = self.inner.energy();
+        Energy { kinetic: e.kinetic, spring: e.spring, gravity: e.gravity, contact: e.contact, total: e.total() }
+    }
+    /// Total linear momentum [kg m/s] of the free particles, (3,).
+    fn momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_numpy_vec(py, &self.inner.momentum())
+    }
+    /// Total angular momentum [kg m^2/s] about the origin, (3,).
+    fn angular_momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_numpy_vec(py, &self.inner.angular_momentum())
+    }
+    /// Estimated largest stable dt [s] of symplectic Euler / Verlet on this model
+    /// (RK4: about sqrt(2) times more). Infinite when nothing limits it.
+    fn critical_dt(&self) -> f64 {
+        self.inner.critical_dt()
+    }
+    /// Statistics of the last step.
+    #[getter]
+    fn last_step(&self) -> StepStats {
+        let s = self.inner.last_step();
+        StepStats { iterations: s.iterations, residual: s.residual, constraint_error: s.constraint_error, contacts: s.contacts }
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Simulation(integrator={:?}, dt={:e}, t={}, steps={}, particles={})",
+            self.inner.integrator().name(),
+            self.inner.dt(),
+            self.inner.state().t,
+            self.inner.steps(),
+            self.inner.model().particle_count()
+        )
+    }
+}

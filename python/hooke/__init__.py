@@ -1,0 +1,37 @@
+"""hooke: mass-spring and soft-body simulation with a fast, deterministic Rust core.
+
+>>> import hooke
+>>> b = hooke.ModelBuilder()
+>>> cloth = b.add_cloth(rows=8, cols=8)
+>>> b.fix(cloth.particles[[0, 7]])
+>>> sim = hooke.Simulation(b.build(), integrator="verlet", dt=1e-3)
+>>> sim.step(100)
+>>> sim.positions.shape
+(64, 3)
+"""
+
+from __future__ import annotations
+
+from . import _native
+from ._errors import DivergenceError, InvalidIndexError
+from ._native import Body, Energy, Model, ModelBuilder, StepStats, Verlet
+from .simulation import Simulation
+
+__version__: str = _native.__version__
+
+#: The integrator names ``Simulation`` accepts.
+INTEGRATORS = ("euler", "symplectic_euler", "midpoint", "rk2", "rk4", "verlet", "velocity_verlet")
+
+__all__ = [
+    "INTEGRATORS",
+    "Body",
+    "DivergenceError",
+    "Energy",
+    "InvalidIndexError",
+    "Model",
+    "ModelBuilder",
+    "Simulation",
+    "StepStats",
+    "Verlet",
+    "__version__",
+]
