@@ -116,7 +116,7 @@ impl Simulation {
     /// kept and [`Error::Divergence`] names the step and the first bad particle.
     pub fn step(&mut self) -> Result<StepStats> {
         let mut stats = self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt);
-        if let Some((particle, quantity)) = self.next.first_non_finite() {
+        if let Some((particle, quantity)) = self.next.first_non_finite(self.model.fixed()) {
             self.integrator.reset();
             return Err(Error::Divergence {
                 step: self.steps + 1,

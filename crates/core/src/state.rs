@@ -32,27 +32,43 @@ impl State {
         self.x.is_empty()
     }
 
-    /// The first particle whose position or velocity is not finite, with which one.
-    pub fn first_non_finite(&self) -> Option<(usize, &'static str)> {
+    /// Whether every position and velocity is finite: a branch-free sum per chunk (`a - a` is
+    /// 0 for finite `a` and NaN otherwise), chunks on several threads.
+    pub fn all_finite(&self) -> bool {
+        use rayon::prelude::*;
+        let chunk_ok = |(xs, vs): (&[Vector3<f64>], &[Vector3<f64>])| {
+            let mut acc = 0.0;
+            for p in xs.iter().chain(vs) {
+                acc += (p.x - p.x) + (p.y - p.y) + (p.z - p.z);
+            }
+            acc == 0.0
+        };
+        const CHUNK: usize = crate::forces::CHUNK;
+        if self.x.len() > CHUNK {
+            self.x.par_chunks(CHUNK).zip(self.v.par_chunks(CHUNK)).all(chunk_ok)
+        } else {
+            chunk_ok((&self.x, &self.v))
+        }
+    }
+
+    /// The first particle whose position or velocity is not finite, with which one; particles
+    /// flagged in `skip_first` (pinned ones, whose NaN is only a symptom) are reported last.
+    pub fn first_non_finite(&self, skip_first: &[bool]) -> Option<(usize, &'static str)> {
         let bad = |v: &Vector3<f64>| !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite());
-        // Fast path: one branch-free pass; sums of finite numbers can overflow to inf, so only
-        // use it to skip the search when everything is finite.
-        let all_ok = self
-            .x
-            .iter()
-            .chain(self.v.iter())
-            .all(|v| (v.x - v.x) + (v.y - v.y) + (v.z - v.z) == 0.0);
-        if all_ok {
+        if self.all_finite() {
             return None;
         }
-        for i in 0..self.x.len() {
-            if bad(&self.x[i]) {
-                return Some((i, "position"));
-            }
-            if bad(&self.v[i]) {
-                return Some((i, "velocity"));
-            }
-        }
-        None
+        let pass = |later: bool| {
+            (0..self.x.len()).filter(|&i| skip_first.get(i).copied().unwrap_or(false) == later).find_map(|i| {
+                if bad(&self.x[i]) {
+                    Some((i, "position"))
+                } else if bad(&self.v[i]) {
+                    Some((i, "velocity"))
+                } else {
+                    None
+                }
+            })
+        };
+        pass(false).or_else(|| pass(true))
     }
 }

@@ -43,12 +43,24 @@ impl Packed {
     }
 }
 
+/// Parameters of a spring inside a chunk (its ends are implied by the row layout).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Param {
+    rest: f64,
+    k: f64,
+    kd: f64,
+}
+
 #[derive(Debug, Clone, Default)]
 struct Chunk {
     /// First particle of the chunk.
     start: usize,
-    /// Springs with both ends in the chunk; indices relative to `start`.
-    springs: Vec<Packed>,
+    /// Springs with both ends in the chunk, by their lower end `i` (relative to `start`):
+    /// row `i` is `offsets[i]..offsets[i + 1]` of `upper` (the other end, relative to
+    /// `start`, ascending) and `params`. A row's force on `i` is summed in a register.
+    offsets: Vec<u32>,
+    upper: Vec<u32>,
+    params: Vec<Param>,
     /// Anchors of the chunk's particles, as indices into the model's anchors.
     anchors: Vec<u32>,
     /// Range of `ForceField::rows` with this chunk's particles that have crossing springs.
@@ -85,21 +97,33 @@ impl ForceField {
             (0..nchunks).map(|c| Chunk { start: c * CHUNK, ..Default::default() }).collect();
         let sp = model.springs();
         let mut cross = Vec::new();
+        let mut inner: Vec<Vec<Packed>> = vec![Vec::new(); nchunks];
         for (s, &[i, j]) in sp.ends.iter().enumerate() {
             let rest = sp.rest_length[s];
             let p = Packed { i, j, rest, k: model.spring_law().effective_stiffness(sp.stiffness[s], rest), kd: sp.damping[s] };
             let (ci, cj) = (i as usize / CHUNK, j as usize / CHUNK);
             if ci == cj {
+                // Swapping the ends negates the force exactly (d, dv -> -d, -dv), so every
+                // spring can be stored from its lower end.
                 let base = (ci * CHUNK) as u32;
-                chunks[ci].springs.push(Packed { i: i - base, j: j - base, ..p });
+                inner[ci].push(Packed { i: i.min(j) - base, j: i.max(j) - base, ..p });
             } else {
                 cross.push(p);
             }
         }
-        // Locality: visit a chunk's springs in order of their lower end (a stable sort keeps
-        // the order fixed for equal keys).
-        for c in &mut chunks {
-            c.springs.sort_by_key(|p| p.i.min(p.j));
+        for (c, springs) in chunks.iter_mut().zip(&mut inner) {
+            // rows by lower end, upper ends ascending (stable: model order breaks ties)
+            springs.sort_by_key(|p| (p.i, p.j));
+            let len = CHUNK.min(n.saturating_sub(c.start));
+            c.offsets = vec![0; len + 1];
+            for p in springs.iter() {
+                c.offsets[p.i as usize + 1] += 1;
+            }
+            for r in 0..len {
+                c.offsets[r + 1] += c.offsets[r];
+            }
+            c.upper = springs.iter().map(|p| p.j).collect();
+            c.params = springs.iter().map(|p| Param { rest: p.rest, k: p.k, kd: p.kd }).collect();
         }
         for (a, anchor) in model.anchors().iter().enumerate() {
             chunks[anchor.particle as usize / CHUNK].anchors.push(a as u32);
@@ -185,11 +209,20 @@ fn chunk_forces(model: &Model, c: &Chunk, x: &[Vector3<f64>], v: &[Vector3<f64>]
         let p = a.particle as usize;
         fc[p - c.start] += spring::spring_force(x[p], a.target, v[p], Vector3::zeros(), 0.0, a.stiffness, a.damping);
     }
-    for s in &c.springs {
-        let (i, j) = (s.i as usize, s.j as usize);
-        let fs = s.force(xc, vc, i, j);
-        fc[i] += fs;
-        fc[j] -= fs;
+    for i in 0..fc.len() {
+        let (lo, hi) = (c.offsets[i] as usize, c.offsets[i + 1] as usize);
+        if lo == hi {
+            continue;
+        }
+        let (xi, vi) = (xc[i], vc[i]);
+        let mut acc = Vector3::zeros();
+        for (&j, p) in c.upper[lo..hi].iter().zip(&c.params[lo..hi]) {
+            let j = j as usize;
+            let fs = spring::spring_force(xi, xc[j], vi, vc[j], p.rest, p.k, p.kd);
+            acc += fs;
+            fc[j] -= fs;
+        }
+        fc[i] += acc;
     }
 }
 

@@ -1,0 +1,29 @@
+"""The hooke command line."""
+
+import subprocess
+import sys
+
+from hooke.cli import main
+
+
+def test_demo_prints_a_summary(capsys):
+    assert main(["demo", "--seconds", "0.2", "-q"]) == 0
+    out = capsys.readouterr().out
+    assert "steps:          2000" in out
+    assert "simulated time: 0.200 s" in out
+    assert "energy start:" in out and "energy end:" in out
+
+
+def test_demo_cloth_falls_and_loses_potential_energy(capsys):
+    main(["demo", "--seconds", "1.0", "-q"])
+    out = capsys.readouterr().out
+    start = float(out.split("energy start:")[1].split()[0])
+    end = float(out.split("energy end:")[1].split()[0])
+    assert end < start
+
+
+def test_entry_point_and_help():
+    res = subprocess.run([sys.executable, "-m", "hooke.cli", "--version"], capture_output=True, text=True)
+    assert res.returncode == 0 and res.stdout.startswith("hooke ")
+    res = subprocess.run([sys.executable, "-m", "hooke.cli"], capture_output=True, text=True)
+    assert res.returncode == 2 and "demo" in res.stdout

@@ -1,0 +1,135 @@
+"""Every validation path raises a clear Python exception naming the bad value and index."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import hooke
+
+
+def builder2():
+    b = hooke.ModelBuilder()
+    b.add_particle((0, 0, 0)); b.add_particle((1, 0, 0))
+    return b
+
+
+@pytest.mark.parametrize(
+    "call, exc, match",
+    [
+        (lambda b: b.add_particle((0, 0, 0), mass=0.0), ValueError, r"particle 2: mass must be finite and > 0, got 0"),
+        (lambda b: b.add_particle((0, 0, 0), mass=-1.0), ValueError, r"particle 2: mass"),
+        (lambda b: b.add_particle((np.nan, 0, 0)), ValueError, r"particle 2: position must be finite"),
+        (lambda b: b.add_particle((0, 0, 0), velocity=(0, np.inf, 0)), ValueError, r"particle 2: velocity must be finite"),
+        (lambda b: b.add_particle((0, 0)), ValueError, r"position must have shape \(3,\), got \[2\]"),
+        (lambda b: b.add_particles(np.zeros((4, 2))), ValueError, r"positions must have shape \(N, 3\)"),
+        (lambda b: b.add_particles(np.zeros((2, 3)), masses=[1, 2, 3]), ValueError, r"masses must be a scalar or have shape \(2,\)"),
+        (lambda b: b.add_particles(np.zeros((2, 3)), masses=[1, -2]), ValueError, r"particle 3: mass"),
+        (lambda b: b.add_spring(0, 7), IndexError, r"particle index 7 is out of range \(there are 2\)"),
+        (lambda b: b.add_spring(0, 7), ValueError, r"particle index 7 is out of range"),
+        (lambda b: b.add_spring(-1, 0), IndexError, r"particle index -1 is negative"),
+        (lambda b: b.add_spring(1, 1), ValueError, r"spring 0: both ends are particle 1"),
+        (lambda b: b.add_spring(0, 1, stiffness=-5.0), ValueError, r"spring 0: stiffness must be >= 0, got -5"),
+        (lambda b: b.add_spring(0, 1, damping=np.nan), ValueError, r"spring 0: damping must be finite, got NaN"),
+        (lambda b: b.add_spring(0, 1, rest_length=-1.0), ValueError, r"spring 0: rest length must be >= 0"),
+        (lambda b: b.add_springs([[0, 1, 1]]), ValueError, r"pairs must have shape \(N, 2\)"),
+        (lambda b: b.add_springs([[0, 1], [0, 9]]), IndexError, r"particle index 9"),
+        (lambda b: b.add_springs([[0, 1], [1, 0]], stiffness=[1.0, -1.0]), ValueError, r"spring 1: stiffness"),
+        (lambda b: b.fix([0, 5]), IndexError, r"particle index 5 is out of range"),
+        (lambda b: b.add_distance_constraint(0, 1, kind="rigid"), ValueError, r"unknown constraint kind \"rigid\""),
+        (lambda b: b.add_distance_constraint(0, 1, length=-1), ValueError, r"constraint 0: length must be >= 0"),
+        (lambda b: b.add_plane(normal=(0, 0, 0)), ValueError, r"obstacle 0: normal must be non-zero"),
+        (lambda b: b.add_sphere(radius=-1), ValueError, r"obstacle 0: radius must be finite and > 0"),
+        (lambda b: b.add_sphere(stiffness=np.nan), ValueError, r"obstacle 0: stiffness must be finite"),
+        (lambda b: b.add_cloth(rows=1, cols=4), ValueError, r"rows and cols must be >= 2"),
+        (lambda b: b.add_cloth(size=(1.0, 0.0)), ValueError, r"size must be finite and > 0"),
+        (lambda b: b.add_rope((0, 0, 0), (1, 0, 0), segments=0), ValueError, r"segments must be >= 1"),
+        (lambda b: b.add_anchor(0, stiffness=-1.0), ValueError, r"anchor 0: stiffness must be >= 0"),
+    ],
+)
+def test_builder_validation(call, exc, match):
+    b = builder2()
+    with pytest.raises(exc, match=match):
+        call(b)
+
+
+def test_failed_batch_leaves_builder_unchanged():
+    b = builder2()
+    with pytest.raises(ValueError):
+        b.add_springs([[0, 1], [1, 1]])
+    with pytest.raises(ValueError):
+        b.add_particles([[0, 0, 0], [np.nan, 0, 0]])
+    assert (b.spring_count, b.particle_count) == (0, 2)
+
+
+def test_constructor_validation():
+    with pytest.raises(ValueError, match=r"unknown spring law \"cubic\""):
+        hooke.ModelBuilder(spring_law="cubic")
+    with pytest.raises(ValueError, match=r"gravity must be finite"):
+        hooke.ModelBuilder(gravity=(0, np.nan, 0))
+    with pytest.raises(ValueError, match=r"gravity must have shape \(3,\)"):
+        hooke.ModelBuilder(gravity=(0, 1))
+    with pytest.raises(ValueError, match=r"spring 0: rest length must be > 0 under the strain law"):
+        b = hooke.ModelBuilder(spring_law="strain")
+        b.add_particle((0, 0, 0)); b.add_particle((0, 0, 0))
+        b.add_spring(0, 1)
+
+
+def test_simulation_validation():
+    m = builder2().build()
+    with pytest.raises(ValueError, match=r"unknown integrator \"leapfrog\"; expected one of: euler"):
+        hooke.Simulation(m, integrator="leapfrog")
+    with pytest.raises(TypeError, match=r"integrator must be a name"):
+        hooke.Simulation(m, integrator=3)
+    for dt in (0.0, -1e-3, np.nan, np.inf):
+        with pytest.raises(ValueError, match=r"invalid dt: must be finite and > 0"):
+            hooke.Simulation(m, dt=dt)
+    sim = hooke.Simulation(m, dt=1e-3)
+    with pytest.raises(ValueError, match=r"invalid dt"):
+        sim.dt = 0.0
+    with pytest.raises(ValueError, match=r"positions: expected 2 rows, got 3"):
+        sim.set_positions(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match=r"particle 1: velocities must be finite"):
+        sim.set_velocities([[0, 0, 0], [0, np.nan, 0]])
+    with pytest.raises(ValueError, match=r"positions must have shape \(N, 3\)"):
+        sim.set_positions(np.zeros(6))
+    with pytest.raises(ValueError, match=r"seconds must be finite and >= 0"):
+        sim.run(seconds=-1.0)
+    with pytest.raises(ValueError, match=r"constraint_iterations: must be >= 1"):
+        hooke.Simulation(m, integrator=hooke.Verlet(constraint_iterations=0))
+
+
+def test_constraints_need_verlet():
+    b = builder2()
+    b.add_distance_constraint(0, 1)
+    m = b.build()
+    with pytest.raises(ValueError, match=r"1 distance constraint\(s\), which only the \"verlet\" integrator projects"):
+        hooke.Simulation(m, integrator="rk4")
+    hooke.Simulation(m, integrator="verlet")
+
+
+def test_divergence_keeps_the_last_finite_state(spring_pair):
+    m = spring_pair(k=1e6, m=0.01)
+    with pytest.warns(RuntimeWarning, match=r"exceeds the estimated critical time step"):
+        sim = hooke.Simulation(m, integrator="euler", dt=1e-2)
+    assert issubclass(hooke.DivergenceError, ArithmeticError)
+    with pytest.raises(hooke.DivergenceError, match=r"diverged at step \d+ .*particle 1 has a non-finite"):
+        sim.step(10_000)
+    x, v = sim.positions, sim.velocities
+    assert np.isfinite(x).all() and np.isfinite(v).all()
+    n = sim.steps
+    with pytest.raises(hooke.DivergenceError, match=rf"step {n + 1}"):
+        sim.step()
+    np.testing.assert_array_equal(sim.positions, x)
+
+
+def test_no_warning_below_critical_dt(spring_pair):
+    m = spring_pair(k=100.0, m=1.0)
+    sim = hooke.Simulation(m, integrator="symplectic_euler", dt=1e-3)
+    assert sim.critical_dt() == pytest.approx(2 * np.sqrt(1.0 / 100.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        hooke.Simulation(m, integrator="symplectic_euler", dt=0.19)
+        hooke.Simulation(m, integrator="rk4", dt=0.27)  # RK4 is stable up to 2 sqrt(2) / w
+    with pytest.warns(RuntimeWarning):
+        hooke.Simulation(m, integrator="rk4", dt=0.29)
