@@ -14,12 +14,16 @@ fn bench_cloth(c: &mut Criterion) {
     for n in [64usize, 128, 256, 512] {
         let mut sim = cloth(n);
         group.throughput(Throughput::Elements(sim.model().spring_count() as u64));
-        group.bench_function(format!("step-{n}"), |b| b.iter(|| sim.step().expect("stable")));
+        group.bench_function(format!("step-{n}"), |b| {
+            b.iter(|| sim.step().expect("stable"))
+        });
         let model = sim.model().clone();
         let state = sim.state().clone();
         let mut forces = ForceField::new(&model);
         let mut f = vec![Vector3::zeros(); model.particle_count()];
-        group.bench_function(format!("forces-{n}"), |b| b.iter(|| forces.eval(&model, &state.x, &state.v, &mut f)));
+        group.bench_function(format!("forces-{n}"), |b| {
+            b.iter(|| forces.eval(&model, &state.x, &state.v, &mut f))
+        });
     }
     group.finish();
 }

@@ -32,8 +32,8 @@ pub use error::{Error, Result};
 pub use forces::{Energy, ForceField, energy};
 pub use integrate::{INTEGRATOR_NAMES, Integrator, IntegratorConfig, StepStats, VerletOptions};
 pub use model::{
-    Anchor, Body, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle, Plane, Shape, Sphere, SpringLaw,
-    Springs,
+    Anchor, Body, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle, Plane, Shape,
+    Sphere, SpringLaw, Springs,
 };
 pub use simulation::Simulation;
 pub use state::State;

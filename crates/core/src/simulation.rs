@@ -5,8 +5,8 @@ use nalgebra::Vector3;
 
 use crate::diagnostics;
 use crate::error::{Error, Result};
-use crate::forces::{self, Energy, ForceField};
 use crate::forces::obstacle::penetration;
+use crate::forces::{self, Energy, ForceField};
 use crate::integrate::{Integrator, IntegratorConfig, StepStats};
 use crate::model::Model;
 use crate::state::State;
@@ -50,10 +50,16 @@ impl Simulation {
         }
         if let IntegratorConfig::Verlet(o) = &config {
             if o.constraint_iterations == 0 {
-                return Err(Error::InvalidParameter { name: "constraint_iterations", reason: "must be >= 1, got 0".into() });
+                return Err(Error::InvalidParameter {
+                    name: "constraint_iterations",
+                    reason: "must be >= 1, got 0".into(),
+                });
             }
-            if !(o.tolerance >= 0.0) {
-                return Err(Error::InvalidParameter { name: "tolerance", reason: format!("must be >= 0, got {}", o.tolerance) });
+            if o.tolerance.is_nan() || o.tolerance < 0.0 {
+                return Err(Error::InvalidParameter {
+                    name: "tolerance",
+                    reason: format!("must be >= 0, got {}", o.tolerance),
+                });
             }
         }
         let n = model.particle_count();
@@ -115,8 +121,21 @@ impl Simulation {
     /// Advances one step of `dt`. If the new state is not finite, the last finite state is
     /// kept and [`Error::Divergence`] names the step and the first bad particle.
     pub fn step(&mut self) -> Result<StepStats> {
-        let mut stats = self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt);
-        if let Some((particle, quantity)) = self.next.first_non_finite(self.model.fixed()) {
+        let mut stats = self.integrator.step(
+            &self.model,
+            &mut self.forces,
+            &self.state,
+            &mut self.next,
+            self.dt,
+        );
+        // an integrator that checked its output in its own loop saves a pass; otherwise (or if
+        // that check failed) scan for the first bad particle
+        let bad = if self.integrator.checked_finite() {
+            None
+        } else {
+            self.next.first_non_finite(self.model.fixed())
+        };
+        if let Some((particle, quantity)) = bad {
             self.integrator.reset();
             return Err(Error::Divergence {
                 step: self.steps + 1,
@@ -150,7 +169,14 @@ impl Simulation {
             .x
             .iter()
             .enumerate()
-            .filter(|&(i, x)| !fixed[i] && self.model.obstacles().iter().any(|o| penetration(&o.shape, *x).is_some()))
+            .filter(|&(i, x)| {
+                !fixed[i]
+                    && self
+                        .model
+                        .obstacles()
+                        .iter()
+                        .any(|o| penetration(&o.shape, *x).is_some())
+            })
             .count() as u32
     }
 
@@ -166,7 +192,11 @@ impl Simulation {
     pub fn set_velocities(&mut self, v: &[Vector3<f64>]) -> Result<()> {
         check_rows(v, self.model.particle_count(), "velocities")?;
         for (i, (dst, src)) in self.state.v.iter_mut().zip(v).enumerate() {
-            *dst = if self.model.fixed()[i] { Vector3::zeros() } else { *src };
+            *dst = if self.model.fixed()[i] {
+                Vector3::zeros()
+            } else {
+                *src
+            };
         }
         self.integrator.reset();
         Ok(())
@@ -175,7 +205,8 @@ impl Simulation {
     /// The total force on every particle at the current state [N].
     pub fn forces(&mut self) -> Vec<Vector3<f64>> {
         let mut f = vec![Vector3::zeros(); self.model.particle_count()];
-        self.forces.eval(&self.model, &self.state.x, &self.state.v, &mut f);
+        self.forces
+            .eval(&self.model, &self.state.x, &self.state.v, &mut f);
         f
     }
 
@@ -197,13 +228,20 @@ fn check_dt(dt: f64) -> Result<()> {
     if dt.is_finite() && dt > 0.0 {
         Ok(())
     } else {
-        Err(Error::InvalidParameter { name: "dt", reason: format!("must be finite and > 0, got {dt}") })
+        Err(Error::InvalidParameter {
+            name: "dt",
+            reason: format!("must be finite and > 0, got {dt}"),
+        })
     }
 }
 
 fn check_rows(a: &[Vector3<f64>], n: usize, what: &'static str) -> Result<()> {
     if a.len() != n {
-        return Err(Error::ShapeMismatch { what, expected: n, got: a.len() });
+        return Err(Error::ShapeMismatch {
+            what,
+            expected: n,
+            got: a.len(),
+        });
     }
     if let Some(i) = a.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
         let v = a[i];

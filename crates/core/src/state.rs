@@ -32,20 +32,21 @@ impl State {
         self.x.is_empty()
     }
 
-    /// Whether every position and velocity is finite: a branch-free sum per chunk (`a - a` is
-    /// 0 for finite `a` and NaN otherwise), chunks on several threads.
+    /// Whether every position and velocity is finite (branch-free per chunk, chunks on
+    /// several threads).
     pub fn all_finite(&self) -> bool {
         use rayon::prelude::*;
         let chunk_ok = |(xs, vs): (&[Vector3<f64>], &[Vector3<f64>])| {
-            let mut acc = 0.0;
-            for p in xs.iter().chain(vs) {
-                acc += (p.x - p.x) + (p.y - p.y) + (p.z - p.z);
-            }
-            acc == 0.0
+            xs.iter()
+                .zip(vs)
+                .fold(true, |ok, (x, v)| ok & finite6(x, v))
         };
         const CHUNK: usize = crate::forces::CHUNK;
         if self.x.len() > CHUNK {
-            self.x.par_chunks(CHUNK).zip(self.v.par_chunks(CHUNK)).all(chunk_ok)
+            self.x
+                .par_chunks(CHUNK)
+                .zip(self.v.par_chunks(CHUNK))
+                .all(chunk_ok)
         } else {
             chunk_ok((&self.x, &self.v))
         }
@@ -59,16 +60,30 @@ impl State {
             return None;
         }
         let pass = |later: bool| {
-            (0..self.x.len()).filter(|&i| skip_first.get(i).copied().unwrap_or(false) == later).find_map(|i| {
-                if bad(&self.x[i]) {
-                    Some((i, "position"))
-                } else if bad(&self.v[i]) {
-                    Some((i, "velocity"))
-                } else {
-                    None
-                }
-            })
+            (0..self.x.len())
+                .filter(|&i| skip_first.get(i).copied().unwrap_or(false) == later)
+                .find_map(|i| {
+                    if bad(&self.x[i]) {
+                        Some((i, "position"))
+                    } else if bad(&self.v[i]) {
+                        Some((i, "velocity"))
+                    } else {
+                        None
+                    }
+                })
         };
         pass(false).or_else(|| pass(true))
     }
+}
+
+/// Whether all six components are finite, without branches (no short-circuit), so that
+/// loops over particles stay free of dependency chains and mispredictions.
+#[inline(always)]
+pub(crate) fn finite6(x: &Vector3<f64>, v: &Vector3<f64>) -> bool {
+    x.x.is_finite()
+        & x.y.is_finite()
+        & x.z.is_finite()
+        & v.x.is_finite()
+        & v.y.is_finite()
+        & v.z.is_finite()
 }

@@ -9,7 +9,11 @@ use pyo3::types::PyType;
 static DIVERGENCE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static INVALID_INDEX: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
-fn class<'py>(py: Python<'py>, cell: &'static PyOnceLock<Py<PyType>>, name: &str) -> PyResult<Bound<'py, PyType>> {
+fn class<'py>(
+    py: Python<'py>,
+    cell: &'static PyOnceLock<Py<PyType>>,
+    name: &str,
+) -> PyResult<Bound<'py, PyType>> {
     cell.import(py, "hooke._errors", name).cloned()
 }
 
@@ -26,7 +30,9 @@ pub fn to_py(err: Error) -> PyErr {
         };
         match cls {
             Ok(cls) => PyErr::from_type(cls, msg),
-            Err(e) => PyOSError::new_err(format!("{msg} (and hooke._errors could not be imported: {e})")),
+            Err(e) => PyOSError::new_err(format!(
+                "{msg} (and hooke._errors could not be imported: {e})"
+            )),
         }
     })
 }

@@ -54,7 +54,12 @@ impl ModelBuilder {
 
     /// Adds one particle; returns its index.
     #[pyo3(signature = (position, mass = 1.0, velocity = None))]
-    fn add_particle(&mut self, position: F64Like<'_>, mass: f64, velocity: Option<F64Like<'_>>) -> PyResult<usize> {
+    fn add_particle(
+        &mut self,
+        position: F64Like<'_>,
+        mass: f64,
+        velocity: Option<F64Like<'_>>,
+    ) -> PyResult<usize> {
         let x = vec3(&position, "position")?;
         let v = match velocity {
             Some(v) => vec3(&v, "velocity")?,
@@ -82,7 +87,10 @@ impl ModelBuilder {
             Some(v) => {
                 let v = rows3(&v, "velocities")?;
                 if v.len() != n {
-                    return Err(PyValueError::new_err(format!("velocities must have shape ({n}, 3), got ({}, 3)", v.len())));
+                    return Err(PyValueError::new_err(format!(
+                        "velocities must have shape ({n}, 3), got ({}, 3)",
+                        v.len()
+                    )));
                 }
                 v
             }
@@ -100,9 +108,19 @@ impl ModelBuilder {
 
     /// Adds a spring with damper; `rest_length=None` takes the current distance. Returns its index.
     #[pyo3(signature = (i, j, stiffness = 100.0, damping = 0.1, rest_length = None))]
-    fn add_spring(&mut self, i: i64, j: i64, stiffness: f64, damping: f64, rest_length: Option<f64>) -> PyResult<usize> {
+    fn add_spring(
+        &mut self,
+        i: i64,
+        j: i64,
+        stiffness: f64,
+        damping: f64,
+        rest_length: Option<f64>,
+    ) -> PyResult<usize> {
         let (i, j) = (index(i, "particle")?, index(j, "particle")?);
-        self.inner.add_spring(i, j, stiffness, damping, rest_length).map(|s| s as usize).py()
+        self.inner
+            .add_spring(i, j, stiffness, damping, rest_length)
+            .map(|s| s as usize)
+            .py()
     }
 
     /// Adds springs for `pairs` (S, 2); parameters scalars or (S,). Returns their indices.
@@ -120,7 +138,10 @@ impl ModelBuilder {
         let k = stiffness.map_or(Ok(vec![100.0; s]), |a| scalar_or_n(&a, s, "stiffness"))?;
         let c = damping.map_or(Ok(vec![0.1; s]), |a| scalar_or_n(&a, s, "damping"))?;
         let rest = match rest_lengths {
-            Some(a) => scalar_or_n(&a, s, "rest_lengths")?.into_iter().map(Some).collect(),
+            Some(a) => scalar_or_n(&a, s, "rest_lengths")?
+                .into_iter()
+                .map(Some)
+                .collect(),
             None => vec![None; s],
         };
         let mut trial = self.inner.clone();
@@ -145,17 +166,35 @@ impl ModelBuilder {
 
     /// Ties particle `i` to `target` (default: where it is now) by a zero-length spring.
     #[pyo3(signature = (i, target = None, stiffness = 100.0, damping = 0.0))]
-    fn add_anchor(&mut self, i: i64, target: Option<F64Like<'_>>, stiffness: f64, damping: f64) -> PyResult<usize> {
+    fn add_anchor(
+        &mut self,
+        i: i64,
+        target: Option<F64Like<'_>>,
+        stiffness: f64,
+        damping: f64,
+    ) -> PyResult<usize> {
         let t = target.map(|t| vec3(&t, "target")).transpose()?;
-        self.inner.add_anchor(index(i, "particle")?, t, stiffness, damping).map(|a| a as usize).py()
+        self.inner
+            .add_anchor(index(i, "particle")?, t, stiffness, damping)
+            .map(|a| a as usize)
+            .py()
     }
 
     /// Adds a distance constraint, `kind` "equal" or "max" (projected by the Verlet integrator).
     #[pyo3(signature = (i, j, length = None, kind = "equal"))]
-    fn add_distance_constraint(&mut self, i: i64, j: i64, length: Option<f64>, kind: &str) -> PyResult<usize> {
+    fn add_distance_constraint(
+        &mut self,
+        i: i64,
+        j: i64,
+        length: Option<f64>,
+        kind: &str,
+    ) -> PyResult<usize> {
         let kind = core::DistanceKind::from_name(kind).py()?;
         let (i, j) = (index(i, "particle")?, index(j, "particle")?);
-        self.inner.add_distance_constraint(i, j, length, kind).map(|c| c as usize).py()
+        self.inner
+            .add_distance_constraint(i, j, length, kind)
+            .map(|c| c as usize)
+            .py()
     }
 
     /// Adds a half-space obstacle (solid below the plane, `normal` pointing out).
@@ -170,7 +209,10 @@ impl ModelBuilder {
     ) -> PyResult<usize> {
         let p = point.map_or(Ok([0.0; 3]), |p| vec3(&p, "point"))?;
         let n = normal.map_or(Ok([0.0, 1.0, 0.0]), |n| vec3(&n, "normal"))?;
-        self.inner.add_plane(p, n, stiffness, damping, friction).map(|o| o as usize).py()
+        self.inner
+            .add_plane(p, n, stiffness, damping, friction)
+            .map(|o| o as usize)
+            .py()
     }
 
     /// Adds a solid ball obstacle.
@@ -184,7 +226,10 @@ impl ModelBuilder {
         friction: f64,
     ) -> PyResult<usize> {
         let c = center.map_or(Ok([0.0; 3]), |c| vec3(&c, "center"))?;
-        self.inner.add_sphere(c, radius, stiffness, damping, friction).map(|o| o as usize).py()
+        self.inner
+            .add_sphere(c, radius, stiffness, damping, friction)
+            .map(|o| o as usize)
+            .py()
     }
 
     /// Adds a cloth grid in the plane y = origin[1] (rows along z, cols along x, `mass` in
@@ -210,7 +255,10 @@ impl ModelBuilder {
             Some(s) => {
                 let v = s.as_array();
                 if v.shape() != [2] {
-                    return Err(PyValueError::new_err(format!("size must have shape (2,), got {:?}", v.shape())));
+                    return Err(PyValueError::new_err(format!(
+                        "size must have shape (2,), got {:?}",
+                        v.shape()
+                    )));
                 }
                 [v[[0]], v[[1]]]
             }
@@ -249,14 +297,18 @@ impl ModelBuilder {
     ) -> PyResult<Body> {
         let (a, b) = (vec3(&start, "start")?, vec3(&end, "end")?);
         let mut trial = self.inner.clone();
-        let body = trial.add_rope(a, b, segments, mass, stiffness, damping).py()?;
+        let body = trial
+            .add_rope(a, b, segments, mass, stiffness, damping)
+            .py()?;
         self.inner = trial;
         Ok(Body { inner: body })
     }
 
     /// Validates everything and returns the immutable `Model`.
     fn build(&self) -> PyResult<Model> {
-        Ok(Model { inner: self.inner.build().py()? })
+        Ok(Model {
+            inner: self.inner.build().py()?,
+        })
     }
 }
 
@@ -346,7 +398,12 @@ impl Model {
     /// The bodies made by `add_cloth` / `add_rope`, in order.
     #[getter]
     fn bodies<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let bodies: Vec<Body> = self.inner.bodies().iter().map(|b| Body { inner: b.clone() }).collect();
+        let bodies: Vec<Body> = self
+            .inner
+            .bodies()
+            .iter()
+            .map(|b| Body { inner: b.clone() })
+            .collect();
         PyList::new(py, bodies)
     }
     fn __repr__(&self) -> String {
@@ -381,7 +438,11 @@ impl Body {
         indices_to_numpy(py, &self.inner.surface_triangles)
     }
     /// The body's vertices taken from the full (N, 3) `positions` array, (K, 3).
-    fn surface_vertices<'py>(&self, py: Python<'py>, positions: F64Like<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn surface_vertices<'py>(
+        &self,
+        py: Python<'py>,
+        positions: F64Like<'py>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let x = rows3(&positions, "positions")?;
         let mut out = Vec::with_capacity(self.inner.particles.len());
         for &p in &self.inner.particles {
@@ -400,6 +461,10 @@ impl Body {
         self.inner.particles.len()
     }
     fn __repr__(&self) -> String {
-        format!("Body(particles={}, triangles={})", self.inner.particles.len(), self.inner.surface_triangles.len())
+        format!(
+            "Body(particles={}, triangles={})",
+            self.inner.particles.len(),
+            self.inner.surface_triangles.len()
+        )
     }
 }

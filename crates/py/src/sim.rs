@@ -7,7 +7,7 @@ use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn};
 use pyo3::exceptions::{PyRuntimeWarning, PyTypeError};
 use pyo3::prelude::*;
 
-use crate::convert::{rows3, to_numpy3, to_numpy_vec};
+use crate::convert::{rows3, to_numpy_vec, to_numpy3};
 use crate::error::IntoPyResult;
 use crate::model::Model;
 
@@ -27,7 +27,13 @@ impl Verlet {
     #[new]
     #[pyo3(signature = (constraint_iterations = 20, tolerance = 0.0, project_obstacles = true))]
     fn new(constraint_iterations: u32, tolerance: f64, project_obstacles: bool) -> Self {
-        Self { inner: core::VerletOptions { constraint_iterations, tolerance, project_obstacles } }
+        Self {
+            inner: core::VerletOptions {
+                constraint_iterations,
+                tolerance,
+                project_obstacles,
+            },
+        }
     }
     /// Gauss-Seidel sweeps per step.
     #[getter]
@@ -49,7 +55,11 @@ impl Verlet {
             "Verlet(constraint_iterations={}, tolerance={}, project_obstacles={})",
             self.inner.constraint_iterations,
             self.inner.tolerance,
-            if self.inner.project_obstacles { "True" } else { "False" }
+            if self.inner.project_obstacles {
+                "True"
+            } else {
+                "False"
+            }
         )
     }
 }
@@ -74,9 +84,15 @@ pub struct Energy {
 impl Energy {
     /// The energies as a dict.
     fn as_dict(&self) -> std::collections::BTreeMap<&'static str, f64> {
-        [("kinetic", self.kinetic), ("spring", self.spring), ("gravity", self.gravity), ("contact", self.contact), ("total", self.total)]
-            .into_iter()
-            .collect()
+        [
+            ("kinetic", self.kinetic),
+            ("spring", self.spring),
+            ("gravity", self.gravity),
+            ("contact", self.contact),
+            ("total", self.total),
+        ]
+        .into_iter()
+        .collect()
     }
     fn __repr__(&self) -> String {
         format!(
@@ -143,7 +159,12 @@ pub struct Simulation {
 impl Simulation {
     #[new]
     #[pyo3(signature = (model, integrator = None, dt = 1e-3))]
-    fn new(py: Python<'_>, model: Py<Model>, integrator: Option<Bound<'_, PyAny>>, dt: f64) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        model: Py<Model>,
+        integrator: Option<Bound<'_, PyAny>>,
+        dt: f64,
+    ) -> PyResult<Self> {
         let config = match integrator {
             Some(obj) => integrator_config(&obj)?,
             None => core::IntegratorConfig::Rk4,
@@ -157,7 +178,12 @@ impl Simulation {
                 config.name()
             );
             let category = py.get_type::<PyRuntimeWarning>();
-            PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
+            PyErr::warn(
+                py,
+                &category,
+                &CString::new(msg).expect("no NUL in message"),
+                1,
+            )?;
         }
         Ok(Self { inner, model })
     }
@@ -228,7 +254,13 @@ impl Simulation {
     /// Kinetic, spring, gravity and contact energy [J] of the current state.
     fn energy(&self) -> Energy {
         let e = self.inner.energy();
-        Energy { kinetic: e.kinetic, spring: e.spring, gravity: e.gravity, contact: e.contact, total: e.total() }
+        Energy {
+            kinetic: e.kinetic,
+            spring: e.spring,
+            gravity: e.gravity,
+            contact: e.contact,
+            total: e.total(),
+        }
     }
     /// Total linear momentum [kg m/s] of the free particles, (3,).
     fn momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -247,7 +279,12 @@ impl Simulation {
     #[getter]
     fn last_step(&self) -> StepStats {
         let s = self.inner.last_step();
-        StepStats { iterations: s.iterations, residual: s.residual, constraint_error: s.constraint_error, contacts: s.contacts }
+        StepStats {
+            iterations: s.iterations,
+            residual: s.residual,
+            constraint_error: s.constraint_error,
+            contacts: s.contacts,
+        }
     }
     fn __repr__(&self) -> String {
         format!(

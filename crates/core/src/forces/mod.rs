@@ -43,24 +43,19 @@ impl Packed {
     }
 }
 
-/// Parameters of a spring inside a chunk (its ends are implied by the row layout).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Param {
-    rest: f64,
-    k: f64,
-    kd: f64,
-}
-
 #[derive(Debug, Clone, Default)]
 struct Chunk {
     /// First particle of the chunk.
     start: usize,
     /// Springs with both ends in the chunk, by their lower end `i` (relative to `start`):
     /// row `i` is `offsets[i]..offsets[i + 1]` of `upper` (the other end, relative to
-    /// `start`, ascending) and `params`. A row's force on `i` is summed in a register.
+    /// `start`, ascending), `rest` and `material`. A row's force on `i` is summed in a
+    /// register. 14 bytes a spring: the chunk's springs stream through the cache.
     offsets: Vec<u32>,
-    upper: Vec<u32>,
-    params: Vec<Param>,
+    upper: Vec<u16>,
+    rest: Vec<f64>,
+    /// Index into `ForceField::materials`.
+    material: Vec<u32>,
     /// Anchors of the chunk's particles, as indices into the model's anchors.
     anchors: Vec<u32>,
     /// Range of `ForceField::rows` with this chunk's particles that have crossing springs.
@@ -75,11 +70,18 @@ struct Row {
     end: u32,
 }
 
+/// Optional `(x, v)` output buffers of a fused update.
+type Outputs<'a> = Option<(&'a mut [Vector3<f64>], &'a mut [Vector3<f64>])>;
+
 /// Evaluates the total force on every particle of a model; owns its scratch, so a step
 /// allocates nothing.
 #[derive(Debug, Clone)]
 pub struct ForceField {
     chunks: Vec<Chunk>,
+    /// Distinct `[stiffness, damping]` pairs of the chunks' springs (the strain law divides
+    /// the stiffness by the rest length in the loop, exactly as `effective_stiffness` does).
+    materials: Vec<[f64; 2]>,
+    strain: bool,
     cross: Vec<Packed>,
     cross_force: Vec<Vector3<f64>>,
     rows: Vec<Row>,
@@ -93,40 +95,70 @@ impl ForceField {
     pub fn new(model: &Model) -> Self {
         let n = model.particle_count();
         let nchunks = n.div_ceil(CHUNK).max(1);
-        let mut chunks: Vec<Chunk> =
-            (0..nchunks).map(|c| Chunk { start: c * CHUNK, ..Default::default() }).collect();
+        let mut chunks: Vec<Chunk> = (0..nchunks)
+            .map(|c| Chunk {
+                start: c * CHUNK,
+                ..Default::default()
+            })
+            .collect();
         let sp = model.springs();
+        const _: () = assert!(CHUNK <= u16::MAX as usize + 1, "local indices are u16");
+        let strain = model.spring_law() == crate::model::SpringLaw::Strain;
+        let mut materials: Vec<[f64; 2]> = Vec::new();
+        let mut material_of: std::collections::HashMap<[u64; 2], u32> =
+            std::collections::HashMap::new();
         let mut cross = Vec::new();
-        let mut inner: Vec<Vec<Packed>> = vec![Vec::new(); nchunks];
+        // (spring, lower end, upper end) per chunk
+        let mut inner: Vec<Vec<(usize, u32, u32)>> = vec![Vec::new(); nchunks];
         for (s, &[i, j]) in sp.ends.iter().enumerate() {
             let rest = sp.rest_length[s];
-            let p = Packed { i, j, rest, k: model.spring_law().effective_stiffness(sp.stiffness[s], rest), kd: sp.damping[s] };
+            let p = Packed {
+                i,
+                j,
+                rest,
+                k: model
+                    .spring_law()
+                    .effective_stiffness(sp.stiffness[s], rest),
+                kd: sp.damping[s],
+            };
             let (ci, cj) = (i as usize / CHUNK, j as usize / CHUNK);
             if ci == cj {
                 // Swapping the ends negates the force exactly (d, dv -> -d, -dv), so every
                 // spring can be stored from its lower end.
                 let base = (ci * CHUNK) as u32;
-                inner[ci].push(Packed { i: i.min(j) - base, j: i.max(j) - base, ..p });
+                inner[ci].push((s, i.min(j) - base, i.max(j) - base));
             } else {
                 cross.push(p);
             }
         }
         for (c, springs) in chunks.iter_mut().zip(&mut inner) {
             // rows by lower end, upper ends ascending (stable: model order breaks ties)
-            springs.sort_by_key(|p| (p.i, p.j));
+            springs.sort_by_key(|&(_, i, j)| (i, j));
             let len = CHUNK.min(n.saturating_sub(c.start));
             c.offsets = vec![0; len + 1];
-            for p in springs.iter() {
-                c.offsets[p.i as usize + 1] += 1;
+            for &(_, i, _) in springs.iter() {
+                c.offsets[i as usize + 1] += 1;
             }
             for r in 0..len {
                 c.offsets[r + 1] += c.offsets[r];
             }
-            c.upper = springs.iter().map(|p| p.j).collect();
-            c.params = springs.iter().map(|p| Param { rest: p.rest, k: p.k, kd: p.kd }).collect();
+            c.upper = springs.iter().map(|&(_, _, j)| j as u16).collect();
+            c.rest = springs.iter().map(|&(s, _, _)| sp.rest_length[s]).collect();
+            c.material = springs
+                .iter()
+                .map(|&(s, _, _)| {
+                    let m = [sp.stiffness[s], sp.damping[s]];
+                    *material_of.entry(m.map(f64::to_bits)).or_insert_with(|| {
+                        materials.push(m);
+                        (materials.len() - 1) as u32
+                    })
+                })
+                .collect();
         }
         for (a, anchor) in model.anchors().iter().enumerate() {
-            chunks[anchor.particle as usize / CHUNK].anchors.push(a as u32);
+            chunks[anchor.particle as usize / CHUNK]
+                .anchors
+                .push(a as u32);
         }
         // Adjacency of the crossing springs, rows in particle order, codes in spring order.
         let mut incident: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -137,17 +169,35 @@ impl ForceField {
         let (mut rows, mut codes) = (Vec::new(), Vec::new());
         for c in &mut chunks {
             let first = rows.len();
-            for p in c.start..(c.start + CHUNK).min(n) {
-                if !incident[p].is_empty() {
+            for (p, inc) in incident
+                .iter()
+                .enumerate()
+                .take((c.start + CHUNK).min(n))
+                .skip(c.start)
+            {
+                if !inc.is_empty() {
                     let start = codes.len() as u32;
-                    codes.extend_from_slice(&incident[p]);
-                    rows.push(Row { particle: p as u32, start, end: codes.len() as u32 });
+                    codes.extend_from_slice(inc);
+                    rows.push(Row {
+                        particle: p as u32,
+                        start,
+                        end: codes.len() as u32,
+                    });
                 }
             }
             c.rows = first..rows.len();
         }
         let cross_force = vec![Vector3::zeros(); cross.len()];
-        Self { chunks, cross, cross_force, rows, codes, parallel: nchunks > 1 }
+        Self {
+            chunks,
+            materials,
+            strain,
+            cross,
+            cross_force,
+            rows,
+            codes,
+            parallel: nchunks > 1,
+        }
     }
 
     /// Whether the loop runs on several threads (models of more than one chunk).
@@ -162,14 +212,82 @@ impl ForceField {
     }
 
     /// Writes the total force [N] on every particle at positions `x` and velocities `v` into `f`.
-    pub fn eval(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]) {
+    pub fn eval(
+        &mut self,
+        model: &Model,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        f: &mut [Vector3<f64>],
+    ) {
+        self.run(model, x, v, f, None, |_, _, _, _| ());
+    }
+
+    /// [`ForceField::eval`], then `update(i, f_i, &mut out_x[i], &mut out_v[i])` for every
+    /// particle while its chunk is still in cache (for integrators whose update of a particle
+    /// needs only its own force). Returns whether every `out_x` and `out_v` is finite.
+    #[allow(clippy::too_many_arguments)]
+    pub fn eval_and_update<U>(
+        &mut self,
+        model: &Model,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        f: &mut [Vector3<f64>],
+        out_x: &mut [Vector3<f64>],
+        out_v: &mut [Vector3<f64>],
+        update: U,
+    ) -> bool
+    where
+        U: Fn(usize, Vector3<f64>, &mut Vector3<f64>, &mut Vector3<f64>) + Sync,
+    {
+        assert!(
+            out_x.len() == f.len() && out_v.len() == f.len(),
+            "output buffers must have one row per particle"
+        );
+        self.run(model, x, v, f, Some((out_x, out_v)), update)
+    }
+
+    fn run<U>(
+        &mut self,
+        model: &Model,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        f: &mut [Vector3<f64>],
+        out: Outputs<'_>,
+        update: U,
+    ) -> bool
+    where
+        U: Fn(usize, Vector3<f64>, &mut Vector3<f64>, &mut Vector3<f64>) + Sync,
+    {
         let n = model.particle_count();
-        assert!(x.len() == n && v.len() == n && f.len() == n, "force buffers must have one row per particle");
+        assert!(
+            x.len() == n && v.len() == n && f.len() == n,
+            "force buffers must have one row per particle"
+        );
         let cross = &self.cross;
-        let cross_kernel = |(p, out): (&Packed, &mut Vector3<f64>)| *out = p.force(x, v, p.i as usize, p.j as usize);
-        let (rows, codes) = (&self.rows, &self.codes);
-        let chunk_kernel = |(c, fc): (&Chunk, &mut [Vector3<f64>]), cross_force: &[Vector3<f64>]| {
+        let cross_kernel = |(p, out): (&Packed, &mut Vector3<f64>)| {
+            *out = p.force(x, v, p.i as usize, p.j as usize)
+        };
+        if self.parallel {
+            cross
+                .par_iter()
+                .zip(self.cross_force.par_iter_mut())
+                .with_min_len(1024)
+                .for_each(cross_kernel);
+        } else {
+            cross
+                .iter()
+                .zip(self.cross_force.iter_mut())
+                .for_each(cross_kernel);
+        }
+        let (rows, codes, cross_force) = (&self.rows, &self.codes, &self.cross_force);
+        let (materials, strain) = (&self.materials, self.strain);
+        let work = |c: &Chunk, fc: &mut [Vector3<f64>], out: Outputs<'_>| {
             chunk_forces(model, c, x, v, fc);
+            if strain {
+                chunk_springs::<true>(c, materials, x, v, fc);
+            } else {
+                chunk_springs::<false>(c, materials, x, v, fc);
+            }
             for r in &rows[c.rows.clone()] {
                 let mut acc = fc[r.particle as usize - c.start];
                 for &code in &codes[r.start as usize..r.end as usize] {
@@ -178,26 +296,59 @@ impl ForceField {
                 }
                 fc[r.particle as usize - c.start] = acc;
             }
+            let Some((xo, vo)) = out else { return true };
+            let mut ok = true;
+            for (k, ((fk, xk), vk)) in fc.iter().zip(xo.iter_mut()).zip(vo.iter_mut()).enumerate() {
+                update(c.start + k, *fk, xk, vk);
+                ok &= crate::state::finite6(xk, vk);
+            }
+            ok
         };
-        if self.parallel {
-            cross.par_iter().zip(self.cross_force.par_iter_mut()).with_min_len(1024).for_each(cross_kernel);
-            let cross_force = &self.cross_force;
-            self.chunks.par_iter().zip(f.par_chunks_mut(CHUNK)).for_each(|pair| chunk_kernel(pair, cross_force));
-        } else {
-            cross.iter().zip(self.cross_force.iter_mut()).for_each(cross_kernel);
-            let cross_force = &self.cross_force;
-            self.chunks.iter().zip(f.chunks_mut(CHUNK)).for_each(|pair| chunk_kernel(pair, cross_force));
+        let chunks = &self.chunks;
+        match (out, self.parallel) {
+            (None, true) => chunks
+                .par_iter()
+                .zip(f.par_chunks_mut(CHUNK))
+                .map(|(c, fc)| work(c, fc, None))
+                .reduce(|| true, |a, b| a & b),
+            (None, false) => chunks
+                .iter()
+                .zip(f.chunks_mut(CHUNK))
+                .map(|(c, fc)| work(c, fc, None))
+                .fold(true, |a, b| a & b),
+            (Some((ox, ov)), true) => chunks
+                .par_iter()
+                .zip(f.par_chunks_mut(CHUNK))
+                .zip(ox.par_chunks_mut(CHUNK).zip(ov.par_chunks_mut(CHUNK)))
+                .map(|((c, fc), (xo, vo))| work(c, fc, Some((xo, vo))))
+                .reduce(|| true, |a, b| a & b),
+            (Some((ox, ov)), false) => chunks
+                .iter()
+                .zip(f.chunks_mut(CHUNK))
+                .zip(ox.chunks_mut(CHUNK).zip(ov.chunks_mut(CHUNK)))
+                .map(|((c, fc), (xo, vo))| work(c, fc, Some((xo, vo))))
+                .fold(true, |a, b| a & b),
         }
     }
 }
 
 /// Gravity, obstacles, anchors and the chunk's own springs, for one chunk's particles.
 #[inline]
-fn chunk_forces(model: &Model, c: &Chunk, x: &[Vector3<f64>], v: &[Vector3<f64>], fc: &mut [Vector3<f64>]) {
+fn chunk_forces(
+    model: &Model,
+    c: &Chunk,
+    x: &[Vector3<f64>],
+    v: &[Vector3<f64>],
+    fc: &mut [Vector3<f64>],
+) {
     let range = c.start..c.start + fc.len();
     let (xc, vc) = (&x[range.clone()], &v[range.clone()]);
     let g = model.gravity();
-    for ((f, &m), (xi, vi)) in fc.iter_mut().zip(&model.masses()[range]).zip(xc.iter().zip(vc)) {
+    for ((f, &m), (xi, vi)) in fc
+        .iter_mut()
+        .zip(&model.masses()[range])
+        .zip(xc.iter().zip(vc))
+    {
         let mut acc = gravity::gravity_force(m, g);
         for o in model.obstacles() {
             acc += obstacle::obstacle_force(o, *xi, *vi);
@@ -207,8 +358,30 @@ fn chunk_forces(model: &Model, c: &Chunk, x: &[Vector3<f64>], v: &[Vector3<f64>]
     for &a in &c.anchors {
         let a = &model.anchors()[a as usize];
         let p = a.particle as usize;
-        fc[p - c.start] += spring::spring_force(x[p], a.target, v[p], Vector3::zeros(), 0.0, a.stiffness, a.damping);
+        fc[p - c.start] += spring::spring_force(
+            x[p],
+            a.target,
+            v[p],
+            Vector3::zeros(),
+            0.0,
+            a.stiffness,
+            a.damping,
+        );
     }
+}
+
+/// The chunk's own springs, row by row: each row's force on its lower end is summed in a
+/// register, the upper ends are scattered (in a fixed order).
+#[inline]
+fn chunk_springs<const STRAIN: bool>(
+    c: &Chunk,
+    materials: &[[f64; 2]],
+    x: &[Vector3<f64>],
+    v: &[Vector3<f64>],
+    fc: &mut [Vector3<f64>],
+) {
+    let range = c.start..c.start + fc.len();
+    let (xc, vc) = (&x[range.clone()], &v[range]);
     for i in 0..fc.len() {
         let (lo, hi) = (c.offsets[i] as usize, c.offsets[i + 1] as usize);
         if lo == hi {
@@ -216,9 +389,15 @@ fn chunk_forces(model: &Model, c: &Chunk, x: &[Vector3<f64>], v: &[Vector3<f64>]
         }
         let (xi, vi) = (xc[i], vc[i]);
         let mut acc = Vector3::zeros();
-        for (&j, p) in c.upper[lo..hi].iter().zip(&c.params[lo..hi]) {
+        for ((&j, &rest), &m) in c.upper[lo..hi]
+            .iter()
+            .zip(&c.rest[lo..hi])
+            .zip(&c.material[lo..hi])
+        {
             let j = j as usize;
-            let fs = spring::spring_force(xi, xc[j], vi, vc[j], p.rest, p.k, p.kd);
+            let [k, kd] = materials[m as usize];
+            let k = if STRAIN { k / rest } else { k };
+            let fs = spring::spring_force(xi, xc[j], vi, vc[j], rest, k, kd);
             acc += fs;
             fc[j] -= fs;
         }
@@ -265,7 +444,9 @@ pub fn energy(model: &Model, state: &State) -> Energy {
     }
     let sp = model.springs();
     for (s, &[i, j]) in sp.ends.iter().enumerate() {
-        let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
+        let k = model
+            .spring_law()
+            .effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
         e.spring += spring::spring_energy(x[i as usize], x[j as usize], sp.rest_length[s], k);
     }
     for a in model.anchors() {
@@ -292,13 +473,31 @@ mod tests {
             .collect();
         for a in model.anchors() {
             let p = a.particle as usize;
-            f[p] += spring::spring_force(s.x[p], a.target, s.v[p], Vector3::zeros(), 0.0, a.stiffness, a.damping);
+            f[p] += spring::spring_force(
+                s.x[p],
+                a.target,
+                s.v[p],
+                Vector3::zeros(),
+                0.0,
+                a.stiffness,
+                a.damping,
+            );
         }
         let sp = model.springs();
         for (k, &[i, j]) in sp.ends.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
-            let ke = model.spring_law().effective_stiffness(sp.stiffness[k], sp.rest_length[k]);
-            let fs = spring::spring_force(s.x[i], s.x[j], s.v[i], s.v[j], sp.rest_length[k], ke, sp.damping[k]);
+            let ke = model
+                .spring_law()
+                .effective_stiffness(sp.stiffness[k], sp.rest_length[k]);
+            let fs = spring::spring_force(
+                s.x[i],
+                s.x[j],
+                s.v[i],
+                s.v[j],
+                sp.rest_length[k],
+                ke,
+                sp.damping[k],
+            );
             f[i] += fs;
             f[j] -= fs;
         }
@@ -314,7 +513,12 @@ mod tests {
             ff.eval(&model, &state.x, &state.v, &mut f);
             let r = reference(&model, &state);
             for i in 0..n {
-                assert!((f[i] - r[i]).norm() <= 1e-9 * (1.0 + r[i].norm()), "particle {i}: {} vs {}", f[i], r[i]);
+                assert!(
+                    (f[i] - r[i]).norm() <= 1e-9 * (1.0 + r[i].norm()),
+                    "particle {i}: {} vs {}",
+                    f[i],
+                    r[i]
+                );
             }
         }
     }
@@ -330,7 +534,11 @@ mod tests {
         ff.eval(&model, &state.x, &state.v, &mut a);
         ff.set_parallel(false);
         ff.eval(&model, &state.x, &state.v, &mut b);
-        assert!(a.iter().zip(&b).all(|(p, q)| p.iter().zip(q.iter()).all(|(u, w)| u.to_bits() == w.to_bits())));
+        assert!(a.iter().zip(&b).all(|(p, q)| {
+            p.iter()
+                .zip(q.iter())
+                .all(|(u, w)| u.to_bits() == w.to_bits())
+        }));
     }
 
     #[test]

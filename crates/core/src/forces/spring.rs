@@ -30,7 +30,7 @@ pub fn spring_force(
     kd: f64,
 ) -> Vector3<f64> {
     let d = xj - xi;
-    let l2 = d.norm_squared();
+    let l2 = d.x * d.x + d.y * d.y + d.z * d.z;
     if l2 == 0.0 {
         return Vector3::zeros();
     }
@@ -38,7 +38,8 @@ pub fn spring_force(
     let l = l2 * inv_l;
     // f = [k (L - l0) + kd (dv . d) / L] d / L
     let dv = vj - vi;
-    let s = (k * (l - rest) + kd * dv.dot(&d) * inv_l) * inv_l;
+    let dvd = dv.x * d.x + dv.y * d.y + dv.z * d.z;
+    let s = (k * (l - rest) + kd * dvd * inv_l) * inv_l;
     d * s
 }
 
@@ -69,7 +70,11 @@ mod tests {
                 let k = law.effective_stiffness(ks, rest);
                 let f = spring_force(xi, xj, Vector3::zeros(), Vector3::zeros(), rest, k, 0.0);
                 let g = fd_gradient(|x| spring_energy(x, xj, rest, k), xi, 1e-6);
-                assert!((f + g).norm() <= 1e-6 * (1.0 + f.norm()), "{law:?} case {case}: f {f} vs -grad {}", -g);
+                assert!(
+                    (f + g).norm() <= 1e-6 * (1.0 + f.norm()),
+                    "{law:?} case {case}: f {f} vs -grad {}",
+                    -g
+                );
                 // j feels the opposite force: the gradient with respect to x_j is +f
                 let gj = fd_gradient(|x| spring_energy(xi, x, rest, k), xj, 1e-6);
                 assert!((gj - f).norm() <= 1e-6 * (1.0 + f.norm()));
@@ -86,14 +91,30 @@ mod tests {
         let expect = Vector3::new(0.0, 0.6, 0.8) * (2.0 * 2.2);
         assert!((f - expect).norm() < 1e-14, "{f}");
         // a velocity perpendicular to the spring is not damped
-        let f = spring_force(xi, xj, Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0), 5.0, 0.0, 2.0);
+        let f = spring_force(
+            xi,
+            xj,
+            Vector3::zeros(),
+            Vector3::new(1.0, 0.0, 0.0),
+            5.0,
+            0.0,
+            2.0,
+        );
         assert_eq!(f, Vector3::zeros());
     }
 
     #[test]
     fn coincident_ends_give_zero_not_nan() {
         let x = Vector3::new(1.0, 2.0, 3.0);
-        let f = spring_force(x, x, Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0), 1.0, 10.0, 1.0);
+        let f = spring_force(
+            x,
+            x,
+            Vector3::zeros(),
+            Vector3::new(1.0, 0.0, 0.0),
+            1.0,
+            10.0,
+            1.0,
+        );
         assert_eq!(f, Vector3::zeros());
     }
 }

@@ -8,7 +8,7 @@
 
 use nalgebra::Vector3;
 
-use super::{Integrator, StepStats, update_particles, zeros};
+use super::{Integrator, StepStats, zeros};
 use crate::forces::ForceField;
 use crate::model::Model;
 use crate::state::State;
@@ -17,12 +17,16 @@ use crate::state::State;
 #[derive(Debug, Clone)]
 pub struct ExplicitEuler {
     f: Vec<Vector3<f64>>,
+    finite: bool,
 }
 
 impl ExplicitEuler {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self { f: zeros(n) }
+        Self {
+            f: zeros(n),
+            finite: false,
+        }
     }
 }
 
@@ -31,14 +35,33 @@ impl Integrator for ExplicitEuler {
         "euler"
     }
 
-    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, h: f64) -> StepStats {
-        forces.eval(model, &cur.x, &cur.v, &mut self.f);
-        let (f, w) = (&self.f, model.inv_masses());
-        update_particles(&mut next.x, &mut next.v, |i, x, v| {
-            *x = cur.x[i] + cur.v[i] * h;
-            *v = cur.v[i] + f[i] * (h * w[i]);
-        });
+    fn step(
+        &mut self,
+        model: &Model,
+        forces: &mut ForceField,
+        cur: &State,
+        next: &mut State,
+        h: f64,
+    ) -> StepStats {
+        let w = model.inv_masses();
+        // each particle's update needs only its own force: fused into the force loop
+        self.finite = forces.eval_and_update(
+            model,
+            &cur.x,
+            &cur.v,
+            &mut self.f,
+            &mut next.x,
+            &mut next.v,
+            |i, f, x, v| {
+                *x = cur.x[i] + cur.v[i] * h;
+                *v = cur.v[i] + f * (h * w[i]);
+            },
+        );
         next.t = cur.t + h;
         StepStats::default()
+    }
+
+    fn checked_finite(&self) -> bool {
+        self.finite
     }
 }

@@ -26,7 +26,10 @@ pub struct Midpoint {
 impl Midpoint {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self { f: zeros(n), half: State::new(zeros(n), zeros(n)) }
+        Self {
+            f: zeros(n),
+            half: State::new(zeros(n), zeros(n)),
+        }
     }
 }
 
@@ -35,7 +38,14 @@ impl Integrator for Midpoint {
         "midpoint"
     }
 
-    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, h: f64) -> StepStats {
+    fn step(
+        &mut self,
+        model: &Model,
+        forces: &mut ForceField,
+        cur: &State,
+        next: &mut State,
+        h: f64,
+    ) -> StepStats {
         let w = model.inv_masses();
         forces.eval(model, &cur.x, &cur.v, &mut self.f);
         let f = &self.f;

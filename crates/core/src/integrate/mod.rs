@@ -47,9 +47,21 @@ pub trait Integrator: Send + Sync + std::fmt::Debug {
     /// The name accepted by [`IntegratorConfig::from_name`].
     fn name(&self) -> &'static str;
     /// Writes the state `dt` seconds after `cur` into `next`.
-    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, dt: f64) -> StepStats;
+    fn step(
+        &mut self,
+        model: &Model,
+        forces: &mut ForceField,
+        cur: &State,
+        next: &mut State,
+        dt: f64,
+    ) -> StepStats;
     /// Forgets anything derived from earlier steps (the state was set from outside).
     fn reset(&mut self) {}
+    /// Whether the last `step` already checked that `next` is all finite (fused into its
+    /// update loop), so the simulation need not scan it again.
+    fn checked_finite(&self) -> bool {
+        false
+    }
 }
 
 /// Options of position Verlet's constraint projection.
@@ -65,7 +77,11 @@ pub struct VerletOptions {
 
 impl Default for VerletOptions {
     fn default() -> Self {
-        Self { constraint_iterations: 20, tolerance: 0.0, project_obstacles: true }
+        Self {
+            constraint_iterations: 20,
+            tolerance: 0.0,
+            project_obstacles: true,
+        }
     }
 }
 
@@ -87,7 +103,8 @@ pub enum IntegratorConfig {
 }
 
 /// The integrator names [`IntegratorConfig::from_name`] accepts.
-pub const INTEGRATOR_NAMES: &str = "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet";
+pub const INTEGRATOR_NAMES: &str =
+    "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet";
 
 impl IntegratorConfig {
     /// Parses an integrator name (`"rk2"` is an alias of `"midpoint"`).
@@ -99,7 +116,13 @@ impl IntegratorConfig {
             "rk4" => Self::Rk4,
             "verlet" => Self::Verlet(VerletOptions::default()),
             "velocity_verlet" => Self::VelocityVerlet,
-            _ => return Err(Error::UnknownName { what: "integrator", name: name.into(), expected: INTEGRATOR_NAMES }),
+            _ => {
+                return Err(Error::UnknownName {
+                    what: "integrator",
+                    name: name.into(),
+                    expected: INTEGRATOR_NAMES,
+                });
+            }
         })
     }
 
@@ -164,11 +187,14 @@ where
     F: Fn(usize, &mut Vector3<f64>, &mut Vector3<f64>) + Sync + Send,
 {
     if x.len() > CHUNK {
-        x.par_chunks_mut(CHUNK).zip(v.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (xs, vs))| {
-            for (k, (xi, vi)) in xs.iter_mut().zip(vs.iter_mut()).enumerate() {
-                op(c * CHUNK + k, xi, vi);
-            }
-        });
+        x.par_chunks_mut(CHUNK)
+            .zip(v.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (xs, vs))| {
+                for (k, (xi, vi)) in xs.iter_mut().zip(vs.iter_mut()).enumerate() {
+                    op(c * CHUNK + k, xi, vi);
+                }
+            });
     } else {
         for (i, (xi, vi)) in x.iter_mut().zip(v.iter_mut()).enumerate() {
             op(i, xi, vi);

@@ -32,7 +32,12 @@ pub struct Rk4 {
 impl Rk4 {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self { f: zeros(n), stage: State::new(zeros(n), zeros(n)), sum_v: zeros(n), sum_f: zeros(n) }
+        Self {
+            f: zeros(n),
+            stage: State::new(zeros(n), zeros(n)),
+            sum_v: zeros(n),
+            sum_f: zeros(n),
+        }
     }
 }
 
@@ -41,7 +46,14 @@ impl Integrator for Rk4 {
         "rk4"
     }
 
-    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, h: f64) -> StepStats {
+    fn step(
+        &mut self,
+        model: &Model,
+        forces: &mut ForceField,
+        cur: &State,
+        next: &mut State,
+        h: f64,
+    ) -> StepStats {
         let w = model.inv_masses();
         // k1
         forces.eval(model, &cur.x, &cur.v, &mut self.f);
@@ -82,4 +94,3 @@ impl Integrator for Rk4 {
         StepStats::default()
     }
 }
-

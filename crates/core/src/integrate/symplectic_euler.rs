@@ -7,7 +7,7 @@
 
 use nalgebra::Vector3;
 
-use super::{Integrator, StepStats, update_particles, zeros};
+use super::{Integrator, StepStats, zeros};
 use crate::forces::ForceField;
 use crate::model::Model;
 use crate::state::State;
@@ -16,12 +16,16 @@ use crate::state::State;
 #[derive(Debug, Clone)]
 pub struct SymplecticEuler {
     f: Vec<Vector3<f64>>,
+    finite: bool,
 }
 
 impl SymplecticEuler {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self { f: zeros(n) }
+        Self {
+            f: zeros(n),
+            finite: false,
+        }
     }
 }
 
@@ -30,15 +34,34 @@ impl Integrator for SymplecticEuler {
         "symplectic_euler"
     }
 
-    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, h: f64) -> StepStats {
-        forces.eval(model, &cur.x, &cur.v, &mut self.f);
-        let (f, w) = (&self.f, model.inv_masses());
-        update_particles(&mut next.x, &mut next.v, |i, x, v| {
-            let vn = cur.v[i] + f[i] * (h * w[i]);
-            *v = vn;
-            *x = cur.x[i] + vn * h;
-        });
+    fn step(
+        &mut self,
+        model: &Model,
+        forces: &mut ForceField,
+        cur: &State,
+        next: &mut State,
+        h: f64,
+    ) -> StepStats {
+        let w = model.inv_masses();
+        // each particle's update needs only its own force: fused into the force loop
+        self.finite = forces.eval_and_update(
+            model,
+            &cur.x,
+            &cur.v,
+            &mut self.f,
+            &mut next.x,
+            &mut next.v,
+            |i, f, x, v| {
+                let vn = cur.v[i] + f * (h * w[i]);
+                *v = vn;
+                *x = cur.x[i] + vn * h;
+            },
+        );
         next.t = cur.t + h;
         StepStats::default()
+    }
+
+    fn checked_finite(&self) -> bool {
+        self.finite
     }
 }

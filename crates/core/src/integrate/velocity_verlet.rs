@@ -30,7 +30,12 @@ pub struct VelocityVerlet {
 impl VelocityVerlet {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self { f0: zeros(n), f1: zeros(n), v_pred: zeros(n), cached: false }
+        Self {
+            f0: zeros(n),
+            f1: zeros(n),
+            v_pred: zeros(n),
+            cached: false,
+        }
     }
 }
 
@@ -39,7 +44,14 @@ impl Integrator for VelocityVerlet {
         "velocity_verlet"
     }
 
-    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, h: f64) -> StepStats {
+    fn step(
+        &mut self,
+        model: &Model,
+        forces: &mut ForceField,
+        cur: &State,
+        next: &mut State,
+        h: f64,
+    ) -> StepStats {
         let w = model.inv_masses();
         let velocity_forces = model.has_velocity_forces();
         if !self.cached {

@@ -33,7 +33,11 @@ pub struct Verlet {
 impl Verlet {
     /// Scratch for `n` particles.
     pub fn new(n: usize, options: VerletOptions) -> Self {
-        Self { f: zeros(n), options, started: false }
+        Self {
+            f: zeros(n),
+            options,
+            started: false,
+        }
     }
 }
 
@@ -42,7 +46,14 @@ impl Integrator for Verlet {
         "verlet"
     }
 
-    fn step(&mut self, model: &Model, forces: &mut ForceField, cur: &State, next: &mut State, h: f64) -> StepStats {
+    fn step(
+        &mut self,
+        model: &Model,
+        forces: &mut ForceField,
+        cur: &State,
+        next: &mut State,
+        h: f64,
+    ) -> StepStats {
         let w = model.inv_masses();
         forces.eval(model, &cur.x, &cur.v, &mut self.f);
         // Taylor start: h^2/2; afterwards the full h^2 of the recurrence.
@@ -61,7 +72,11 @@ impl Integrator for Verlet {
         next.v = v;
         next.t = cur.t + h;
         self.started = true;
-        StepStats { iterations, constraint_error: error, ..Default::default() }
+        StepStats {
+            iterations,
+            constraint_error: error,
+            ..Default::default()
+        }
     }
 
     fn reset(&mut self) {
