@@ -95,6 +95,8 @@ def test_simulation_validation():
         sim.set_positions(np.zeros(6))
     with pytest.raises(ValueError, match=r"seconds must be finite and >= 0"):
         sim.run(seconds=-1.0)
+    with pytest.raises(ValueError, match=r"unknown projection \"rattle\"; expected one of: seed, shake"):
+        hooke.Verlet(projection="rattle")
     with pytest.raises(ValueError, match=r"constraint_iterations: must be >= 1"):
         hooke.Simulation(m, integrator=hooke.Verlet(constraint_iterations=0))
 

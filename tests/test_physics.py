@@ -77,6 +77,27 @@ def test_verlet_pendulum_keeps_its_length_and_period():
     assert period == pytest.approx(expect, rel=1e-4)
 
 
+def test_seed_projection_drags_a_pendulum_and_shake_does_not():
+    L, theta0 = 1.0, 0.2
+
+    def amplitude(projection):
+        b = hooke.ModelBuilder()
+        pivot = b.add_particle((0, 0, 0))
+        bob = b.add_particle((L * np.sin(theta0), -L * np.cos(theta0), 0))
+        b.fix(pivot)
+        b.add_distance_constraint(pivot, bob)
+        sim = hooke.Simulation(b.build(), integrator=hooke.Verlet(projection=projection), dt=1e-3)
+        xs = []
+        for _ in range(4000):  # two periods
+            sim.step()
+            xs.append(sim.positions[bob, 0])
+        return max(xs[-2000:]) / (L * np.sin(theta0))
+
+    assert hooke.Verlet().projection == "shake"
+    assert amplitude("shake") == pytest.approx(1.0, abs=1e-4)
+    assert amplitude("seed") < 0.99  # the lecture's rule: a first-order drag of about g h / L
+
+
 def test_max_constraint_never_exceeds_and_never_pushes():
     b = hooke.ModelBuilder(gravity=(0, 0, 0))
     a = b.add_particle((0, 0, 0), velocity=(-0.5, 0, 0))

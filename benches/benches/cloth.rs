@@ -14,9 +14,7 @@ fn bench_cloth(c: &mut Criterion) {
     for n in [64usize, 128, 256, 512] {
         let mut sim = cloth(n);
         group.throughput(Throughput::Elements(sim.model().spring_count() as u64));
-        group.bench_function(format!("step-{n}"), |b| {
-            b.iter(|| sim.step().expect("stable"))
-        });
+        group.bench_function(format!("step-{n}"), |b| b.iter(|| sim.step().expect("stable")));
         let model = sim.model().clone();
         let state = sim.state().clone();
         let mut forces = ForceField::new(&model);

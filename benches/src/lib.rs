@@ -23,10 +23,6 @@ pub fn cloth(n: usize) -> Simulation {
     let body = b.add_cloth(&spec).expect("valid cloth");
     b.fix(body.particles[0] as usize).expect("corner");
     b.fix(body.particles[n - 1] as usize).expect("corner");
-    Simulation::new(
-        b.build().expect("valid model"),
-        IntegratorConfig::SymplecticEuler,
-        1e-4,
-    )
-    .expect("valid dt")
+    Simulation::new(b.build().expect("valid model"), IntegratorConfig::SymplecticEuler, 1e-4)
+        .expect("valid dt")
 }

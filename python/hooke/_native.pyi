@@ -121,13 +121,21 @@ class Body:
 
 @final
 class Verlet:
-    def __new__(cls, constraint_iterations: int = 20, tolerance: float = 0.0, project_obstacles: bool = True) -> "Verlet": ...
+    def __new__(
+        cls,
+        constraint_iterations: int = 20,
+        tolerance: float = 0.0,
+        project_obstacles: bool = True,
+        projection: str = "shake",
+    ) -> "Verlet": ...
     @property
     def constraint_iterations(self) -> int: ...
     @property
     def tolerance(self) -> float: ...
     @property
     def project_obstacles(self) -> bool: ...
+    @property
+    def projection(self) -> str: ...
 
 @final
 class Energy:

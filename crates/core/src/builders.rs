@@ -57,32 +57,18 @@ impl ModelBuilder {
     /// cell, normals along +y).
     pub fn add_cloth(&mut self, spec: &ClothSpec) -> Result<Body> {
         let (rows, cols) = (spec.rows, spec.cols);
-        let bad = |reason: String| Error::InvalidParameter {
-            name: "cloth",
-            reason,
-        };
+        let bad = |reason: String| Error::InvalidParameter { name: "cloth", reason };
         if rows < 2 || cols < 2 {
-            return Err(bad(format!(
-                "rows and cols must be >= 2, got {rows} x {cols}"
-            )));
+            return Err(bad(format!("rows and cols must be >= 2, got {rows} x {cols}")));
         }
-        if rows
-            .checked_mul(cols)
-            .is_none_or(|n| n > u32::MAX as usize / 2)
-        {
+        if rows.checked_mul(cols).is_none_or(|n| n > u32::MAX as usize / 2) {
             return Err(bad(format!("{rows} x {cols} particles is too many")));
         }
         if !spec.size.iter().all(|s| s.is_finite() && *s > 0.0) {
-            return Err(bad(format!(
-                "size must be finite and > 0, got {:?}",
-                spec.size
-            )));
+            return Err(bad(format!("size must be finite and > 0, got {:?}", spec.size)));
         }
         if !(spec.mass.is_finite() && spec.mass > 0.0) {
-            return Err(bad(format!(
-                "mass must be finite and > 0, got {}",
-                spec.mass
-            )));
+            return Err(bad(format!("mass must be finite and > 0, got {}", spec.mass)));
         }
         let m = spec.mass / (rows * cols) as f64;
         let o = Vector3::new(spec.origin[0], spec.origin[1], spec.origin[2]);
@@ -139,10 +125,7 @@ impl ModelBuilder {
                 tris.push([local(r, c + 1), local(r + 1, c), local(r + 1, c + 1)]);
             }
         }
-        let body = Body {
-            particles,
-            surface_triangles: tris,
-        };
+        let body = Body { particles, surface_triangles: tris };
         self.add_body(body.clone())?;
         Ok(body)
     }
@@ -158,10 +141,7 @@ impl ModelBuilder {
         stiffness: f64,
         damping: f64,
     ) -> Result<Body> {
-        let bad = |reason: String| Error::InvalidParameter {
-            name: "rope",
-            reason,
-        };
+        let bad = |reason: String| Error::InvalidParameter { name: "rope", reason };
         if segments == 0 {
             return Err(bad("segments must be >= 1".into()));
         }
@@ -178,10 +158,7 @@ impl ModelBuilder {
         for w in particles.windows(2) {
             self.add_spring(w[0] as usize, w[1] as usize, stiffness, damping, None)?;
         }
-        let body = Body {
-            particles,
-            surface_triangles: Vec::new(),
-        };
+        let body = Body { particles, surface_triangles: Vec::new() };
         self.add_body(body.clone())?;
         Ok(body)
     }
@@ -194,21 +171,11 @@ mod tests {
     #[test]
     fn cloth_has_the_expected_springs() {
         let (r, c) = (5, 7);
-        for (structural, shear, bend) in [
-            (true, true, true),
-            (true, false, false),
-            (false, true, false),
-            (false, false, true),
-        ] {
+        for (structural, shear, bend) in
+            [(true, true, true), (true, false, false), (false, true, false), (false, false, true)]
+        {
             let mut b = ModelBuilder::new();
-            let spec = ClothSpec {
-                rows: r,
-                cols: c,
-                structural,
-                shear,
-                bend,
-                ..Default::default()
-            };
+            let spec = ClothSpec { rows: r, cols: c, structural, shear, bend, ..Default::default() };
             let body = b.add_cloth(&spec).unwrap();
             let expect = structural as usize * (r * (c - 1) + (r - 1) * c)
                 + shear as usize * 2 * (r - 1) * (c - 1)
@@ -224,18 +191,10 @@ mod tests {
     #[test]
     fn cloth_triangles_face_up() {
         let mut b = ModelBuilder::new();
-        let body = b
-            .add_cloth(&ClothSpec {
-                rows: 3,
-                cols: 4,
-                ..Default::default()
-            })
-            .unwrap();
+        let body = b.add_cloth(&ClothSpec { rows: 3, cols: 4, ..Default::default() }).unwrap();
         for t in &body.surface_triangles {
-            let p: Vec<_> = t
-                .iter()
-                .map(|&k| b.position(body.particles[k as usize] as usize).unwrap())
-                .collect();
+            let p: Vec<_> =
+                t.iter().map(|&k| b.position(body.particles[k as usize] as usize).unwrap()).collect();
             let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
             assert!(n.y > 0.0 && n.x == 0.0 && n.z == 0.0, "{n}");
         }
@@ -244,22 +203,13 @@ mod tests {
     #[test]
     fn rope_is_a_chain() {
         let mut b = ModelBuilder::new();
-        let body = b
-            .add_rope([0.0; 3], [2.0, 0.0, 0.0], 4, 1.0, 10.0, 0.0)
-            .unwrap();
+        let body = b.add_rope([0.0; 3], [2.0, 0.0, 0.0], 4, 1.0, 10.0, 0.0).unwrap();
         assert_eq!(body.particles.len(), 5);
         let m = b.build().unwrap();
         assert_eq!(m.spring_count(), 4);
-        assert!(
-            m.springs()
-                .rest_length
-                .iter()
-                .all(|&l| (l - 0.5).abs() < 1e-15)
-        );
+        assert!(m.springs().rest_length.iter().all(|&l| (l - 0.5).abs() < 1e-15));
         assert_eq!(
-            b.add_rope([0.0; 3], [1.0; 3], 0, 1.0, 1.0, 0.0)
-                .unwrap_err()
-                .to_string(),
+            b.add_rope([0.0; 3], [1.0; 3], 0, 1.0, 1.0, 0.0).unwrap_err().to_string(),
             "invalid rope: segments must be >= 1"
         );
     }

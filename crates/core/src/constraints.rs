@@ -1,5 +1,10 @@
 //! Position constraints projected after a Verlet step (seed part 6).
 //!
+//! With [`Projection::Shake`] the correction runs along the particles' difference at the
+//! start of the step instead, `d_old`, by the amount that makes the length exact: with
+//! `d~` the predicted difference, `mu` solves `|d~ + mu d_old| = l0` (the root nearest 0),
+//! and the ends move by `w_i / (w_i + w_j) mu d_old` and `w_j / (w_i + w_j) mu d_old`.
+//!
 //! A distance constraint between `x1` and `x2` with target `l0` moves both ends along
 //! `r12 = (x2 - x1) / |x2 - x1|` to remove the error `e = |x2 - x1| - l0`, in shares of their
 //! inverse masses: `x1 += w1 / (w1 + w2) e r12`, `x2 -= w2 / (w1 + w2) e r12` (equal masses:
@@ -12,7 +17,7 @@
 use nalgebra::Vector3;
 
 use crate::forces::obstacle::penetration;
-use crate::integrate::VerletOptions;
+use crate::integrate::{Projection, VerletOptions};
 use crate::model::{DistanceKind, Model};
 
 /// The violation of every constraint at `x`: `(largest violation [m])`.
@@ -41,9 +46,15 @@ pub fn max_violation(model: &Model, x: &[Vector3<f64>], obstacles: bool) -> f64 
     worst
 }
 
-/// Projects the model's constraints on `x` in place; returns the sweeps done and the largest
-/// remaining violation [m].
-pub fn project(model: &Model, x: &mut [Vector3<f64>], options: &VerletOptions) -> (u32, f64) {
+/// Projects the model's constraints on `x` in place (`start`: the positions at the start of
+/// the step, which [`Projection::Shake`] corrects along); returns the sweeps done and the
+/// largest remaining violation [m].
+pub fn project(
+    model: &Model,
+    x: &mut [Vector3<f64>],
+    start: &[Vector3<f64>],
+    options: &VerletOptions,
+) -> (u32, f64) {
     let obstacles = options.project_obstacles && !model.obstacles().is_empty();
     if model.constraints().is_empty() && !obstacles {
         return (0, 0.0);
@@ -71,9 +82,14 @@ pub fn project(model: &Model, x: &mut [Vector3<f64>], options: &VerletOptions) -
             if c.kind == DistanceKind::Max && e <= 0.0 {
                 continue;
             }
-            let corr = d * (e / (len * wsum));
-            x[i] += corr * w[i];
-            x[j] -= corr * w[j];
+            let shake = match options.projection {
+                Projection::Seed => None,
+                Projection::Shake => shake_step(d, start[j] - start[i], c.length),
+            };
+            // the difference d changes by `delta`, shared in proportion to the inverse masses
+            let delta = shake.unwrap_or_else(|| d * (-e / len));
+            x[i] -= delta * (w[i] / wsum);
+            x[j] += delta * (w[j] / wsum);
         }
         if obstacles {
             for (i, xi) in x.iter_mut().enumerate() {
@@ -89,4 +105,40 @@ pub fn project(model: &Model, x: &mut [Vector3<f64>], options: &VerletOptions) -
         }
     }
     (done, max_violation(model, x, obstacles))
+}
+
+/// The change `mu d_old` of the difference `d` that makes `|d + mu d_old| = length`, with the
+/// root `mu` nearest zero; `None` if there is none (or `d_old` is zero).
+fn shake_step(d: Vector3<f64>, d_old: Vector3<f64>, length: f64) -> Option<Vector3<f64>> {
+    let a = d_old.norm_squared();
+    let b = d.dot(&d_old);
+    let c = d.norm_squared() - length * length;
+    let disc = b * b - a * c;
+    if a == 0.0 || disc < 0.0 {
+        return None;
+    }
+    // -c / (b + sign(b) sqrt(disc)): the small root, without cancellation
+    let q = b + disc.sqrt().copysign(b);
+    if q == 0.0 {
+        return None;
+    }
+    Some(d_old * (-c / q))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shake_step_restores_the_length_along_the_old_direction() {
+        let d_old = Vector3::new(1.0, 0.0, 0.0);
+        let d = Vector3::new(1.2, 0.3, -0.1);
+        let delta = shake_step(d, d_old, 1.0).unwrap();
+        assert!(((d + delta).norm() - 1.0).abs() < 1e-14);
+        assert!(delta.cross(&d_old).norm() < 1e-15, "must move along d_old");
+        // the small root (1.2 + mu)^2 = 0.9, not the flip to the far side
+        assert!((delta.x - (0.9f64.sqrt() - 1.2)).abs() < 1e-14, "{delta}");
+        // perpendicular old direction that cannot reach the length: no root
+        assert!(shake_step(Vector3::new(2.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0), 1.0).is_none());
+    }
 }

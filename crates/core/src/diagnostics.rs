@@ -48,19 +48,13 @@ pub fn critical_dt(model: &Model) -> f64 {
     let sp = model.springs();
     for (s, &[i, j]) in sp.ends.iter().enumerate() {
         let (i, j) = (i as usize, j as usize);
-        let k = model
-            .spring_law()
-            .effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
+        let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
         let c = sp.damping[s];
         for (a, b) in [(i, j), (j, i)] {
             if fixed[a] {
                 continue;
             }
-            let cross = if fixed[b] {
-                0.0
-            } else {
-                1.0 / (m[a] * m[b]).sqrt()
-            };
+            let cross = if fixed[b] { 0.0 } else { 1.0 / (m[a] * m[b]).sqrt() };
             stiff[a] += k / m[a] + k * cross;
             damp[a] += c / m[a] + c * cross;
         }
@@ -72,12 +66,8 @@ pub fn critical_dt(model: &Model) -> f64 {
             damp[a] += anchor.damping / m[a];
         }
     }
-    let (k_obs, c_obs) = model
-        .obstacles()
-        .iter()
-        .fold((0.0f64, 0.0f64), |(k, c), o| {
-            (k.max(o.stiffness), c.max(o.damping))
-        });
+    let (k_obs, c_obs) =
+        model.obstacles().iter().fold((0.0f64, 0.0f64), |(k, c), o| (k.max(o.stiffness), c.max(o.damping)));
     let mut best = f64::INFINITY;
     for a in 0..n {
         if fixed[a] {

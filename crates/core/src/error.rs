@@ -125,9 +125,6 @@ pub(crate) fn finite3(v: &nalgebra::Vector3<f64>, what: &str) -> Result<(), Stri
     if v.iter().all(|c| c.is_finite()) {
         Ok(())
     } else {
-        Err(format!(
-            "{what} must be finite, got [{}, {}, {}]",
-            v.x, v.y, v.z
-        ))
+        Err(format!("{what} must be finite, got [{}, {}, {}]", v.x, v.y, v.z))
     }
 }

@@ -22,11 +22,9 @@ impl SpringLaw {
         match name {
             "linear" | "hooke" => Ok(Self::Linear),
             "strain" => Ok(Self::Strain),
-            _ => Err(Error::UnknownName {
-                what: "spring law",
-                name: name.into(),
-                expected: "linear, strain",
-            }),
+            _ => {
+                Err(Error::UnknownName { what: "spring law", name: name.into(), expected: "linear, strain" })
+            }
         }
     }
 
@@ -143,11 +141,9 @@ impl DistanceKind {
         match name {
             "equal" => Ok(Self::Equal),
             "max" => Ok(Self::Max),
-            _ => Err(Error::UnknownName {
-                what: "constraint kind",
-                name: name.into(),
-                expected: "equal, max",
-            }),
+            _ => {
+                Err(Error::UnknownName { what: "constraint kind", name: name.into(), expected: "equal, max" })
+            }
         }
     }
 }
@@ -245,10 +241,7 @@ impl Model {
     pub fn has_velocity_forces(&self) -> bool {
         self.springs.damping.iter().any(|&c| c != 0.0)
             || self.anchors.iter().any(|a| a.damping != 0.0)
-            || self
-                .obstacles
-                .iter()
-                .any(|o| o.damping != 0.0 || o.friction != 0.0)
+            || self.obstacles.iter().any(|o| o.damping != 0.0 || o.friction != 0.0)
     }
 }
 
@@ -315,10 +308,7 @@ impl ModelBuilder {
     /// Sets gravity [m/s^2].
     pub fn set_gravity(&mut self, gravity: [f64; 3]) -> Result<()> {
         let g = v3(gravity);
-        finite3(&g, "gravity").map_err(|reason| Error::InvalidParameter {
-            name: "gravity",
-            reason,
-        })?;
+        finite3(&g, "gravity").map_err(|reason| Error::InvalidParameter { name: "gravity", reason })?;
         self.gravity = g;
         Ok(())
     }
@@ -350,19 +340,11 @@ impl ModelBuilder {
     }
 
     /// Adds a particle; returns its index.
-    pub fn add_particle(
-        &mut self,
-        position: [f64; 3],
-        mass: f64,
-        velocity: [f64; 3],
-    ) -> Result<usize> {
+    pub fn add_particle(&mut self, position: [f64; 3], mass: f64, velocity: [f64; 3]) -> Result<usize> {
         let i = self.masses.len();
         let x = v3(position);
         let v = v3(velocity);
-        let bad = |reason| Error::InvalidParticle {
-            particle: i,
-            reason,
-        };
+        let bad = |reason| Error::InvalidParticle { particle: i, reason };
         finite3(&x, "position").map_err(bad)?;
         finite3(&v, "velocity").map_err(bad)?;
         if !(mass.is_finite() && mass > 0.0) {
@@ -382,11 +364,7 @@ impl ModelBuilder {
         if index < self.masses.len() {
             Ok(index as u32)
         } else {
-            Err(Error::IndexOutOfRange {
-                what: "particle",
-                index,
-                len: self.masses.len(),
-            })
+            Err(Error::IndexOutOfRange { what: "particle", index, len: self.masses.len() })
         }
     }
 
@@ -404,18 +382,14 @@ impl ModelBuilder {
         let bad = |reason| Error::InvalidSpring { spring: s, reason };
         let (a, b) = (self.check_particle(i)?, self.check_particle(j)?);
         if a == b {
-            return Err(bad(format!(
-                "both ends are particle {i}; a spring needs two distinct particles"
-            )));
+            return Err(bad(format!("both ends are particle {i}; a spring needs two distinct particles")));
         }
         non_negative(stiffness, "stiffness").map_err(bad)?;
         non_negative(damping, "damping").map_err(bad)?;
         let rest = rest_length.unwrap_or_else(|| (self.positions[j] - self.positions[i]).norm());
         non_negative(rest, "rest length").map_err(bad)?;
         if self.law == SpringLaw::Strain && rest == 0.0 {
-            return Err(bad(
-                "rest length must be > 0 under the strain law (it divides by l0)".into(),
-            ));
+            return Err(bad("rest length must be > 0 under the strain law (it divides by l0)".into()));
         }
         self.springs.ends.push([a, b]);
         self.springs.rest_length.push(rest);
@@ -439,12 +413,7 @@ impl ModelBuilder {
         finite3(&target, "target").map_err(bad)?;
         non_negative(stiffness, "stiffness").map_err(bad)?;
         non_negative(damping, "damping").map_err(bad)?;
-        self.anchors.push(Anchor {
-            particle: p,
-            target,
-            stiffness,
-            damping,
-        });
+        self.anchors.push(Anchor { particle: p, target, stiffness, damping });
         Ok(a as u32)
     }
 
@@ -471,10 +440,7 @@ impl ModelBuilder {
         kind: DistanceKind,
     ) -> Result<u32> {
         let c = self.constraints.len();
-        let bad = |reason| Error::InvalidConstraint {
-            constraint: c,
-            reason,
-        };
+        let bad = |reason| Error::InvalidConstraint { constraint: c, reason };
         let (a, b) = (self.check_particle(i)?, self.check_particle(j)?);
         if a == b {
             return Err(bad(format!(
@@ -483,35 +449,17 @@ impl ModelBuilder {
         }
         let length = length.unwrap_or_else(|| (self.positions[j] - self.positions[i]).norm());
         non_negative(length, "length").map_err(bad)?;
-        self.constraints.push(DistanceConstraint {
-            ends: [a, b],
-            length,
-            kind,
-        });
+        self.constraints.push(DistanceConstraint { ends: [a, b], length, kind });
         Ok(c as u32)
     }
 
-    fn add_obstacle(
-        &mut self,
-        shape: Shape,
-        stiffness: f64,
-        damping: f64,
-        friction: f64,
-    ) -> Result<u32> {
+    fn add_obstacle(&mut self, shape: Shape, stiffness: f64, damping: f64, friction: f64) -> Result<u32> {
         let o = self.obstacles.len();
-        let bad = |reason| Error::InvalidObstacle {
-            obstacle: o,
-            reason,
-        };
+        let bad = |reason| Error::InvalidObstacle { obstacle: o, reason };
         non_negative(stiffness, "stiffness").map_err(bad)?;
         non_negative(damping, "damping").map_err(bad)?;
         non_negative(friction, "friction").map_err(bad)?;
-        self.obstacles.push(Obstacle {
-            shape,
-            stiffness,
-            damping,
-            friction,
-        });
+        self.obstacles.push(Obstacle { shape, stiffness, damping, friction });
         Ok(o as u32)
     }
 
@@ -525,10 +473,7 @@ impl ModelBuilder {
         friction: f64,
     ) -> Result<u32> {
         let o = self.obstacles.len();
-        let bad = |reason| Error::InvalidObstacle {
-            obstacle: o,
-            reason,
-        };
+        let bad = |reason| Error::InvalidObstacle { obstacle: o, reason };
         let (p, n) = (v3(point), v3(normal));
         finite3(&p, "point").map_err(bad)?;
         finite3(&n, "normal").map_err(bad)?;
@@ -536,15 +481,7 @@ impl ModelBuilder {
         if len.is_nan() || len <= 1e-300 {
             return Err(bad("normal must be non-zero".into()));
         }
-        self.add_obstacle(
-            Shape::Plane(Plane {
-                point: p,
-                normal: n / len,
-            }),
-            stiffness,
-            damping,
-            friction,
-        )
+        self.add_obstacle(Shape::Plane(Plane { point: p, normal: n / len }), stiffness, damping, friction)
     }
 
     /// Adds a solid ball obstacle.
@@ -557,21 +494,13 @@ impl ModelBuilder {
         friction: f64,
     ) -> Result<u32> {
         let o = self.obstacles.len();
-        let bad = |reason| Error::InvalidObstacle {
-            obstacle: o,
-            reason,
-        };
+        let bad = |reason| Error::InvalidObstacle { obstacle: o, reason };
         let c = v3(center);
         finite3(&c, "center").map_err(bad)?;
         if !(radius.is_finite() && radius > 0.0) {
             return Err(bad(format!("radius must be finite and > 0, got {radius}")));
         }
-        self.add_obstacle(
-            Shape::Sphere(Sphere { center: c, radius }),
-            stiffness,
-            damping,
-            friction,
-        )
+        self.add_obstacle(Shape::Sphere(Sphere { center: c, radius }), stiffness, damping, friction)
     }
 
     /// Records a body (used by the cloth and rope builders).
@@ -607,11 +536,7 @@ impl ModelBuilder {
             let bad = |reason| Error::InvalidSpring { spring: s, reason };
             for &e in ends {
                 if e as usize >= n {
-                    return Err(Error::IndexOutOfRange {
-                        what: "particle",
-                        index: e as usize,
-                        len: n,
-                    });
+                    return Err(Error::IndexOutOfRange { what: "particle", index: e as usize, len: n });
                 }
             }
             if ends[0] == ends[1] {
@@ -622,17 +547,11 @@ impl ModelBuilder {
             let rest = self.springs.rest_length[s];
             non_negative(rest, "rest length").map_err(bad)?;
             if self.law == SpringLaw::Strain && rest == 0.0 {
-                return Err(bad(
-                    "rest length must be > 0 under the strain law (it divides by l0)".into(),
-                ));
+                return Err(bad("rest length must be > 0 under the strain law (it divides by l0)".into()));
             }
         }
-        let inv_masses = self
-            .masses
-            .iter()
-            .zip(&self.fixed)
-            .map(|(&m, &f)| if f { 0.0 } else { 1.0 / m })
-            .collect();
+        let inv_masses =
+            self.masses.iter().zip(&self.fixed).map(|(&m, &f)| if f { 0.0 } else { 1.0 / m }).collect();
         let mut v = self.velocities.clone();
         for (vi, &f) in v.iter_mut().zip(&self.fixed) {
             if f {
@@ -670,66 +589,31 @@ mod tests {
     fn rejects_bad_mass_naming_the_particle() {
         let mut b = two();
         let e = b.add_particle([0.0; 3], -1.0, [0.0; 3]).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "particle 2: mass must be finite and > 0, got -1"
-        );
+        assert_eq!(e.to_string(), "particle 2: mass must be finite and > 0, got -1");
         let e = b.add_particle([0.0; 3], f64::NAN, [0.0; 3]).unwrap_err();
         assert!(e.to_string().contains("mass must be finite"), "{e}");
-        let e = b
-            .add_particle([0.0, f64::INFINITY, 0.0], 1.0, [0.0; 3])
-            .unwrap_err();
-        assert!(
-            e.to_string()
-                .starts_with("particle 2: position must be finite"),
-            "{e}"
-        );
-        let e = b
-            .add_particle([0.0; 3], 1.0, [f64::NAN, 0.0, 0.0])
-            .unwrap_err();
-        assert!(
-            e.to_string()
-                .starts_with("particle 2: velocity must be finite"),
-            "{e}"
-        );
+        let e = b.add_particle([0.0, f64::INFINITY, 0.0], 1.0, [0.0; 3]).unwrap_err();
+        assert!(e.to_string().starts_with("particle 2: position must be finite"), "{e}");
+        let e = b.add_particle([0.0; 3], 1.0, [f64::NAN, 0.0, 0.0]).unwrap_err();
+        assert!(e.to_string().starts_with("particle 2: velocity must be finite"), "{e}");
     }
 
     #[test]
     fn rejects_bad_springs_naming_the_spring() {
         let mut b = two();
         let e = b.add_spring(0, 5, 1.0, 0.0, None).unwrap_err();
-        assert_eq!(
-            e,
-            Error::IndexOutOfRange {
-                what: "particle",
-                index: 5,
-                len: 2
-            }
-        );
-        assert_eq!(
-            e.to_string(),
-            "particle index 5 is out of range (there are 2)"
-        );
+        assert_eq!(e, Error::IndexOutOfRange { what: "particle", index: 5, len: 2 });
+        assert_eq!(e.to_string(), "particle index 5 is out of range (there are 2)");
         let e = b.add_spring(1, 1, 1.0, 0.0, None).unwrap_err();
-        assert!(
-            e.to_string()
-                .starts_with("spring 0: both ends are particle 1"),
-            "{e}"
-        );
+        assert!(e.to_string().starts_with("spring 0: both ends are particle 1"), "{e}");
         let e = b.add_spring(0, 1, -1.0, 0.0, None).unwrap_err();
         assert_eq!(e.to_string(), "spring 0: stiffness must be >= 0, got -1");
         let e = b.add_spring(0, 1, 1.0, -2.0, None).unwrap_err();
         assert_eq!(e.to_string(), "spring 0: damping must be >= 0, got -2");
         let e = b.add_spring(0, 1, 1.0, 0.0, Some(f64::NAN)).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "spring 0: rest length must be finite, got NaN"
-        );
+        assert_eq!(e.to_string(), "spring 0: rest length must be finite, got NaN");
         let e = b.add_spring(0, 1, 1.0, 0.0, Some(-0.5)).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "spring 0: rest length must be >= 0, got -0.5"
-        );
+        assert_eq!(e.to_string(), "spring 0: rest length must be >= 0, got -0.5");
         b.set_spring_law(SpringLaw::Strain);
         let e = b.add_spring(0, 1, 1.0, 0.0, Some(0.0)).unwrap_err();
         assert!(e.to_string().contains("strain law"), "{e}");
@@ -743,36 +627,19 @@ mod tests {
         let e = b.add_plane([0.0; 3], [0.0; 3], 1.0, 0.0, 0.0).unwrap_err();
         assert_eq!(e.to_string(), "obstacle 0: normal must be non-zero");
         let e = b.add_sphere([0.0; 3], 0.0, 1.0, 0.0, 0.0).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "obstacle 0: radius must be finite and > 0, got 0"
-        );
+        assert_eq!(e.to_string(), "obstacle 0: radius must be finite and > 0, got 0");
         let e = b.add_sphere([0.0; 3], 1.0, 1.0, 0.0, -0.1).unwrap_err();
         assert_eq!(e.to_string(), "obstacle 0: friction must be >= 0, got -0.1");
-        let e = b
-            .add_distance_constraint(0, 0, None, DistanceKind::Equal)
-            .unwrap_err();
+        let e = b.add_distance_constraint(0, 0, None, DistanceKind::Equal).unwrap_err();
         assert!(e.to_string().starts_with("constraint 0: both ends"), "{e}");
-        let e = b
-            .add_distance_constraint(0, 1, Some(-1.0), DistanceKind::Max)
-            .unwrap_err();
+        let e = b.add_distance_constraint(0, 1, Some(-1.0), DistanceKind::Max).unwrap_err();
         assert_eq!(e.to_string(), "constraint 0: length must be >= 0, got -1");
         let e = b.fix(9).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "particle index 9 is out of range (there are 2)"
-        );
+        assert_eq!(e.to_string(), "particle index 9 is out of range (there are 2)");
         let e = b.set_gravity([0.0, f64::NAN, 0.0]).unwrap_err();
-        assert!(
-            e.to_string()
-                .starts_with("invalid gravity: gravity must be finite"),
-            "{e}"
-        );
+        assert!(e.to_string().starts_with("invalid gravity: gravity must be finite"), "{e}");
         let e = SpringLaw::from_name("cubic").unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "unknown spring law \"cubic\"; expected one of: linear, strain"
-        );
+        assert_eq!(e.to_string(), "unknown spring law \"cubic\"; expected one of: linear, strain");
         let e = b.add_anchor(0, None, -1.0, 0.0).unwrap_err();
         assert_eq!(e.to_string(), "anchor 0: stiffness must be >= 0, got -1");
     }
@@ -781,8 +648,7 @@ mod tests {
     fn fixed_particles_get_zero_inverse_mass_and_velocity() {
         let mut b = ModelBuilder::new();
         b.add_particle([0.0; 3], 2.0, [1.0, 2.0, 3.0]).unwrap();
-        b.add_particle([1.0, 0.0, 0.0], 4.0, [1.0, 0.0, 0.0])
-            .unwrap();
+        b.add_particle([1.0, 0.0, 0.0], 4.0, [1.0, 0.0, 0.0]).unwrap();
         b.fix(0).unwrap();
         let m = b.build().unwrap();
         assert_eq!(m.inv_masses(), &[0.0, 0.25]);

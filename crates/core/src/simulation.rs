@@ -121,13 +121,8 @@ impl Simulation {
     /// Advances one step of `dt`. If the new state is not finite, the last finite state is
     /// kept and [`Error::Divergence`] names the step and the first bad particle.
     pub fn step(&mut self) -> Result<StepStats> {
-        let mut stats = self.integrator.step(
-            &self.model,
-            &mut self.forces,
-            &self.state,
-            &mut self.next,
-            self.dt,
-        );
+        let mut stats =
+            self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt);
         // an integrator that checked its output in its own loop saves a pass; otherwise (or if
         // that check failed) scan for the first bad particle
         let bad = if self.integrator.checked_finite() {
@@ -170,12 +165,7 @@ impl Simulation {
             .iter()
             .enumerate()
             .filter(|&(i, x)| {
-                !fixed[i]
-                    && self
-                        .model
-                        .obstacles()
-                        .iter()
-                        .any(|o| penetration(&o.shape, *x).is_some())
+                !fixed[i] && self.model.obstacles().iter().any(|o| penetration(&o.shape, *x).is_some())
             })
             .count() as u32
     }
@@ -192,11 +182,7 @@ impl Simulation {
     pub fn set_velocities(&mut self, v: &[Vector3<f64>]) -> Result<()> {
         check_rows(v, self.model.particle_count(), "velocities")?;
         for (i, (dst, src)) in self.state.v.iter_mut().zip(v).enumerate() {
-            *dst = if self.model.fixed()[i] {
-                Vector3::zeros()
-            } else {
-                *src
-            };
+            *dst = if self.model.fixed()[i] { Vector3::zeros() } else { *src };
         }
         self.integrator.reset();
         Ok(())
@@ -205,8 +191,7 @@ impl Simulation {
     /// The total force on every particle at the current state [N].
     pub fn forces(&mut self) -> Vec<Vector3<f64>> {
         let mut f = vec![Vector3::zeros(); self.model.particle_count()];
-        self.forces
-            .eval(&self.model, &self.state.x, &self.state.v, &mut f);
+        self.forces.eval(&self.model, &self.state.x, &self.state.v, &mut f);
         f
     }
 
@@ -228,20 +213,13 @@ fn check_dt(dt: f64) -> Result<()> {
     if dt.is_finite() && dt > 0.0 {
         Ok(())
     } else {
-        Err(Error::InvalidParameter {
-            name: "dt",
-            reason: format!("must be finite and > 0, got {dt}"),
-        })
+        Err(Error::InvalidParameter { name: "dt", reason: format!("must be finite and > 0, got {dt}") })
     }
 }
 
 fn check_rows(a: &[Vector3<f64>], n: usize, what: &'static str) -> Result<()> {
     if a.len() != n {
-        return Err(Error::ShapeMismatch {
-            what,
-            expected: n,
-            got: a.len(),
-        });
+        return Err(Error::ShapeMismatch { what, expected: n, got: a.len() });
     }
     if let Some(i) = a.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
         let v = a[i];

@@ -37,16 +37,11 @@ impl State {
     pub fn all_finite(&self) -> bool {
         use rayon::prelude::*;
         let chunk_ok = |(xs, vs): (&[Vector3<f64>], &[Vector3<f64>])| {
-            xs.iter()
-                .zip(vs)
-                .fold(true, |ok, (x, v)| ok & finite6(x, v))
+            xs.iter().zip(vs).fold(true, |ok, (x, v)| ok & finite6(x, v))
         };
         const CHUNK: usize = crate::forces::CHUNK;
         if self.x.len() > CHUNK {
-            self.x
-                .par_chunks(CHUNK)
-                .zip(self.v.par_chunks(CHUNK))
-                .all(chunk_ok)
+            self.x.par_chunks(CHUNK).zip(self.v.par_chunks(CHUNK)).all(chunk_ok)
         } else {
             chunk_ok((&self.x, &self.v))
         }
@@ -60,9 +55,8 @@ impl State {
             return None;
         }
         let pass = |later: bool| {
-            (0..self.x.len())
-                .filter(|&i| skip_first.get(i).copied().unwrap_or(false) == later)
-                .find_map(|i| {
+            (0..self.x.len()).filter(|&i| skip_first.get(i).copied().unwrap_or(false) == later).find_map(
+                |i| {
                     if bad(&self.x[i]) {
                         Some((i, "position"))
                     } else if bad(&self.v[i]) {
@@ -70,7 +64,8 @@ impl State {
                     } else {
                         None
                     }
-                })
+                },
+            )
         };
         pass(false).or_else(|| pass(true))
     }
@@ -80,10 +75,5 @@ impl State {
 /// loops over particles stay free of dependency chains and mispredictions.
 #[inline(always)]
 pub(crate) fn finite6(x: &Vector3<f64>, v: &Vector3<f64>) -> bool {
-    x.x.is_finite()
-        & x.y.is_finite()
-        & x.z.is_finite()
-        & v.x.is_finite()
-        & v.y.is_finite()
-        & v.z.is_finite()
+    x.x.is_finite() & x.y.is_finite() & x.z.is_finite() & v.x.is_finite() & v.y.is_finite() & v.z.is_finite()
 }

@@ -11,17 +11,11 @@ pub struct Lcg(u64);
 
 impl Lcg {
     pub fn new(seed: u64) -> Self {
-        Self(
-            seed.wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407),
-        )
+        Self(seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407))
     }
     /// Uniform in [0, 1).
     pub fn next_f64(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
@@ -31,11 +25,7 @@ impl Lcg {
         ((self.next_f64() * n as f64) as usize).min(n - 1)
     }
     pub fn vec3(&mut self, scale: f64) -> Vector3<f64> {
-        Vector3::new(
-            self.uniform(-scale, scale),
-            self.uniform(-scale, scale),
-            self.uniform(-scale, scale),
-        )
+        Vector3::new(self.uniform(-scale, scale), self.uniform(-scale, scale), self.uniform(-scale, scale))
     }
 }
 
@@ -50,16 +40,11 @@ pub fn random_network(n: usize, springs: usize, seed: u64, extras: bool) -> (Mod
     }
     for _ in 0..n {
         let x = rng.vec3(1.0);
-        b.add_particle([x.x, x.y, x.z], rng.uniform(0.5, 2.0), [0.0; 3])
-            .unwrap();
+        b.add_particle([x.x, x.y, x.z], rng.uniform(0.5, 2.0), [0.0; 3]).unwrap();
     }
     for s in 0..springs {
         let i = rng.index(n);
-        let j = if s % 7 == 0 {
-            rng.index(n)
-        } else {
-            (i + 1 + rng.index(8)) % n
-        };
+        let j = if s % 7 == 0 { rng.index(n) } else { (i + 1 + rng.index(8)) % n };
         if i == j {
             continue;
         }
@@ -74,8 +59,7 @@ pub fn random_network(n: usize, springs: usize, seed: u64, extras: bool) -> (Mod
         .unwrap();
     }
     if extras {
-        b.add_plane([0.0, -0.5, 0.0], [0.1, 1.0, 0.0], 1e3, 5.0, 0.3)
-            .unwrap();
+        b.add_plane([0.0, -0.5, 0.0], [0.1, 1.0, 0.0], 1e3, 5.0, 0.3).unwrap();
         b.add_sphere([0.2, 0.3, 0.0], 0.4, 5e2, 2.0, 0.0).unwrap();
         for i in (0..n).step_by(13) {
             b.add_anchor(i, None, 20.0, 0.5).unwrap();

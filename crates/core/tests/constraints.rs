@@ -4,7 +4,9 @@
 mod common;
 
 use common::verlet;
-use hooke_core::{DistanceKind, Error, IntegratorConfig, ModelBuilder, Simulation};
+use hooke_core::{
+    DistanceKind, Error, IntegratorConfig, ModelBuilder, Projection, Simulation, VerletOptions,
+};
 use nalgebra::Vector3;
 
 /// Complete elliptic integral of the first kind `K(k)` by the arithmetic-geometric mean.
@@ -41,11 +43,7 @@ impl Pendulum {
     const BOB: usize = 1;
 
     fn new() -> Self {
-        Self {
-            l: 1.0,
-            g: 9.81,
-            theta0: 0.2,
-        }
+        Self { l: 1.0, g: 9.81, theta0: 0.2 }
     }
 
     /// The exact period `4 sqrt(L/g) K(sin(theta0/2))`.
@@ -54,18 +52,15 @@ impl Pendulum {
     }
 
     /// Runs `periods` (approximately) at step `h`, checking the rod length after every step.
-    fn swing(&self, h: f64, periods: f64) -> Swing {
+    fn swing(&self, h: f64, periods: f64, projection: Projection) -> Swing {
         let (l, theta0) = (self.l, self.theta0);
         let mut b = ModelBuilder::new();
         b.set_gravity([0.0, -self.g, 0.0]).unwrap();
         let pivot = b.add_particle([0.0; 3], 1.0, [0.0; 3]).unwrap();
-        let bob = b
-            .add_particle([l * theta0.sin(), -l * theta0.cos(), 0.0], 0.7, [0.0; 3])
-            .unwrap();
+        let bob = b.add_particle([l * theta0.sin(), -l * theta0.cos(), 0.0], 0.7, [0.0; 3]).unwrap();
         assert_eq!((pivot, bob), (Self::PIVOT, Self::BOB));
         b.fix(pivot).unwrap();
-        b.add_distance_constraint(pivot, bob, None, DistanceKind::Equal)
-            .unwrap();
+        b.add_distance_constraint(pivot, bob, None, DistanceKind::Equal).unwrap();
         let model = b.build().unwrap();
         assert_eq!(model.spring_count(), 0);
         assert!((model.constraints()[0].length - l).abs() < 1e-15);
@@ -73,7 +68,8 @@ impl Pendulum {
         let t_exact = self.exact_period();
         let steps = (periods * t_exact / h) as u64;
         let last_period_from = steps - (t_exact / h) as u64;
-        let mut sim = Simulation::new(model, verlet(), h).unwrap();
+        let options = VerletOptions { projection, ..VerletOptions::default() };
+        let mut sim = Simulation::new(model, IntegratorConfig::Verlet(options), h).unwrap();
         let (mut crossings, mut worst_length, mut max_x) = (Vec::new(), 0.0f64, 0.0f64);
         let mut prev = (sim.state().t, sim.state().x[bob].x);
         for n in 1..=steps {
@@ -102,12 +98,7 @@ impl Pendulum {
         assert!(k >= 3, "{crossings:?}");
         // successive crossings are half a period apart
         let period = 2.0 * (crossings[k - 1] - crossings[0]) / (k - 1) as f64;
-        Swing {
-            period,
-            crossings,
-            final_amplitude: (max_x / l).asin(),
-            worst_length,
-        }
+        Swing { period, crossings, final_amplitude: (max_x / l).asin(), worst_length }
     }
 }
 
@@ -126,7 +117,7 @@ impl Pendulum {
 #[test]
 fn verlet_rigid_pendulum_keeps_its_length_and_period() {
     let p = Pendulum::new();
-    let swing = p.swing(1e-3, 10.3);
+    let swing = p.swing(1e-3, 10.3, Projection::Seed);
     let small_angle = std::f64::consts::TAU * (p.l / p.g).sqrt();
     let t_series = small_angle * (1.0 + p.theta0 * p.theta0 / 16.0);
     let t_exact = p.exact_period();
@@ -141,50 +132,40 @@ fn verlet_rigid_pendulum_keeps_its_length_and_period() {
         swing.worst_length
     );
     assert_eq!(swing.crossings.len(), 21, "{:?}", swing.crossings);
-    assert!(
-        rel_series.abs() <= 1e-3,
-        "period {} vs series {t_series}",
-        swing.period
-    );
-    assert!(
-        (swing.period / small_angle - 1.0).abs() > 1e-3,
-        "the amplitude correction is not resolved"
-    );
+    assert!(rel_series.abs() <= 1e-3, "period {} vs series {t_series}", swing.period);
+    assert!((swing.period / small_angle - 1.0).abs() > 1e-3, "the amplitude correction is not resolved");
 }
 
 /// Verlet is a second-order scheme, and with the constraint force applied along the rod at
-/// the start of the step (SHAKE) the pendulum keeps its amplitude to `O(h^2)`: a reference
-/// implementation of that variant loses 1.4e-7 of the amplitude over 10 periods at
-/// `h = 1e-3`. Asserted: amplitude loss below 1e-4 (the sampled maximum itself is only good to
-/// `(w h)^2 / 8 = 1e-6`), the period equal to the exact elliptic one to 1e-5 (Verlet's
-/// phase error is 4e-7), and the first zero crossing at `T/4` to 1e-5.
+/// the start of the step ([`Projection::Shake`]) the pendulum keeps its amplitude to `O(h^2)`:
+/// a reference implementation of that variant loses 1.4e-7 of the amplitude over 10 periods
+/// at `h = 1e-3`. Asserted: amplitude loss below 1e-4 (the sampled maximum itself is only
+/// good to `(w h)^2 / 8 = 1e-6`), the period equal to the exact elliptic one to 1e-5
+/// (Verlet's phase error is 4e-7), and the first zero crossing at `T/4` to 1e-5.
 ///
-/// Fails: hooke loses 9.6% of the amplitude in 10 periods at `h = 1e-3`, and about half as much
-/// at `h = 5e-4` (first order), so
-/// the period drifts too (rel. error -2.4e-4), and the first crossing comes `h/2` late, the
-/// shift a linear drag `gamma v` with `gamma = g h / L` gives. See the report: `constraints::project` moves
-/// along the direction of the unprojected positions.
+/// The seed's projection ([`Projection::Seed`]) fails all three: it loses 9.6%
+/// of the amplitude in 10 periods at `h = 1e-3` and about half as much at `h = 5e-4` (first
+/// order), the drag `gamma v` with `gamma = g h / L` that correcting along the predicted rod
+/// direction amounts to; the last assertion pins that down, so the two rules stay distinct.
 #[test]
-#[ignore = "bug: constraints::project corrects along the predicted rod direction, not the previous one: first-order drag (amplitude -9.6% in 10 periods at h=1e-3)"]
 fn verlet_rigid_pendulum_keeps_its_amplitude_to_second_order() {
     let p = Pendulum::new();
     for h in [1e-3, 5e-4] {
-        let swing = p.swing(h, 10.3);
+        let swing = p.swing(h, 10.3, Projection::Shake);
         let loss = 1.0 - swing.final_amplitude / p.theta0;
         let rel = swing.period / p.exact_period() - 1.0;
         eprintln!("pendulum h={h:e}: amplitude loss {loss:.3e}, period rel. error {rel:.2e}");
-        assert!(
-            loss.abs() <= 1e-4,
-            "h = {h}: amplitude lost {loss:e} of itself"
-        );
+        assert!(loss.abs() <= 1e-4, "h = {h}: amplitude lost {loss:e} of itself");
         // a drag `gamma v` delays the first crossing by `gamma / (2 w^2)` (5e-4 s here)
         let first = swing.crossings[0] / (0.25 * p.exact_period()) - 1.0;
-        assert!(
-            first.abs() <= 1e-5,
-            "h = {h}: first crossing off by {first:e} of T/4"
-        );
+        assert!(first.abs() <= 1e-5, "h = {h}: first crossing off by {first:e} of T/4");
         assert!(rel.abs() <= 1e-5, "h = {h}: period off by {rel:e}");
     }
+    // the seed's rule: a first-order drag, halving with h
+    let loss = |h| 1.0 - p.swing(h, 10.3, Projection::Seed).final_amplitude / p.theta0;
+    let (l1, l2) = (loss(1e-3), loss(5e-4));
+    eprintln!("seed projection: amplitude loss {l1:.3e} at h=1e-3, {l2:.3e} at h=5e-4");
+    assert!(l1 > 0.05 && (l1 / l2 - 2.0).abs() < 0.3, "seed rule: {l1:e}, {l2:e}");
 }
 
 /// Distance constraints are a Verlet feature: the other integrators refuse such a model.
@@ -193,19 +174,14 @@ fn only_verlet_accepts_constraints() {
     let mut b = ModelBuilder::new();
     let i = b.add_particle([0.0; 3], 1.0, [0.0; 3]).unwrap();
     let j = b.add_particle([1.0, 0.0, 0.0], 1.0, [0.0; 3]).unwrap();
-    b.add_distance_constraint(i, j, None, DistanceKind::Max)
-        .unwrap();
+    b.add_distance_constraint(i, j, None, DistanceKind::Max).unwrap();
     let model = b.build().unwrap();
     for config in common::all_integrators() {
         let r = Simulation::new(model.clone(), config, 1e-3);
         if matches!(config, IntegratorConfig::Verlet(_)) {
             assert!(r.is_ok());
         } else {
-            assert!(
-                matches!(r, Err(Error::Unsupported(_))),
-                "{}: {r:?}",
-                config.name()
-            );
+            assert!(matches!(r, Err(Error::Unsupported(_))), "{}: {r:?}", config.name());
         }
     }
 }
@@ -232,12 +208,10 @@ fn max_constraint_never_pushes_and_never_stretches() {
         b.set_gravity([0.0; 3]).unwrap();
         for k in 0..2 {
             let (x, v) = (x0[k], v0[k]);
-            b.add_particle([x.x, x.y, x.z], masses[k], [v.x, v.y, v.z])
-                .unwrap();
+            b.add_particle([x.x, x.y, x.z], masses[k], [v.x, v.y, v.z]).unwrap();
         }
         if constrained {
-            b.add_distance_constraint(0, 1, Some(length), DistanceKind::Max)
-                .unwrap();
+            b.add_distance_constraint(0, 1, Some(length), DistanceKind::Max).unwrap();
         }
         Simulation::new(b.build().unwrap(), verlet(), 0.01).unwrap()
     };
@@ -263,15 +237,9 @@ fn max_constraint_never_pushes_and_never_stretches() {
                 "step {n}: the slack constraint acted (distance {d_tied})"
             );
         }
-        assert!(
-            d_tied <= length + 1e-9,
-            "step {n}: distance {d_tied} exceeds the limit"
-        );
+        assert!(d_tied <= length + 1e-9, "step {n}: distance {d_tied} exceeds the limit");
         let drift = (cm(xt) - (cm0 + vcm * tied.state().t)).norm();
-        assert!(
-            drift <= 1e-10,
-            "step {n}: centre of mass off its free motion by {drift:e}"
-        );
+        assert!(drift <= 1e-10, "step {n}: centre of mass off its free motion by {drift:e}");
     }
     let reached = reached.expect("the particles never reached the limit");
     eprintln!("max constraint: closest approach {min_dist:.4}, taut from step {reached}");

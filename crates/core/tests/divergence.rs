@@ -38,12 +38,7 @@ fn divergence_is_reported_and_the_last_finite_state_kept() {
                 }
                 Err(e) => {
                     // the failed step changed nothing
-                    assert_eq!(
-                        sim.state(),
-                        &before,
-                        "{}: state changed by the failed step",
-                        config.name()
-                    );
+                    assert_eq!(sim.state(), &before, "{}: state changed by the failed step", config.name());
                     let bits = |s: &hooke_core::State| -> Vec<u64> {
                         s.x.iter()
                             .chain(&s.v)
@@ -53,43 +48,25 @@ fn divergence_is_reported_and_the_last_finite_state_kept() {
                     assert_eq!(bits(sim.state()), bits(&before));
                     assert_eq!(sim.steps(), ok_steps);
                     assert!(
-                        sim.state()
-                            .x
-                            .iter()
-                            .chain(&sim.state().v)
-                            .all(|p| p.iter().all(|c| c.is_finite()))
+                        sim.state().x.iter().chain(&sim.state().v).all(|p| p.iter().all(|c| c.is_finite()))
                     );
                     break e;
                 }
             }
         };
         match &err {
-            Error::Divergence {
-                step,
-                time,
-                particle,
-                quantity,
-                critical_dt,
-            } => {
+            Error::Divergence { step, time, particle, quantity, critical_dt } => {
                 assert_eq!(*step, ok_steps + 1, "{}", config.name());
                 assert_eq!(time.to_bits(), sim.state().t.to_bits());
                 assert!((*time - 0.1 * ok_steps as f64).abs() < 1e-9);
-                assert_eq!(
-                    *particle,
-                    2,
-                    "{}: blamed particle {particle} ({quantity})",
-                    config.name()
-                );
+                assert_eq!(*particle, 2, "{}: blamed particle {particle} ({quantity})", config.name());
                 assert!(*quantity == "position" || *quantity == "velocity");
                 assert_eq!(*critical_dt, critical);
             }
             e => panic!("{}: expected Divergence, got {e:?}", config.name()),
         }
         let msg = err.to_string();
-        assert!(
-            msg.contains(&format!("step {}", ok_steps + 1)) && msg.contains("particle 2"),
-            "{msg}"
-        );
+        assert!(msg.contains(&format!("step {}", ok_steps + 1)) && msg.contains("particle 2"), "{msg}");
         eprintln!("{:>16}: {msg}", config.name());
         // the kept state is a real state: the pivot never moved, the idle particle is where it was
         assert_eq!(sim.state().x[1], nalgebra::Vector3::zeros());

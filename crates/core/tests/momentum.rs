@@ -35,16 +35,11 @@ fn free_network(n: usize, seed: u64) -> (Model, Vec<Vector3<f64>>) {
     b.set_gravity([0.0; 3]).unwrap();
     for _ in 0..n {
         let x = rng.vec3(1.0);
-        b.add_particle([x.x, x.y, x.z], rng.uniform(0.5, 2.0), [0.0; 3])
-            .unwrap();
+        b.add_particle([x.x, x.y, x.z], rng.uniform(0.5, 2.0), [0.0; 3]).unwrap();
     }
     for s in 0..3 * n {
         let i = rng.index(n);
-        let j = if s % 5 == 0 {
-            rng.index(n)
-        } else {
-            (i + 1 + rng.index(6)) % n
-        };
+        let j = if s % 5 == 0 { rng.index(n) } else { (i + 1 + rng.index(6)) % n };
         if i == j {
             continue;
         }
@@ -59,11 +54,7 @@ fn free_network(n: usize, seed: u64) -> (Model, Vec<Vector3<f64>>) {
         .unwrap();
     }
     let model = b.build().unwrap();
-    assert!(
-        model.fixed().iter().all(|&f| !f)
-            && model.obstacles().is_empty()
-            && model.anchors().is_empty()
-    );
+    assert!(model.fixed().iter().all(|&f| !f) && model.obstacles().is_empty() && model.anchors().is_empty());
     let drift = Vector3::new(0.3, -0.2, 0.1);
     let v = (0..n).map(|_| rng.vec3(0.5) + drift).collect();
     (model, v)
@@ -73,9 +64,7 @@ fn free_network(n: usize, seed: u64) -> (Model, Vec<Vector3<f64>>) {
 fn scales(sim: &Simulation) -> (f64, f64) {
     let (m, s) = (sim.model().masses(), sim.state());
     let p: f64 = (0..m.len()).map(|i| m[i] * s.v[i].norm()).sum();
-    let l: f64 = (0..m.len())
-        .map(|i| m[i] * s.x[i].norm() * s.v[i].norm())
-        .sum();
+    let l: f64 = (0..m.len()).map(|i| m[i] * s.x[i].norm() * s.v[i].norm()).sum();
     (p, l)
 }
 
@@ -107,17 +96,8 @@ fn every_integrator_conserves_linear_momentum() {
     let sim = Simulation::new(model, IntegratorConfig::Rk4, 1e-3).unwrap();
     // well inside every scheme's stability region (Euler and midpoint only grow slowly there)
     let dt = 0.1 * sim.critical_dt();
-    let p: Vector3<f64> = sim
-        .model()
-        .masses()
-        .iter()
-        .zip(&v)
-        .map(|(m, v)| v * *m)
-        .sum();
-    assert!(
-        p.norm() > 5.0,
-        "the drift makes the total momentum large: {p}"
-    );
+    let p: Vector3<f64> = sim.model().masses().iter().zip(&v).map(|(m, v)| v * *m).sum();
+    assert!(p.norm() > 5.0, "the drift makes the total momentum large: {p}");
     for config in common::all_integrators() {
         let d = run(config, dt, 200);
         eprintln!(
@@ -126,12 +106,7 @@ fn every_integrator_conserves_linear_momentum() {
             d.linear,
             d.angular
         );
-        assert!(
-            d.linear <= 1e-12,
-            "{}: linear momentum drifted by {:e}",
-            config.name(),
-            d.linear
-        );
+        assert!(d.linear <= 1e-12, "{}: linear momentum drifted by {:e}", config.name(), d.linear);
     }
 }
 
@@ -143,48 +118,19 @@ fn every_integrator_conserves_linear_momentum() {
 #[test]
 fn angular_momentum_is_conserved_where_the_scheme_guarantees_it() {
     let (model, _) = free_network(40, 11);
-    let dt = 0.1
-        * Simulation::new(model, IntegratorConfig::Rk4, 1e-3)
-            .unwrap()
-            .critical_dt();
-    for config in [
-        IntegratorConfig::SymplecticEuler,
-        common::verlet(),
-        IntegratorConfig::VelocityVerlet,
-    ] {
+    let dt = 0.1 * Simulation::new(model, IntegratorConfig::Rk4, 1e-3).unwrap().critical_dt();
+    for config in [IntegratorConfig::SymplecticEuler, common::verlet(), IntegratorConfig::VelocityVerlet] {
         let d = run(config, dt, 200);
-        assert!(
-            d.angular <= 1e-12,
-            "{}: angular momentum drifted by {:e}",
-            config.name(),
-            d.angular
-        );
+        assert!(d.angular <= 1e-12, "{}: angular momentum drifted by {:e}", config.name(), d.angular);
     }
     let euler = run(IntegratorConfig::Euler, dt, 200).angular;
-    assert!(
-        euler > 1e-6,
-        "explicit Euler should not conserve L: drift {euler:e}"
-    );
-    for (config, order) in [
-        (IntegratorConfig::Midpoint, 2.0),
-        (IntegratorConfig::Rk4, 4.0),
-    ] {
+    assert!(euler > 1e-6, "explicit Euler should not conserve L: drift {euler:e}");
+    for (config, order) in [(IntegratorConfig::Midpoint, 2.0), (IntegratorConfig::Rk4, 4.0)] {
         let coarse = run(config, dt, 200).angular;
         let fine = run(config, dt / 2.0, 400).angular;
         let p = (coarse / fine).log2();
-        eprintln!(
-            "{:>16}: L drift {coarse:.3e} at dt, {fine:.3e} at dt/2: order {p:.2}",
-            config.name()
-        );
-        assert!(
-            (p - order).abs() <= 0.5,
-            "{}: L drift order {p}, expected {order}",
-            config.name()
-        );
-        assert!(
-            coarse > 1e-13,
-            "{}: drift {coarse:e} is rounding, not an order",
-            config.name()
-        );
+        eprintln!("{:>16}: L drift {coarse:.3e} at dt, {fine:.3e} at dt/2: order {p:.2}", config.name());
+        assert!((p - order).abs() <= 0.5, "{}: L drift order {p}, expected {order}", config.name());
+        assert!(coarse > 1e-13, "{}: drift {coarse:e} is rounding, not an order", config.name());
     }
 }

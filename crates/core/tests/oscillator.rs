@@ -39,12 +39,9 @@ fn free_end_follows_the_analytic_cosine() {
     let (w, a, z) = (osc.omega(), osc.a, 0.02_f64);
     let h = z / w;
     let steps = (3.0 * std::f64::consts::TAU / z).round() as u64; // three periods
-    for config in [
-        IntegratorConfig::Rk4,
-        IntegratorConfig::Midpoint,
-        verlet(),
-        IntegratorConfig::VelocityVerlet,
-    ] {
+    for config in
+        [IntegratorConfig::Rk4, IntegratorConfig::Midpoint, verlet(), IntegratorConfig::VelocityVerlet]
+    {
         let mut sim = osc.sim(config, z);
         let mut worst_x: f64 = 0.0;
         let mut worst_v: f64 = 0.0;
@@ -63,38 +60,24 @@ fn free_end_follows_the_analytic_cosine() {
                 + 1e-13;
             let x = osc.displacement(&sim);
             let ex = (x - a * wt.cos()).abs();
-            assert!(
-                ex <= bound,
-                "{}: step {n}: x error {ex:e} > {bound:e}",
-                config.name()
-            );
+            assert!(ex <= bound, "{}: step {n}: x error {ex:e} > {bound:e}", config.name());
             let v = sim.state().v[1].x;
             let (ev, v_bound) = match config {
-                IntegratorConfig::Verlet(_) => {
-                    ((v + a * w * (w * (t - 0.5 * h)).sin()).abs(), w * bound)
-                }
+                IntegratorConfig::Verlet(_) => ((v + a * w * (w * (t - 0.5 * h)).sin()).abs(), w * bound),
                 // velocity Verlet's velocity amplitude is `sqrt(1 - z^2/4) ~ 1 - z^2/8` too small
-                IntegratorConfig::VelocityVerlet => (
-                    (v + a * w * wt.sin()).abs(),
-                    w * (bound + 2.0 * a * z * z / 8.0),
-                ),
+                IntegratorConfig::VelocityVerlet => {
+                    ((v + a * w * wt.sin()).abs(), w * (bound + 2.0 * a * z * z / 8.0))
+                }
                 _ => ((v + a * w * wt.sin()).abs(), w * bound),
             };
-            assert!(
-                ev <= v_bound,
-                "{}: step {n}: v error {ev:e} > {v_bound:e}",
-                config.name()
-            );
+            assert!(ev <= v_bound, "{}: step {n}: v error {ev:e} > {v_bound:e}", config.name());
             // the motion stays on the x axis
             assert_eq!(sim.state().x[1].y, 0.0);
             assert_eq!(sim.state().x[1].z, 0.0);
             worst_x = worst_x.max(ex);
             worst_v = worst_v.max(ev);
         }
-        eprintln!(
-            "{:>16}: max |x - exact| = {worst_x:.3e}, max |v - exact| = {worst_v:.3e}",
-            config.name()
-        );
+        eprintln!("{:>16}: max |x - exact| = {worst_x:.3e}, max |v - exact| = {worst_v:.3e}", config.name());
     }
 }
 
@@ -123,9 +106,7 @@ fn each_scheme_matches_its_exact_discrete_solution() {
         let r = match config {
             IntegratorConfig::Euler => Some((1.0, -z)),
             IntegratorConfig::Midpoint => Some((1.0 - 0.5 * z * z, -z)),
-            IntegratorConfig::Rk4 => {
-                Some((1.0 - z * z / 2.0 + z.powi(4) / 24.0, -z + z.powi(3) / 6.0))
-            }
+            IntegratorConfig::Rk4 => Some((1.0 - z * z / 2.0 + z.powi(4) / 24.0, -z + z.powi(3) / 6.0)),
             _ => None,
         };
         let sympl_x = |n: u64| {
@@ -139,14 +120,11 @@ fn each_scheme_matches_its_exact_discrete_solution() {
             sim.step().unwrap();
             let (x, u) = (osc.displacement(&sim), sim.state().v[1].x / w);
             let (ex, eu) = match config {
-                IntegratorConfig::SymplecticEuler => {
-                    (sympl_x(n), (sympl_x(n) - sympl_x(n - 1)) / z)
-                }
+                IntegratorConfig::SymplecticEuler => (sympl_x(n), (sympl_x(n) - sympl_x(n - 1)) / z),
                 IntegratorConfig::Verlet(_) => (verlet_x(n), (verlet_x(n) - verlet_x(n - 1)) / z),
-                IntegratorConfig::VelocityVerlet => (
-                    verlet_x(n),
-                    -a * (1.0 - 0.25 * z * z).sqrt() * (n as f64 * theta).sin(),
-                ),
+                IntegratorConfig::VelocityVerlet => {
+                    (verlet_x(n), -a * (1.0 - 0.25 * z * z).sqrt() * (n as f64 * theta).sin())
+                }
                 _ => {
                     zeta = cmul(zeta, r.unwrap());
                     zeta
@@ -160,11 +138,7 @@ fn each_scheme_matches_its_exact_discrete_solution() {
             );
             worst = worst.max(err);
         }
-        eprintln!(
-            "{:>16}: max deviation from the discrete solution {:.1e} A",
-            config.name(),
-            worst / a
-        );
+        eprintln!("{:>16}: max deviation from the discrete solution {:.1e} A", config.name(), worst / a);
     }
 }
 
@@ -176,11 +150,9 @@ fn each_scheme_matches_its_exact_discrete_solution() {
 #[test]
 fn energy_grows_by_the_amplification_factor_every_step() {
     let osc = Oscillator::undamped();
-    for (config, z) in [
-        (IntegratorConfig::Euler, 0.05_f64),
-        (IntegratorConfig::Midpoint, 0.3),
-        (IntegratorConfig::Rk4, 0.8),
-    ] {
+    for (config, z) in
+        [(IntegratorConfig::Euler, 0.05_f64), (IntegratorConfig::Midpoint, 0.3), (IntegratorConfig::Rk4, 0.8)]
+    {
         let factor = match config {
             IntegratorConfig::Euler => 1.0 + z * z,
             IntegratorConfig::Midpoint => 1.0 + z.powi(4) / 4.0,
@@ -222,11 +194,7 @@ fn final_error(config: IntegratorConfig, steps: u64) -> f64 {
     sim.step_n(steps).unwrap();
     let dx = osc.displacement(&sim) - a * wt.cos();
     let du = sim.state().v[1].x / w + a * wt.sin();
-    if matches!(config, IntegratorConfig::Verlet(_)) {
-        dx.abs()
-    } else {
-        dx.hypot(du)
-    }
+    if matches!(config, IntegratorConfig::Verlet(_)) { dx.abs() } else { dx.hypot(du) }
 }
 
 /// Test 4: halving `dt` twice divides the error by `2^p`; the measured `p` of both halvings is
@@ -237,15 +205,8 @@ fn final_error(config: IntegratorConfig, steps: u64) -> f64 {
 fn measured_orders_of_convergence() {
     for config in common::all_integrators() {
         let expected = config.order() as f64;
-        let coarse: u64 = if config == IntegratorConfig::Rk4 {
-            80
-        } else {
-            400
-        };
-        let e: Vec<f64> = [1, 2, 4]
-            .iter()
-            .map(|&s| final_error(config, coarse * s))
-            .collect();
+        let coarse: u64 = if config == IntegratorConfig::Rk4 { 80 } else { 400 };
+        let e: Vec<f64> = [1, 2, 4].iter().map(|&s| final_error(config, coarse * s)).collect();
         let p1 = (e[0] / e[1]).log2();
         let p2 = (e[1] / e[2]).log2();
         eprintln!(
@@ -264,10 +225,7 @@ fn measured_orders_of_convergence() {
         }
     }
     // the declared orders themselves
-    let orders: Vec<u32> = common::all_integrators()
-        .iter()
-        .map(|c| c.order())
-        .collect();
+    let orders: Vec<u32> = common::all_integrators().iter().map(|c| c.order()).collect();
     assert_eq!(orders, [1, 1, 2, 4, 2, 2]);
 }
 
@@ -283,10 +241,7 @@ fn measured_orders_of_convergence() {
 fn damped_oscillator_matches_the_closed_form() {
     let zeta = 0.1;
     let base = Oscillator::undamped();
-    let osc = Oscillator {
-        kd: 2.0 * zeta * (base.k * base.m).sqrt(),
-        ..base
-    };
+    let osc = Oscillator { kd: 2.0 * zeta * (base.k * base.m).sqrt(), ..base };
     let (w, a, z) = (osc.omega(), osc.a, 0.01_f64);
     let wd = w * (1.0 - zeta * zeta).sqrt();
     let h = z / w;
@@ -300,14 +255,8 @@ fn damped_oscillator_matches_the_closed_form() {
         let x = env * ((wd * t).cos() + zeta * w / wd * (wd * t).sin());
         let v = -env * w * w / wd * (wd * t).sin();
         let bound = 2.0 * a * w * t * z.powi(4) / 120.0 + 1e-13;
-        let (ex, ev) = (
-            (osc.displacement(&sim) - x).abs(),
-            (sim.state().v[1].x - v).abs(),
-        );
-        assert!(
-            ex <= bound && ev <= w * bound,
-            "step {n}: errors x {ex:e}, v {ev:e}; bound {bound:e}"
-        );
+        let (ex, ev) = ((osc.displacement(&sim) - x).abs(), (sim.state().v[1].x - v).abs());
+        assert!(ex <= bound && ev <= w * bound, "step {n}: errors x {ex:e}, v {ev:e}; bound {bound:e}");
         worst = worst.max(ex);
     }
     // it did decay: 5 periods at zeta = 0.1 leave e^{-pi} ~ 4% of the amplitude

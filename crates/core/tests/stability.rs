@@ -38,10 +38,7 @@ fn energies(sim: &mut Simulation, steps: u64) -> Result<Vec<f64>, Error> {
 /// pivot, where the pinned spring (`|f| = k (|x| - l0)`) is no longer linear, and RK4's growth
 /// at `z = 2.9` stalls there (about x600 in 2000 steps from `A = 0.1 l0`).
 fn assert_unstable(config: IntegratorConfig, z: f64) {
-    let osc = Oscillator {
-        a: 1e-4,
-        ..Oscillator::undamped()
-    };
+    let osc = Oscillator { a: 1e-4, ..Oscillator::undamped() };
     let mut sim = osc.sim(config, z);
     let e0 = sim.energy().total();
     for n in 1..=2000 {
@@ -55,17 +52,11 @@ fn assert_unstable(config: IntegratorConfig, z: f64) {
         }
         let growth = sim.energy().total() / e0;
         if growth > 1e6 {
-            eprintln!(
-                "{:>16} at z = {z}: energy x{growth:.2e} after {n} steps",
-                config.name()
-            );
+            eprintln!("{:>16} at z = {z}: energy x{growth:.2e} after {n} steps", config.name());
             return;
         }
     }
-    panic!(
-        "{} at z = {z}: energy grew by less than 1e6 in 2000 steps",
-        config.name()
-    );
+    panic!("{} at z = {z}: energy grew by less than 1e6 in 2000 steps", config.name());
 }
 
 #[test]
@@ -73,11 +64,7 @@ fn symplectic_schemes_are_stable_below_two_and_unstable_above() {
     let osc = Oscillator::undamped();
     let z = 1.9;
     let steps = 20_000;
-    for config in [
-        IntegratorConfig::SymplecticEuler,
-        verlet(),
-        IntegratorConfig::VelocityVerlet,
-    ] {
+    for config in [IntegratorConfig::SymplecticEuler, verlet(), IntegratorConfig::VelocityVerlet] {
         let mut sim = osc.sim(config, z);
         let e0 = sim.energy().total();
         let (lo, hi) = match config {
@@ -86,9 +73,7 @@ fn symplectic_schemes_are_stable_below_two_and_unstable_above() {
             _ => (1.0 - z * z / 4.0, 1.0),
         };
         let e = energies(&mut sim, steps).unwrap();
-        let (min, max) = e
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+        let (min, max) = e.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
         eprintln!(
             "{:>16} at z = {z}: E / E0 in [{:.5}, {:.5}], invariant bounds [{lo:.5}, {hi:.5}]",
             config.name(),
@@ -104,27 +89,12 @@ fn symplectic_schemes_are_stable_below_two_and_unstable_above() {
         // ... which the orbit fills (the rotation angle, acos(1 - z^2/2) = 2.50 rad, is not a
         // rational multiple of pi, so 20000 steps come close to both extremes), and which
         // does not drift: the second half reaches the same maximum as the first
-        assert!(
-            max >= 0.99 * hi * e0 && min <= 1.01 * lo * e0,
-            "{}: bounds not approached",
-            config.name()
-        );
+        assert!(max >= 0.99 * hi * e0 && min <= 1.01 * lo * e0, "{}: bounds not approached", config.name());
         let half = |r: std::ops::Range<usize>| e[r].iter().cloned().fold(0.0, f64::max);
-        let (m1, m2) = (
-            half(0..steps as usize / 2),
-            half(steps as usize / 2..steps as usize),
-        );
-        assert!(
-            (m2 / m1 - 1.0).abs() < 1e-3,
-            "{}: max energy drifts: {m1} then {m2}",
-            config.name()
-        );
+        let (m1, m2) = (half(0..steps as usize / 2), half(steps as usize / 2..steps as usize));
+        assert!((m2 / m1 - 1.0).abs() < 1e-3, "{}: max energy drifts: {m1} then {m2}", config.name());
     }
-    for config in [
-        IntegratorConfig::SymplecticEuler,
-        verlet(),
-        IntegratorConfig::VelocityVerlet,
-    ] {
+    for config in [IntegratorConfig::SymplecticEuler, verlet(), IntegratorConfig::VelocityVerlet] {
         assert_unstable(config, 2.1);
     }
 }
@@ -141,12 +111,7 @@ fn rk4_is_stable_below_two_sqrt_two_and_unstable_above() {
     // the first steps shrink by exactly |R|^2 (later the energy reaches the rounding floor)
     let mut prev = e0;
     for (n, &en) in e.iter().take(10).enumerate() {
-        assert!(
-            (en / prev / factor - 1.0).abs() < 1e-9,
-            "step {}: ratio {}",
-            n + 1,
-            en / prev
-        );
+        assert!((en / prev / factor - 1.0).abs() < 1e-9, "step {}: ratio {}", n + 1, en / prev);
         prev = en;
     }
     assert!(e.iter().all(|&en| en <= e0), "RK4 at z = 2.7 gained energy");
@@ -165,10 +130,7 @@ fn critical_dt_matches_the_measured_limits() {
     let sim = osc.sim(IntegratorConfig::SymplecticEuler, 1.9);
     assert!((sim.critical_dt() - 2.0 / w).abs() <= 1e-15 * (2.0 / w));
     assert!(!sim.dt_exceeds_critical());
-    assert!(
-        osc.sim(IntegratorConfig::SymplecticEuler, 2.1)
-            .dt_exceeds_critical()
-    );
+    assert!(osc.sim(IntegratorConfig::SymplecticEuler, 2.1).dt_exceeds_critical());
     assert!(!osc.sim(IntegratorConfig::Rk4, 2.7).dt_exceeds_critical());
     assert!(osc.sim(IntegratorConfig::Rk4, 2.9).dt_exceeds_critical());
 }

@@ -2,57 +2,40 @@
 
 use nalgebra::Vector3;
 use numpy::ndarray::Array2;
-use numpy::{
-    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods,
-};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 /// An `(N, 3)` float64 array (anything `np.asarray` takes) as vectors.
-pub fn rows3(
-    a: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-    what: &str,
-) -> PyResult<Vec<Vector3<f64>>> {
+pub fn rows3(a: &PyArrayLikeDyn<'_, f64, AllowTypeChange>, what: &str) -> PyResult<Vec<Vector3<f64>>> {
     let shape = a.shape();
     if shape.len() != 2 || shape[1] != 3 {
-        return Err(PyValueError::new_err(format!(
-            "{what} must have shape (N, 3), got {shape:?}"
-        )));
+        return Err(PyValueError::new_err(format!("{what} must have shape (N, 3), got {shape:?}")));
     }
     let view = a.as_array();
-    Ok(view
-        .rows()
-        .into_iter()
-        .map(|r| Vector3::new(r[0], r[1], r[2]))
-        .collect())
+    Ok(view.rows().into_iter().map(|r| Vector3::new(r[0], r[1], r[2])).collect())
 }
 
 /// A 3-vector from anything `np.asarray` takes with shape (3,).
 pub fn vec3(a: &PyArrayLikeDyn<'_, f64, AllowTypeChange>, what: &str) -> PyResult<[f64; 3]> {
     let shape = a.shape();
     if shape != [3] {
-        return Err(PyValueError::new_err(format!(
-            "{what} must have shape (3,), got {shape:?}"
-        )));
+        return Err(PyValueError::new_err(format!("{what} must have shape (3,), got {shape:?}")));
     }
     let v = a.as_array();
     Ok([v[[0]], v[[1]], v[[2]]])
 }
 
 /// A scalar or a length-`n` array, as `n` values.
-pub fn scalar_or_n(
-    a: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-    n: usize,
-    what: &str,
-) -> PyResult<Vec<f64>> {
+pub fn scalar_or_n(a: &PyArrayLikeDyn<'_, f64, AllowTypeChange>, n: usize, what: &str) -> PyResult<Vec<f64>> {
     let shape = a.shape();
     let view = a.as_array();
     match shape {
         [] => Ok(vec![view[[]]; n]),
         [m] if *m == n => Ok(view.iter().copied().collect()),
-        _ => Err(PyValueError::new_err(format!(
-            "{what} must be a scalar or have shape ({n},), got {shape:?}"
-        ))),
+        _ => {
+            Err(PyValueError::new_err(format!("{what} must be a scalar or have shape ({n},), got {shape:?}")))
+        }
     }
 }
 
@@ -63,9 +46,7 @@ pub fn index_rows<const K: usize>(
 ) -> PyResult<Vec<[usize; K]>> {
     let shape = a.shape();
     if shape.len() != 2 || shape[1] != K {
-        return Err(PyValueError::new_err(format!(
-            "{what} must have shape (N, {K}), got {shape:?}"
-        )));
+        return Err(PyValueError::new_err(format!("{what} must have shape (N, {K}), got {shape:?}")));
     }
     let view = a.as_array();
     view.rows()
@@ -85,8 +66,7 @@ pub fn index_rows<const K: usize>(
 
 /// A non-negative Python int as an index.
 pub fn index(i: i64, what: &str) -> PyResult<usize> {
-    usize::try_from(i)
-        .map_err(|_| crate::error::invalid_index(format!("{what} index {i} is negative")))
+    usize::try_from(i).map_err(|_| crate::error::invalid_index(format!("{what} index {i} is negative")))
 }
 
 /// Vectors as a fresh `(N, 3)` float64 array.
@@ -95,9 +75,7 @@ pub fn to_numpy3<'py>(py: Python<'py>, v: &[Vector3<f64>]) -> Bound<'py, PyArray
     for p in v {
         flat.extend_from_slice(p.as_slice());
     }
-    Array2::from_shape_vec((v.len(), 3), flat)
-        .expect("3 values per row")
-        .into_pyarray(py)
+    Array2::from_shape_vec((v.len(), 3), flat).expect("3 values per row").into_pyarray(py)
 }
 
 /// A 3-vector as a fresh `(3,)` float64 array.
@@ -110,11 +88,6 @@ pub fn indices_to_numpy<'py, const K: usize>(
     py: Python<'py>,
     rows: &[[u32; K]],
 ) -> Bound<'py, PyArray2<i64>> {
-    let flat: Vec<i64> = rows
-        .iter()
-        .flat_map(|r| r.iter().map(|&i| i as i64))
-        .collect();
-    Array2::from_shape_vec((rows.len(), K), flat)
-        .expect("K values per row")
-        .into_pyarray(py)
+    let flat: Vec<i64> = rows.iter().flat_map(|r| r.iter().map(|&i| i as i64)).collect();
+    Array2::from_shape_vec((rows.len(), K), flat).expect("K values per row").into_pyarray(py)
 }

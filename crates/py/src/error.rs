@@ -30,9 +30,7 @@ pub fn to_py(err: Error) -> PyErr {
         };
         match cls {
             Ok(cls) => PyErr::from_type(cls, msg),
-            Err(e) => PyOSError::new_err(format!(
-                "{msg} (and hooke._errors could not be imported: {e})"
-            )),
+            Err(e) => PyOSError::new_err(format!("{msg} (and hooke._errors could not be imported: {e})")),
         }
     })
 }

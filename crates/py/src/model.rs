@@ -117,10 +117,7 @@ impl ModelBuilder {
         rest_length: Option<f64>,
     ) -> PyResult<usize> {
         let (i, j) = (index(i, "particle")?, index(j, "particle")?);
-        self.inner
-            .add_spring(i, j, stiffness, damping, rest_length)
-            .map(|s| s as usize)
-            .py()
+        self.inner.add_spring(i, j, stiffness, damping, rest_length).map(|s| s as usize).py()
     }
 
     /// Adds springs for `pairs` (S, 2); parameters scalars or (S,). Returns their indices.
@@ -138,10 +135,7 @@ impl ModelBuilder {
         let k = stiffness.map_or(Ok(vec![100.0; s]), |a| scalar_or_n(&a, s, "stiffness"))?;
         let c = damping.map_or(Ok(vec![0.1; s]), |a| scalar_or_n(&a, s, "damping"))?;
         let rest = match rest_lengths {
-            Some(a) => scalar_or_n(&a, s, "rest_lengths")?
-                .into_iter()
-                .map(Some)
-                .collect(),
+            Some(a) => scalar_or_n(&a, s, "rest_lengths")?.into_iter().map(Some).collect(),
             None => vec![None; s],
         };
         let mut trial = self.inner.clone();
@@ -174,10 +168,7 @@ impl ModelBuilder {
         damping: f64,
     ) -> PyResult<usize> {
         let t = target.map(|t| vec3(&t, "target")).transpose()?;
-        self.inner
-            .add_anchor(index(i, "particle")?, t, stiffness, damping)
-            .map(|a| a as usize)
-            .py()
+        self.inner.add_anchor(index(i, "particle")?, t, stiffness, damping).map(|a| a as usize).py()
     }
 
     /// Adds a distance constraint, `kind` "equal" or "max" (projected by the Verlet integrator).
@@ -191,10 +182,7 @@ impl ModelBuilder {
     ) -> PyResult<usize> {
         let kind = core::DistanceKind::from_name(kind).py()?;
         let (i, j) = (index(i, "particle")?, index(j, "particle")?);
-        self.inner
-            .add_distance_constraint(i, j, length, kind)
-            .map(|c| c as usize)
-            .py()
+        self.inner.add_distance_constraint(i, j, length, kind).map(|c| c as usize).py()
     }
 
     /// Adds a half-space obstacle (solid below the plane, `normal` pointing out).
@@ -209,10 +197,7 @@ impl ModelBuilder {
     ) -> PyResult<usize> {
         let p = point.map_or(Ok([0.0; 3]), |p| vec3(&p, "point"))?;
         let n = normal.map_or(Ok([0.0, 1.0, 0.0]), |n| vec3(&n, "normal"))?;
-        self.inner
-            .add_plane(p, n, stiffness, damping, friction)
-            .map(|o| o as usize)
-            .py()
+        self.inner.add_plane(p, n, stiffness, damping, friction).map(|o| o as usize).py()
     }
 
     /// Adds a solid ball obstacle.
@@ -226,10 +211,7 @@ impl ModelBuilder {
         friction: f64,
     ) -> PyResult<usize> {
         let c = center.map_or(Ok([0.0; 3]), |c| vec3(&c, "center"))?;
-        self.inner
-            .add_sphere(c, radius, stiffness, damping, friction)
-            .map(|o| o as usize)
-            .py()
+        self.inner.add_sphere(c, radius, stiffness, damping, friction).map(|o| o as usize).py()
     }
 
     /// Adds a cloth grid in the plane y = origin[1] (rows along z, cols along x, `mass` in
@@ -297,18 +279,14 @@ impl ModelBuilder {
     ) -> PyResult<Body> {
         let (a, b) = (vec3(&start, "start")?, vec3(&end, "end")?);
         let mut trial = self.inner.clone();
-        let body = trial
-            .add_rope(a, b, segments, mass, stiffness, damping)
-            .py()?;
+        let body = trial.add_rope(a, b, segments, mass, stiffness, damping).py()?;
         self.inner = trial;
         Ok(Body { inner: body })
     }
 
     /// Validates everything and returns the immutable `Model`.
     fn build(&self) -> PyResult<Model> {
-        Ok(Model {
-            inner: self.inner.build().py()?,
-        })
+        Ok(Model { inner: self.inner.build().py()? })
     }
 }
 
@@ -398,12 +376,7 @@ impl Model {
     /// The bodies made by `add_cloth` / `add_rope`, in order.
     #[getter]
     fn bodies<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let bodies: Vec<Body> = self
-            .inner
-            .bodies()
-            .iter()
-            .map(|b| Body { inner: b.clone() })
-            .collect();
+        let bodies: Vec<Body> = self.inner.bodies().iter().map(|b| Body { inner: b.clone() }).collect();
         PyList::new(py, bodies)
     }
     fn __repr__(&self) -> String {

@@ -25,15 +25,16 @@ pub struct Verlet {
 #[pymethods]
 impl Verlet {
     #[new]
-    #[pyo3(signature = (constraint_iterations = 20, tolerance = 0.0, project_obstacles = true))]
-    fn new(constraint_iterations: u32, tolerance: f64, project_obstacles: bool) -> Self {
-        Self {
-            inner: core::VerletOptions {
-                constraint_iterations,
-                tolerance,
-                project_obstacles,
-            },
-        }
+    #[pyo3(signature = (constraint_iterations = 20, tolerance = 0.0, project_obstacles = true, projection = "shake"))]
+    fn new(
+        constraint_iterations: u32,
+        tolerance: f64,
+        project_obstacles: bool,
+        projection: &str,
+    ) -> PyResult<Self> {
+        let projection = core::Projection::from_name(projection).py()?;
+        let inner = core::VerletOptions { constraint_iterations, tolerance, project_obstacles, projection };
+        Ok(Self { inner })
     }
     /// Gauss-Seidel sweeps per step.
     #[getter]
@@ -50,16 +51,21 @@ impl Verlet {
     fn project_obstacles(&self) -> bool {
         self.inner.project_obstacles
     }
+    /// How distance constraints are corrected: "shake" (along the rod at the start of the
+    /// step; keeps Verlet second order) or "seed" (the lecture's rule, along the predicted
+    /// rod; a first-order drag).
+    #[getter]
+    fn projection(&self) -> &'static str {
+        self.inner.projection.name()
+    }
     fn __repr__(&self) -> String {
+        let yes_no = |b: bool| if b { "True" } else { "False" };
         format!(
-            "Verlet(constraint_iterations={}, tolerance={}, project_obstacles={})",
+            "Verlet(constraint_iterations={}, tolerance={}, project_obstacles={}, projection={:?})",
             self.inner.constraint_iterations,
             self.inner.tolerance,
-            if self.inner.project_obstacles {
-                "True"
-            } else {
-                "False"
-            }
+            yes_no(self.inner.project_obstacles),
+            self.inner.projection.name()
         )
     }
 }
@@ -178,12 +184,7 @@ impl Simulation {
                 config.name()
             );
             let category = py.get_type::<PyRuntimeWarning>();
-            PyErr::warn(
-                py,
-                &category,
-                &CString::new(msg).expect("no NUL in message"),
-                1,
-            )?;
+            PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
         }
         Ok(Self { inner, model })
     }

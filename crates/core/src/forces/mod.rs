@@ -95,18 +95,13 @@ impl ForceField {
     pub fn new(model: &Model) -> Self {
         let n = model.particle_count();
         let nchunks = n.div_ceil(CHUNK).max(1);
-        let mut chunks: Vec<Chunk> = (0..nchunks)
-            .map(|c| Chunk {
-                start: c * CHUNK,
-                ..Default::default()
-            })
-            .collect();
+        let mut chunks: Vec<Chunk> =
+            (0..nchunks).map(|c| Chunk { start: c * CHUNK, ..Default::default() }).collect();
         let sp = model.springs();
         const _: () = assert!(CHUNK <= u16::MAX as usize + 1, "local indices are u16");
         let strain = model.spring_law() == crate::model::SpringLaw::Strain;
         let mut materials: Vec<[f64; 2]> = Vec::new();
-        let mut material_of: std::collections::HashMap<[u64; 2], u32> =
-            std::collections::HashMap::new();
+        let mut material_of: std::collections::HashMap<[u64; 2], u32> = std::collections::HashMap::new();
         let mut cross = Vec::new();
         // (spring, lower end, upper end) per chunk
         let mut inner: Vec<Vec<(usize, u32, u32)>> = vec![Vec::new(); nchunks];
@@ -116,9 +111,7 @@ impl ForceField {
                 i,
                 j,
                 rest,
-                k: model
-                    .spring_law()
-                    .effective_stiffness(sp.stiffness[s], rest),
+                k: model.spring_law().effective_stiffness(sp.stiffness[s], rest),
                 kd: sp.damping[s],
             };
             let (ci, cj) = (i as usize / CHUNK, j as usize / CHUNK);
@@ -156,9 +149,7 @@ impl ForceField {
                 .collect();
         }
         for (a, anchor) in model.anchors().iter().enumerate() {
-            chunks[anchor.particle as usize / CHUNK]
-                .anchors
-                .push(a as u32);
+            chunks[anchor.particle as usize / CHUNK].anchors.push(a as u32);
         }
         // Adjacency of the crossing springs, rows in particle order, codes in spring order.
         let mut incident: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -169,35 +160,17 @@ impl ForceField {
         let (mut rows, mut codes) = (Vec::new(), Vec::new());
         for c in &mut chunks {
             let first = rows.len();
-            for (p, inc) in incident
-                .iter()
-                .enumerate()
-                .take((c.start + CHUNK).min(n))
-                .skip(c.start)
-            {
+            for (p, inc) in incident.iter().enumerate().take((c.start + CHUNK).min(n)).skip(c.start) {
                 if !inc.is_empty() {
                     let start = codes.len() as u32;
                     codes.extend_from_slice(inc);
-                    rows.push(Row {
-                        particle: p as u32,
-                        start,
-                        end: codes.len() as u32,
-                    });
+                    rows.push(Row { particle: p as u32, start, end: codes.len() as u32 });
                 }
             }
             c.rows = first..rows.len();
         }
         let cross_force = vec![Vector3::zeros(); cross.len()];
-        Self {
-            chunks,
-            materials,
-            strain,
-            cross,
-            cross_force,
-            rows,
-            codes,
-            parallel: nchunks > 1,
-        }
+        Self { chunks, materials, strain, cross, cross_force, rows, codes, parallel: nchunks > 1 }
     }
 
     /// Whether the loop runs on several threads (models of more than one chunk).
@@ -212,13 +185,7 @@ impl ForceField {
     }
 
     /// Writes the total force [N] on every particle at positions `x` and velocities `v` into `f`.
-    pub fn eval(
-        &mut self,
-        model: &Model,
-        x: &[Vector3<f64>],
-        v: &[Vector3<f64>],
-        f: &mut [Vector3<f64>],
-    ) {
+    pub fn eval(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]) {
         self.run(model, x, v, f, None, |_, _, _, _| ());
     }
 
@@ -259,25 +226,14 @@ impl ForceField {
         U: Fn(usize, Vector3<f64>, &mut Vector3<f64>, &mut Vector3<f64>) + Sync,
     {
         let n = model.particle_count();
-        assert!(
-            x.len() == n && v.len() == n && f.len() == n,
-            "force buffers must have one row per particle"
-        );
+        assert!(x.len() == n && v.len() == n && f.len() == n, "force buffers must have one row per particle");
         let cross = &self.cross;
-        let cross_kernel = |(p, out): (&Packed, &mut Vector3<f64>)| {
-            *out = p.force(x, v, p.i as usize, p.j as usize)
-        };
+        let cross_kernel =
+            |(p, out): (&Packed, &mut Vector3<f64>)| *out = p.force(x, v, p.i as usize, p.j as usize);
         if self.parallel {
-            cross
-                .par_iter()
-                .zip(self.cross_force.par_iter_mut())
-                .with_min_len(1024)
-                .for_each(cross_kernel);
+            cross.par_iter().zip(self.cross_force.par_iter_mut()).with_min_len(1024).for_each(cross_kernel);
         } else {
-            cross
-                .iter()
-                .zip(self.cross_force.iter_mut())
-                .for_each(cross_kernel);
+            cross.iter().zip(self.cross_force.iter_mut()).for_each(cross_kernel);
         }
         let (rows, codes, cross_force) = (&self.rows, &self.codes, &self.cross_force);
         let (materials, strain) = (&self.materials, self.strain);
@@ -334,21 +290,11 @@ impl ForceField {
 
 /// Gravity, obstacles, anchors and the chunk's own springs, for one chunk's particles.
 #[inline]
-fn chunk_forces(
-    model: &Model,
-    c: &Chunk,
-    x: &[Vector3<f64>],
-    v: &[Vector3<f64>],
-    fc: &mut [Vector3<f64>],
-) {
+fn chunk_forces(model: &Model, c: &Chunk, x: &[Vector3<f64>], v: &[Vector3<f64>], fc: &mut [Vector3<f64>]) {
     let range = c.start..c.start + fc.len();
     let (xc, vc) = (&x[range.clone()], &v[range.clone()]);
     let g = model.gravity();
-    for ((f, &m), (xi, vi)) in fc
-        .iter_mut()
-        .zip(&model.masses()[range])
-        .zip(xc.iter().zip(vc))
-    {
+    for ((f, &m), (xi, vi)) in fc.iter_mut().zip(&model.masses()[range]).zip(xc.iter().zip(vc)) {
         let mut acc = gravity::gravity_force(m, g);
         for o in model.obstacles() {
             acc += obstacle::obstacle_force(o, *xi, *vi);
@@ -358,15 +304,8 @@ fn chunk_forces(
     for &a in &c.anchors {
         let a = &model.anchors()[a as usize];
         let p = a.particle as usize;
-        fc[p - c.start] += spring::spring_force(
-            x[p],
-            a.target,
-            v[p],
-            Vector3::zeros(),
-            0.0,
-            a.stiffness,
-            a.damping,
-        );
+        fc[p - c.start] +=
+            spring::spring_force(x[p], a.target, v[p], Vector3::zeros(), 0.0, a.stiffness, a.damping);
     }
 }
 
@@ -389,11 +328,7 @@ fn chunk_springs<const STRAIN: bool>(
         }
         let (xi, vi) = (xc[i], vc[i]);
         let mut acc = Vector3::zeros();
-        for ((&j, &rest), &m) in c.upper[lo..hi]
-            .iter()
-            .zip(&c.rest[lo..hi])
-            .zip(&c.material[lo..hi])
-        {
+        for ((&j, &rest), &m) in c.upper[lo..hi].iter().zip(&c.rest[lo..hi]).zip(&c.material[lo..hi]) {
             let j = j as usize;
             let [k, kd] = materials[m as usize];
             let k = if STRAIN { k / rest } else { k };
@@ -444,9 +379,7 @@ pub fn energy(model: &Model, state: &State) -> Energy {
     }
     let sp = model.springs();
     for (s, &[i, j]) in sp.ends.iter().enumerate() {
-        let k = model
-            .spring_law()
-            .effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
+        let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
         e.spring += spring::spring_energy(x[i as usize], x[j as usize], sp.rest_length[s], k);
     }
     for a in model.anchors() {
@@ -473,31 +406,15 @@ mod tests {
             .collect();
         for a in model.anchors() {
             let p = a.particle as usize;
-            f[p] += spring::spring_force(
-                s.x[p],
-                a.target,
-                s.v[p],
-                Vector3::zeros(),
-                0.0,
-                a.stiffness,
-                a.damping,
-            );
+            f[p] +=
+                spring::spring_force(s.x[p], a.target, s.v[p], Vector3::zeros(), 0.0, a.stiffness, a.damping);
         }
         let sp = model.springs();
         for (k, &[i, j]) in sp.ends.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
-            let ke = model
-                .spring_law()
-                .effective_stiffness(sp.stiffness[k], sp.rest_length[k]);
-            let fs = spring::spring_force(
-                s.x[i],
-                s.x[j],
-                s.v[i],
-                s.v[j],
-                sp.rest_length[k],
-                ke,
-                sp.damping[k],
-            );
+            let ke = model.spring_law().effective_stiffness(sp.stiffness[k], sp.rest_length[k]);
+            let fs =
+                spring::spring_force(s.x[i], s.x[j], s.v[i], s.v[j], sp.rest_length[k], ke, sp.damping[k]);
             f[i] += fs;
             f[j] -= fs;
         }
@@ -534,11 +451,11 @@ mod tests {
         ff.eval(&model, &state.x, &state.v, &mut a);
         ff.set_parallel(false);
         ff.eval(&model, &state.x, &state.v, &mut b);
-        assert!(a.iter().zip(&b).all(|(p, q)| {
-            p.iter()
-                .zip(q.iter())
-                .all(|(u, w)| u.to_bits() == w.to_bits())
-        }));
+        assert!(
+            a.iter()
+                .zip(&b)
+                .all(|(p, q)| { p.iter().zip(q.iter()).all(|(u, w)| u.to_bits() == w.to_bits()) })
+        );
     }
 
     #[test]

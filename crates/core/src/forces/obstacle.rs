@@ -69,19 +69,13 @@ mod tests {
         let n = Vector3::new(0.2, 1.0, -0.3).normalize();
         vec![
             Obstacle {
-                shape: Shape::Plane(Plane {
-                    point: Vector3::new(0.1, -0.2, 0.0),
-                    normal: n,
-                }),
+                shape: Shape::Plane(Plane { point: Vector3::new(0.1, -0.2, 0.0), normal: n }),
                 stiffness: 1e3,
                 damping: 0.0,
                 friction: 0.0,
             },
             Obstacle {
-                shape: Shape::Sphere(Sphere {
-                    center: Vector3::new(0.0, 0.1, 0.2),
-                    radius: 0.8,
-                }),
+                shape: Shape::Sphere(Sphere { center: Vector3::new(0.0, 0.1, 0.2), radius: 0.8 }),
                 stiffness: 5e2,
                 damping: 0.0,
                 friction: 0.0,
@@ -112,20 +106,14 @@ mod tests {
     #[test]
     fn damping_never_pulls_and_friction_opposes_sliding() {
         let o = Obstacle {
-            shape: Shape::Plane(Plane {
-                point: Vector3::zeros(),
-                normal: Vector3::y(),
-            }),
+            shape: Shape::Plane(Plane { point: Vector3::zeros(), normal: Vector3::y() }),
             stiffness: 100.0,
             damping: 50.0,
             friction: 0.5,
         };
         let x = Vector3::new(0.0, -0.01, 0.0); // 1 cm deep: k d = 1 N
         // moving out fast: the damper would pull, so the force is clamped to zero
-        assert_eq!(
-            obstacle_force(&o, x, Vector3::new(3.0, 1.0, 0.0)),
-            Vector3::zeros()
-        );
+        assert_eq!(obstacle_force(&o, x, Vector3::new(3.0, 1.0, 0.0)), Vector3::zeros());
         // moving in: 1 + 50 * 0.1 = 6 N out; sliding along +x at 2 m/s: about 3 N of friction along -x
         let f = obstacle_force(&o, x, Vector3::new(2.0, -0.1, 0.0));
         assert!((f.y - 6.0).abs() < 1e-12);

@@ -91,30 +91,14 @@ mod tests {
         let expect = Vector3::new(0.0, 0.6, 0.8) * (2.0 * 2.2);
         assert!((f - expect).norm() < 1e-14, "{f}");
         // a velocity perpendicular to the spring is not damped
-        let f = spring_force(
-            xi,
-            xj,
-            Vector3::zeros(),
-            Vector3::new(1.0, 0.0, 0.0),
-            5.0,
-            0.0,
-            2.0,
-        );
+        let f = spring_force(xi, xj, Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0), 5.0, 0.0, 2.0);
         assert_eq!(f, Vector3::zeros());
     }
 
     #[test]
     fn coincident_ends_give_zero_not_nan() {
         let x = Vector3::new(1.0, 2.0, 3.0);
-        let f = spring_force(
-            x,
-            x,
-            Vector3::zeros(),
-            Vector3::new(1.0, 0.0, 0.0),
-            1.0,
-            10.0,
-            1.0,
-        );
+        let f = spring_force(x, x, Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0), 1.0, 10.0, 1.0);
         assert_eq!(f, Vector3::zeros());
     }
 }

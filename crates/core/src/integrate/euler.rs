@@ -23,10 +23,7 @@ pub struct ExplicitEuler {
 impl ExplicitEuler {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self {
-            f: zeros(n),
-            finite: false,
-        }
+        Self { f: zeros(n), finite: false }
     }
 }
 

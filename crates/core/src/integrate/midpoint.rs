@@ -26,10 +26,7 @@ pub struct Midpoint {
 impl Midpoint {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self {
-            f: zeros(n),
-            half: State::new(zeros(n), zeros(n)),
-        }
+        Self { f: zeros(n), half: State::new(zeros(n), zeros(n)) }
     }
 }
 

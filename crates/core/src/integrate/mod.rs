@@ -64,6 +64,42 @@ pub trait Integrator: Send + Sync + std::fmt::Debug {
     }
 }
 
+/// Along which direction a distance constraint moves its two particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Projection {
+    /// The seed's rule (Jakobsen's): along the predicted positions' difference, onto the
+    /// closest configuration of the right length. Simple and robust, but it acts like a drag
+    /// of order `g h / L` on a swinging rod: first order in `h` (a pendulum loses 9.6% of its
+    /// amplitude in 10 periods at `h = 1e-3`).
+    Seed,
+    /// SHAKE: along the particles' difference at the start of the step, by the exact amount
+    /// that restores the length (a quadratic per constraint). Keeps Verlet second order and
+    /// symplectic: the same pendulum loses less than 1e-4 of its amplitude. Falls back to the
+    /// seed's rule where the quadratic has no root (a rod turned by more than 90 degrees in one
+    /// step). The default.
+    #[default]
+    Shake,
+}
+
+impl Projection {
+    /// Parses "seed" or "shake".
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "seed" => Ok(Self::Seed),
+            "shake" => Ok(Self::Shake),
+            _ => Err(Error::UnknownName { what: "projection", name: name.into(), expected: "seed, shake" }),
+        }
+    }
+
+    /// The name accepted by [`Projection::from_name`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Seed => "seed",
+            Self::Shake => "shake",
+        }
+    }
+}
+
 /// Options of position Verlet's constraint projection.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VerletOptions {
@@ -73,6 +109,8 @@ pub struct VerletOptions {
     pub tolerance: f64,
     /// Also project particles out of obstacles (non-penetration constraints).
     pub project_obstacles: bool,
+    /// The direction distance constraints correct along.
+    pub projection: Projection,
 }
 
 impl Default for VerletOptions {
@@ -81,6 +119,7 @@ impl Default for VerletOptions {
             constraint_iterations: 20,
             tolerance: 0.0,
             project_obstacles: true,
+            projection: Projection::Seed,
         }
     }
 }
@@ -103,8 +142,7 @@ pub enum IntegratorConfig {
 }
 
 /// The integrator names [`IntegratorConfig::from_name`] accepts.
-pub const INTEGRATOR_NAMES: &str =
-    "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet";
+pub const INTEGRATOR_NAMES: &str = "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet";
 
 impl IntegratorConfig {
     /// Parses an integrator name (`"rk2"` is an alias of `"midpoint"`).
@@ -187,14 +225,11 @@ where
     F: Fn(usize, &mut Vector3<f64>, &mut Vector3<f64>) + Sync + Send,
 {
     if x.len() > CHUNK {
-        x.par_chunks_mut(CHUNK)
-            .zip(v.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (xs, vs))| {
-                for (k, (xi, vi)) in xs.iter_mut().zip(vs.iter_mut()).enumerate() {
-                    op(c * CHUNK + k, xi, vi);
-                }
-            });
+        x.par_chunks_mut(CHUNK).zip(v.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (xs, vs))| {
+            for (k, (xi, vi)) in xs.iter_mut().zip(vs.iter_mut()).enumerate() {
+                op(c * CHUNK + k, xi, vi);
+            }
+        });
     } else {
         for (i, (xi, vi)) in x.iter_mut().zip(v.iter_mut()).enumerate() {
             op(i, xi, vi);

@@ -32,12 +32,7 @@ pub struct Rk4 {
 impl Rk4 {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self {
-            f: zeros(n),
-            stage: State::new(zeros(n), zeros(n)),
-            sum_v: zeros(n),
-            sum_f: zeros(n),
-        }
+        Self { f: zeros(n), stage: State::new(zeros(n), zeros(n)), sum_v: zeros(n), sum_f: zeros(n) }
     }
 }
 

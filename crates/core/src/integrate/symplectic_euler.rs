@@ -22,10 +22,7 @@ pub struct SymplecticEuler {
 impl SymplecticEuler {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self {
-            f: zeros(n),
-            finite: false,
-        }
+        Self { f: zeros(n), finite: false }
     }
 }
 

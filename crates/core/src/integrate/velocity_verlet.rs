@@ -30,12 +30,7 @@ pub struct VelocityVerlet {
 impl VelocityVerlet {
     /// Scratch for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self {
-            f0: zeros(n),
-            f1: zeros(n),
-            v_pred: zeros(n),
-            cached: false,
-        }
+        Self { f0: zeros(n), f1: zeros(n), v_pred: zeros(n), cached: false }
     }
 }
 

@@ -11,7 +11,10 @@
 //! with the projection's corrections folded into the velocity. After the state is set from
 //! outside, the next step is again the Taylor start, with the given velocity.
 //!
-//! Second order, one force evaluation, stable for `w h < 2`.
+//! Second order, one force evaluation, stable for `w h < 2`. Distance constraints are
+//! projected by SHAKE by default ([`Projection::Shake`](super::Projection::Shake)), which keeps
+//! the constrained motion second order; the seed's literal rule
+//! ([`Projection::Seed`](super::Projection::Seed)) is an artificial first-order drag.
 
 use nalgebra::Vector3;
 
@@ -33,11 +36,7 @@ pub struct Verlet {
 impl Verlet {
     /// Scratch for `n` particles.
     pub fn new(n: usize, options: VerletOptions) -> Self {
-        Self {
-            f: zeros(n),
-            options,
-            started: false,
-        }
+        Self { f: zeros(n), options, started: false }
     }
 }
 
@@ -62,7 +61,7 @@ impl Integrator for Verlet {
         update_particles(&mut next.x, &mut next.v, |i, x, _| {
             *x = cur.x[i] + cur.v[i] * h + f[i] * (c * w[i]);
         });
-        let (iterations, error) = constraints::project(model, &mut next.x, &self.options);
+        let (iterations, error) = constraints::project(model, &mut next.x, &cur.x, &self.options);
         let inv_h = 1.0 / h;
         let xn = &next.x;
         let mut v = std::mem::take(&mut next.v);
@@ -72,11 +71,7 @@ impl Integrator for Verlet {
         next.v = v;
         next.t = cur.t + h;
         self.started = true;
-        StepStats {
-            iterations,
-            constraint_error: error,
-            ..Default::default()
-        }
+        StepStats { iterations, constraint_error: error, ..Default::default() }
     }
 
     fn reset(&mut self) {

@@ -10,17 +10,11 @@ pub struct Lcg(u64);
 
 impl Lcg {
     pub fn new(seed: u64) -> Self {
-        Self(
-            seed.wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407),
-        )
+        Self(seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407))
     }
     /// Uniform in [0, 1).
     pub fn next_f64(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
@@ -30,11 +24,7 @@ impl Lcg {
         ((self.next_f64() * n as f64) as usize).min(n - 1)
     }
     pub fn vec3(&mut self, scale: f64) -> Vector3<f64> {
-        Vector3::new(
-            self.uniform(-scale, scale),
-            self.uniform(-scale, scale),
-            self.uniform(-scale, scale),
-        )
+        Vector3::new(self.uniform(-scale, scale), self.uniform(-scale, scale), self.uniform(-scale, scale))
     }
 }
 
@@ -53,13 +43,7 @@ pub struct Oscillator {
 impl Oscillator {
     /// Undamped, `w = 10 rad/s`, amplitude a tenth of the rest length.
     pub fn undamped() -> Self {
-        Self {
-            m: 1.0,
-            k: 100.0,
-            kd: 0.0,
-            l0: 1.0,
-            a: 0.1,
-        }
+        Self { m: 1.0, k: 100.0, kd: 0.0, l0: 1.0, a: 0.1 }
     }
 
     pub fn omega(&self) -> f64 {
@@ -70,11 +54,8 @@ impl Oscillator {
         let mut b = ModelBuilder::new();
         b.set_gravity([0.0; 3]).unwrap();
         let pivot = b.add_particle([0.0; 3], self.m, [0.0; 3]).unwrap();
-        let end = b
-            .add_particle([self.l0 + self.a, 0.0, 0.0], self.m, [0.0; 3])
-            .unwrap();
-        b.add_spring(pivot, end, self.k, self.kd, Some(self.l0))
-            .unwrap();
+        let end = b.add_particle([self.l0 + self.a, 0.0, 0.0], self.m, [0.0; 3]).unwrap();
+        b.add_spring(pivot, end, self.k, self.kd, Some(self.l0)).unwrap();
         b.fix(pivot).unwrap();
         b.build().unwrap()
     }
