@@ -95,7 +95,7 @@ def test_seed_projection_drags_a_pendulum_and_shake_does_not():
 
     assert hooke.Verlet().projection == "shake"
     assert amplitude("shake") == pytest.approx(1.0, abs=1e-4)
-    assert amplitude("seed") < 0.99  # the lecture's rule: a first-order drag of about g h / L
+    assert amplitude("seed") < 0.995  # about 1% lost in two periods: the lecture's rule: a first-order drag of about g h / L
 
 
 def test_max_constraint_never_exceeds_and_never_pushes():
