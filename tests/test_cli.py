@@ -27,3 +27,12 @@ def test_entry_point_and_help():
     assert res.returncode == 0 and res.stdout.startswith("hooke ")
     res = subprocess.run([sys.executable, "-m", "hooke.cli"], capture_output=True, text=True)
     assert res.returncode == 2 and "demo" in res.stdout
+
+
+def test_bench_prints_a_ratio_table(capsys):
+    assert main(["bench", "--sizes", "8", "--seconds", "0.05"]) == 0
+    out = capsys.readouterr().out
+    row = [line for line in out.splitlines() if line.split()[:1] == ["8"]]
+    assert row, out
+    springs, ratio = int(row[0].split()[1]), row[0].split()[-1]
+    assert springs == 306 and ratio.endswith("x") and float(ratio[:-1]) > 0

@@ -8,11 +8,12 @@ import pytest
 import hooke
 import hooke._native
 import hooke._progress
+import hooke.bench
 import hooke.scenes
 import hooke.simulation
 
 
-@pytest.mark.parametrize("module", [hooke, hooke._native, hooke.simulation, hooke.scenes, hooke._progress])
+@pytest.mark.parametrize("module", [hooke, hooke._native, hooke.simulation, hooke.scenes, hooke._progress, hooke.bench])
 def test_docstring_examples(module):
     finder = doctest.DocTestFinder(exclude_empty=True)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)

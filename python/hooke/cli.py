@@ -43,6 +43,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     demo = sub.add_parser("demo", help="run the built-in demo scene (a cloth falling onto a sphere)")
     demo.add_argument("--seconds", type=float, default=None, help="simulated time (default 3 s)")
     demo.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    bench = sub.add_parser("bench", help="cloth-N benchmark: hooke against numpy, side by side")
+    bench.add_argument("--sizes", type=int, nargs="+", default=[64, 128, 256, 512])
+    bench.add_argument("--seconds", type=float, default=2.0, help="measuring time per engine and size")
     args = parser.parse_args(argv)
     if args.version:
         from . import __version__
@@ -55,6 +58,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         except (ValueError, ArithmeticError) as e:
             print(f"hooke demo: error: {e}", file=sys.stderr)
             return 1
+    if args.command == "bench":
+        from .bench import main as bench_main
+
+        return bench_main(["--sizes", *map(str, args.sizes), "--seconds", str(args.seconds)])
     parser.print_help()
     return 2
 

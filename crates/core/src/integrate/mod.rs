@@ -237,6 +237,25 @@ where
     }
 }
 
+/// Runs `op(i, &mut out[i])` for every particle, like [`update_particles`] for one array.
+#[inline]
+pub(crate) fn update_each<F>(out: &mut [Vector3<f64>], op: F)
+where
+    F: Fn(usize, &mut Vector3<f64>) + Sync + Send,
+{
+    if out.len() > CHUNK {
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, os)| {
+            for (k, o) in os.iter_mut().enumerate() {
+                op(c * CHUNK + k, o);
+            }
+        });
+    } else {
+        for (i, o) in out.iter_mut().enumerate() {
+            op(i, o);
+        }
+    }
+}
+
 /// Scratch vector of `n` zeros.
 pub(crate) fn zeros(n: usize) -> Vec<Vector3<f64>> {
     vec![Vector3::zeros(); n]

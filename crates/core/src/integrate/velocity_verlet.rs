@@ -12,7 +12,7 @@
 
 use nalgebra::Vector3;
 
-use super::{Integrator, StepStats, update_particles, zeros};
+use super::{Integrator, StepStats, update_each, update_particles, zeros};
 use crate::forces::ForceField;
 use crate::model::Model;
 use crate::state::State;
@@ -60,11 +60,7 @@ impl Integrator for VelocityVerlet {
         });
         forces.eval(model, &next.x, &self.v_pred, &mut self.f1);
         let (f0, f1) = (&self.f0, &self.f1);
-        let mut v = std::mem::take(&mut next.v);
-        update_particles(&mut v, &mut self.v_pred, |i, v, _| {
-            *v = cur.v[i] + (f0[i] + f1[i]) * (0.5 * h * w[i]);
-        });
-        next.v = v;
+        update_each(&mut next.v, |i, v| *v = cur.v[i] + (f0[i] + f1[i]) * (0.5 * h * w[i]));
         next.t = cur.t + h;
         std::mem::swap(&mut self.f0, &mut self.f1);
         self.cached = !velocity_forces;

@@ -18,7 +18,7 @@
 
 use nalgebra::Vector3;
 
-use super::{Integrator, StepStats, VerletOptions, update_particles, zeros};
+use super::{Integrator, StepStats, VerletOptions, update_each, zeros};
 use crate::constraints;
 use crate::forces::ForceField;
 use crate::model::Model;
@@ -58,17 +58,10 @@ impl Integrator for Verlet {
         // Taylor start: h^2/2; afterwards the full h^2 of the recurrence.
         let c = if self.started { h * h } else { 0.5 * h * h };
         let f = &self.f;
-        update_particles(&mut next.x, &mut next.v, |i, x, _| {
-            *x = cur.x[i] + cur.v[i] * h + f[i] * (c * w[i]);
-        });
+        update_each(&mut next.x, |i, x| *x = cur.x[i] + cur.v[i] * h + f[i] * (c * w[i]));
         let (iterations, error) = constraints::project(model, &mut next.x, &cur.x, &self.options);
-        let inv_h = 1.0 / h;
-        let xn = &next.x;
-        let mut v = std::mem::take(&mut next.v);
-        update_particles(&mut v, &mut self.f, |i, v, _| {
-            *v = (xn[i] - cur.x[i]) * inv_h;
-        });
-        next.v = v;
+        let (inv_h, xn) = (1.0 / h, &next.x);
+        update_each(&mut next.v, |i, v| *v = (xn[i] - cur.x[i]) * inv_h);
         next.t = cur.t + h;
         self.started = true;
         StepStats { iterations, constraint_error: error, ..Default::default() }
