@@ -87,6 +87,18 @@ pub enum Error {
     /// A combination the chosen integrator cannot simulate.
     #[error("{0}")]
     Unsupported(String),
+    /// The implicit system matrix is not symmetric positive definite.
+    #[error(
+        "the implicit Euler system matrix is not positive definite ({detail}); compressed springs make it \
+         indefinite unless clamp_compression is on"
+    )]
+    NotPositiveDefinite {
+        /// What the solver reported.
+        detail: String,
+    },
+    /// A linear solver failed for another reason (out of memory, ...).
+    #[error("linear solver failed: {0}")]
+    Solver(String),
     /// The state became non-finite; the simulation kept the last finite state.
     #[error(
         "simulation diverged at step {step} (t = {time:.6} s): particle {particle} has a non-finite {quantity}; \

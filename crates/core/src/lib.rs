@@ -30,7 +30,10 @@ pub use builders::ClothSpec;
 pub use diagnostics::{angular_momentum, critical_dt, momentum};
 pub use error::{Error, Result};
 pub use forces::{Energy, ForceField, energy};
-pub use integrate::{INTEGRATOR_NAMES, Integrator, IntegratorConfig, Projection, StepStats, VerletOptions};
+pub use integrate::{
+    INTEGRATOR_NAMES, ImplicitOptions, Integrator, IntegratorConfig, LinearSolver, Preconditioner,
+    Projection, StepStats, VerletOptions,
+};
 pub use model::{
     Anchor, Body, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle, Plane, Shape, Sphere,
     SpringLaw, Springs,

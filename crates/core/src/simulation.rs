@@ -62,10 +62,9 @@ impl Simulation {
                 });
             }
         }
-        let n = model.particle_count();
         let state = model.initial_state();
         Ok(Self {
-            integrator: config.build(n),
+            integrator: config.build(&model)?,
             forces: ForceField::new(&model),
             next: state.clone(),
             state,
@@ -122,7 +121,7 @@ impl Simulation {
     /// kept and [`Error::Divergence`] names the step and the first bad particle.
     pub fn step(&mut self) -> Result<StepStats> {
         let mut stats =
-            self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt);
+            self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt)?;
         // an integrator that checked its output in its own loop saves a pass; otherwise (or if
         // that check failed) scan for the first bad particle
         let bad = if self.integrator.checked_finite() {
@@ -193,6 +192,12 @@ impl Simulation {
         let mut f = vec![Vector3::zeros(); self.model.particle_count()];
         self.forces.eval(&self.model, &self.state.x, &self.state.v, &mut f);
         f
+    }
+
+    /// The true `(K, D) = (df/dx, df/dv)` at the current state, as triplets over all `3 N`
+    /// degrees of freedom (unclamped; see [`crate::forces::jacobian::jacobians`]).
+    pub fn jacobians(&self) -> (crate::forces::jacobian::Triplets, crate::forces::jacobian::Triplets) {
+        crate::forces::jacobian::jacobians(&self.model, &self.state.x, &self.state.v)
     }
 
     /// Energies of the current state [J].

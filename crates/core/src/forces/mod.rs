@@ -13,6 +13,7 @@
 //! force is thus the same sum in the same order on 1 or 64 threads: the same bits.
 
 pub mod gravity;
+pub mod jacobian;
 pub mod obstacle;
 pub mod spring;
 

@@ -9,6 +9,7 @@
 use nalgebra::Vector3;
 
 use super::{Integrator, StepStats, zeros};
+use crate::error::Result;
 use crate::forces::ForceField;
 use crate::model::Model;
 use crate::state::State;
@@ -39,7 +40,7 @@ impl Integrator for ExplicitEuler {
         cur: &State,
         next: &mut State,
         h: f64,
-    ) -> StepStats {
+    ) -> Result<StepStats> {
         let w = model.inv_masses();
         // each particle's update needs only its own force: fused into the force loop
         self.finite = forces.eval_and_update(
@@ -55,7 +56,7 @@ impl Integrator for ExplicitEuler {
             },
         );
         next.t = cur.t + h;
-        StepStats::default()
+        Ok(StepStats::default())
     }
 
     fn checked_finite(&self) -> bool {

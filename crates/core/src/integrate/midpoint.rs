@@ -12,6 +12,7 @@
 use nalgebra::Vector3;
 
 use super::{Integrator, StepStats, update_particles, zeros};
+use crate::error::Result;
 use crate::forces::ForceField;
 use crate::model::Model;
 use crate::state::State;
@@ -42,7 +43,7 @@ impl Integrator for Midpoint {
         cur: &State,
         next: &mut State,
         h: f64,
-    ) -> StepStats {
+    ) -> Result<StepStats> {
         let w = model.inv_masses();
         forces.eval(model, &cur.x, &cur.v, &mut self.f);
         let f = &self.f;
@@ -58,6 +59,6 @@ impl Integrator for Midpoint {
             *v = cur.v[i] + f[i] * (h * w[i]);
         });
         next.t = cur.t + h;
-        StepStats::default()
+        Ok(StepStats::default())
     }
 }

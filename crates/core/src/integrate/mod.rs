@@ -9,12 +9,14 @@
 //! | RK4 | [`rk4`] | 4 | 4 | `w h < 2 sqrt(2)` |
 //! | position Verlet (+ constraints) | [`verlet`] | 2 | 1 | `w h < 2` |
 //! | velocity Verlet | [`velocity_verlet`] | 2 | 2 (1 without velocity forces) | `w h < 2` |
+//! | implicit Euler | [`implicit_euler`] | 1 | 1 + one sparse solve per Newton iteration | unconditional |
 //!
 //! An integrator reads the current [`State`] and writes the next one; it may keep scratch
 //! buffers but no physics state a user cannot read back. [`Simulation`](crate::Simulation)
 //! checks the result for non-finite values and keeps the last finite state.
 
 pub mod euler;
+pub mod implicit_euler;
 pub mod midpoint;
 pub mod rk4;
 pub mod symplectic_euler;
@@ -28,6 +30,7 @@ use crate::error::{Error, Result};
 use crate::forces::{CHUNK, ForceField};
 use crate::model::Model;
 use crate::state::State;
+pub use implicit_euler::{ImplicitOptions, LinearSolver, Preconditioner};
 
 /// What a step reports besides the new state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -54,7 +57,7 @@ pub trait Integrator: Send + Sync + std::fmt::Debug {
         cur: &State,
         next: &mut State,
         dt: f64,
-    ) -> StepStats;
+    ) -> Result<StepStats>;
     /// Forgets anything derived from earlier steps (the state was set from outside).
     fn reset(&mut self) {}
     /// Whether the last `step` already checked that `next` is all finite (fused into its
@@ -139,10 +142,13 @@ pub enum IntegratorConfig {
     Verlet(VerletOptions),
     /// [`velocity_verlet::VelocityVerlet`].
     VelocityVerlet,
+    /// [`implicit_euler::ImplicitEuler`].
+    ImplicitEuler(ImplicitOptions),
 }
 
 /// The integrator names [`IntegratorConfig::from_name`] accepts.
-pub const INTEGRATOR_NAMES: &str = "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet";
+pub const INTEGRATOR_NAMES: &str =
+    "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet, implicit_euler";
 
 impl IntegratorConfig {
     /// Parses an integrator name (`"rk2"` is an alias of `"midpoint"`).
@@ -154,6 +160,7 @@ impl IntegratorConfig {
             "rk4" => Self::Rk4,
             "verlet" => Self::Verlet(VerletOptions::default()),
             "velocity_verlet" => Self::VelocityVerlet,
+            "implicit_euler" | "backward_euler" => Self::ImplicitEuler(ImplicitOptions::default()),
             _ => {
                 return Err(Error::UnknownName {
                     what: "integrator",
@@ -173,13 +180,14 @@ impl IntegratorConfig {
             Self::Rk4 => "rk4",
             Self::Verlet(_) => "verlet",
             Self::VelocityVerlet => "velocity_verlet",
+            Self::ImplicitEuler(_) => "implicit_euler",
         }
     }
 
     /// Order of accuracy in `dt`.
     pub fn order(&self) -> u32 {
         match self {
-            Self::Euler | Self::SymplecticEuler => 1,
+            Self::Euler | Self::SymplecticEuler | Self::ImplicitEuler(_) => 1,
             Self::Midpoint | Self::Verlet(_) | Self::VelocityVerlet => 2,
             Self::Rk4 => 4,
         }
@@ -187,7 +195,7 @@ impl IntegratorConfig {
 
     /// Whether the scheme is explicit (subject to [`crate::critical_dt`]).
     pub fn is_explicit(&self) -> bool {
-        true
+        !matches!(self, Self::ImplicitEuler(_))
     }
 
     /// How far past [`crate::critical_dt`] (the limit `w h < 2`) this scheme stays stable:
@@ -204,16 +212,19 @@ impl IntegratorConfig {
         matches!(self, Self::Verlet(_))
     }
 
-    /// A fresh integrator with scratch sized for `n` particles.
-    pub fn build(&self, n: usize) -> Box<dyn Integrator> {
-        match *self {
+    /// A fresh integrator for `model` (scratch, and for implicit Euler the sparse pattern and
+    /// symbolic factorisation).
+    pub fn build(&self, model: &Model) -> Result<Box<dyn Integrator>> {
+        let n = model.particle_count();
+        Ok(match *self {
             Self::Euler => Box::new(euler::ExplicitEuler::new(n)),
             Self::SymplecticEuler => Box::new(symplectic_euler::SymplecticEuler::new(n)),
             Self::Midpoint => Box::new(midpoint::Midpoint::new(n)),
             Self::Rk4 => Box::new(rk4::Rk4::new(n)),
             Self::Verlet(o) => Box::new(verlet::Verlet::new(n, o)),
             Self::VelocityVerlet => Box::new(velocity_verlet::VelocityVerlet::new(n)),
-        }
+            Self::ImplicitEuler(o) => Box::new(implicit_euler::ImplicitEuler::new(model, o)?),
+        })
     }
 }
 

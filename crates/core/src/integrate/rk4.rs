@@ -14,6 +14,7 @@
 use nalgebra::Vector3;
 
 use super::{Integrator, StepStats, update_particles, zeros};
+use crate::error::Result;
 use crate::forces::ForceField;
 use crate::model::Model;
 use crate::state::State;
@@ -48,7 +49,7 @@ impl Integrator for Rk4 {
         cur: &State,
         next: &mut State,
         h: f64,
-    ) -> StepStats {
+    ) -> Result<StepStats> {
         let w = model.inv_masses();
         // k1
         forces.eval(model, &cur.x, &cur.v, &mut self.f);
@@ -86,6 +87,6 @@ impl Integrator for Rk4 {
             *v = cur.v[i] + (sum_f[i] + f[i]) * (h6 * w[i]);
         });
         next.t = cur.t + h;
-        StepStats::default()
+        Ok(StepStats::default())
     }
 }

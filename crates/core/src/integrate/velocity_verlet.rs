@@ -13,6 +13,7 @@
 use nalgebra::Vector3;
 
 use super::{Integrator, StepStats, update_each, update_particles, zeros};
+use crate::error::Result;
 use crate::forces::ForceField;
 use crate::model::Model;
 use crate::state::State;
@@ -46,7 +47,7 @@ impl Integrator for VelocityVerlet {
         cur: &State,
         next: &mut State,
         h: f64,
-    ) -> StepStats {
+    ) -> Result<StepStats> {
         let w = model.inv_masses();
         let velocity_forces = model.has_velocity_forces();
         if !self.cached {
@@ -64,7 +65,7 @@ impl Integrator for VelocityVerlet {
         next.t = cur.t + h;
         std::mem::swap(&mut self.f0, &mut self.f1);
         self.cached = !velocity_forces;
-        StepStats::default()
+        Ok(StepStats::default())
     }
 
     fn reset(&mut self) {

@@ -20,6 +20,7 @@ use nalgebra::Vector3;
 
 use super::{Integrator, StepStats, VerletOptions, update_each, zeros};
 use crate::constraints;
+use crate::error::Result;
 use crate::forces::ForceField;
 use crate::model::Model;
 use crate::state::State;
@@ -52,7 +53,7 @@ impl Integrator for Verlet {
         cur: &State,
         next: &mut State,
         h: f64,
-    ) -> StepStats {
+    ) -> Result<StepStats> {
         let w = model.inv_masses();
         forces.eval(model, &cur.x, &cur.v, &mut self.f);
         // Taylor start: h^2/2; afterwards the full h^2 of the recurrence.
@@ -64,7 +65,7 @@ impl Integrator for Verlet {
         update_each(&mut next.v, |i, v| *v = (xn[i] - cur.x[i]) * inv_h);
         next.t = cur.t + h;
         self.started = true;
-        StepStats { iterations, constraint_error: error, ..Default::default() }
+        Ok(StepStats { iterations, constraint_error: error, ..Default::default() })
     }
 
     fn reset(&mut self) {

@@ -1,0 +1,587 @@
+//! Implicit (backward) Euler with the Baraff-Witkin linearisation (seed parts 7 to 9):
+//!
+//! ```text
+//! (M - h D - h^2 K) dv = h (f(x, v) + h K v),   v += dv,   x += h v
+//! ```
+//!
+//! with `K = df/dx` and `D = df/dv` at the start of the step (their symmetric, negative
+//! semi-definite part: see [`crate::forces::jacobian`]). `newton_iterations > 1` goes on with
+//! Newton's method on the full backward Euler equations `M (v1 - v0) = h f(x0 + h v1, v1)`,
+//! refreshing `K` and `D` at each iterate. Pinned particles are removed from the system: it
+//! has three unknowns per free particle.
+//!
+//! The matrix's sparsity pattern (a 3x3 block for every free particle and for both
+//! orientations of every spring between free particles) is built once, when the simulation
+//! starts; each step refills its values in place. Two solvers from faer work on it:
+//! preconditioned conjugate gradients (none, Jacobi or 3x3 block-Jacobi; warm-started with
+//! the previous step's `dv`) and sparse Cholesky (`L L^T`, the symbolic analysis done once).
+//!
+//! First order, unconditionally stable (on linear springs), with numerical damping that grows
+//! with `h`. Everything runs on one thread (`Par::Seq`), so results do not depend on the thread
+//! count.
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::matrix_free::conjugate_gradient::{
+    CgError, CgParams, conjugate_gradient, conjugate_gradient_scratch,
+};
+use faer::matrix_free::{InitialGuessStatus, LinOp, Precond};
+use faer::prelude::ReborrowMut;
+use faer::sparse::linalg::cholesky::{SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{ColMut, ColRef, Conj, MatMut, MatRef, Par, Side};
+use nalgebra::{Matrix3, Vector3};
+
+use super::{Integrator, StepStats, zeros};
+use crate::error::{Error, Result};
+use crate::forces::ForceField;
+use crate::forces::jacobian::{Jacobian, obstacle_blocks, spring_blocks};
+use crate::model::Model;
+use crate::state::State;
+
+/// The linear solver of each Newton iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LinearSolver {
+    /// Preconditioned conjugate gradients (faer), warm-started.
+    #[default]
+    Cg,
+    /// Sparse Cholesky `L L^T` (faer), symbolic analysis reused every step.
+    Cholesky,
+}
+
+/// The preconditioner of conjugate gradients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Preconditioner {
+    /// None.
+    None,
+    /// The inverse of the diagonal.
+    Jacobi,
+    /// The inverse of each particle's 3x3 diagonal block.
+    #[default]
+    BlockJacobi,
+}
+
+impl LinearSolver {
+    /// Parses "cg" or "cholesky".
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "cg" => Ok(Self::Cg),
+            "cholesky" => Ok(Self::Cholesky),
+            _ => Err(Error::UnknownName { what: "solver", name: name.into(), expected: "cg, cholesky" }),
+        }
+    }
+    /// The name accepted by [`LinearSolver::from_name`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Cg => "cg",
+            Self::Cholesky => "cholesky",
+        }
+    }
+}
+
+impl Preconditioner {
+    /// Parses "none", "jacobi" or "block_jacobi".
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "none" => Ok(Self::None),
+            "jacobi" => Ok(Self::Jacobi),
+            "block_jacobi" => Ok(Self::BlockJacobi),
+            _ => Err(Error::UnknownName {
+                what: "preconditioner",
+                name: name.into(),
+                expected: "none, jacobi, block_jacobi",
+            }),
+        }
+    }
+    /// The name accepted by [`Preconditioner::from_name`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Jacobi => "jacobi",
+            Self::BlockJacobi => "block_jacobi",
+        }
+    }
+}
+
+/// Options of implicit Euler.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImplicitOptions {
+    /// Linear solver.
+    pub solver: LinearSolver,
+    /// Relative residual at which conjugate gradients stop.
+    pub tolerance: f64,
+    /// Iteration cap of conjugate gradients (per Newton iteration).
+    pub max_iterations: u32,
+    /// Newton iterations per step (1: the Baraff-Witkin step).
+    pub newton_iterations: u32,
+    /// Clamp compressed springs' negative transverse stiffness at zero (keeps the system SPD).
+    pub clamp_compression: bool,
+    /// Preconditioner of conjugate gradients.
+    pub preconditioner: Preconditioner,
+}
+
+impl Default for ImplicitOptions {
+    fn default() -> Self {
+        Self {
+            solver: LinearSolver::Cg,
+            tolerance: 1e-8,
+            max_iterations: 500,
+            newton_iterations: 1,
+            clamp_compression: true,
+            preconditioner: Preconditioner::BlockJacobi,
+        }
+    }
+}
+
+impl ImplicitOptions {
+    /// Checks the options, naming the bad one.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name, reason: String| Err(Error::InvalidParameter { name, reason });
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return bad("tolerance", format!("must be finite and > 0, got {}", self.tolerance));
+        }
+        if self.max_iterations == 0 {
+            return bad("max_iterations", "must be >= 1, got 0".into());
+        }
+        if self.newton_iterations == 0 {
+            return bad("newton_iterations", "must be >= 1, got 0".into());
+        }
+        Ok(())
+    }
+}
+
+/// Where the 3x3 blocks of the system live in the CSC value array: entry `(r, c)` of a block
+/// is at `pos[c] + r`.
+type BlockPos = [usize; 3];
+
+/// The sparsity pattern of `M - h D - h^2 K` over the free degrees of freedom, built once.
+#[derive(Debug)]
+struct Pattern {
+    /// Free index of each particle (`u32::MAX` for pinned ones).
+    free: Vec<u32>,
+    /// The particle of each free index.
+    particle: Vec<u32>,
+    symbolic: SymbolicSparseColMat<usize>,
+    diag: Vec<BlockPos>,
+    /// Blocks `(i, j)` and `(j, i)` of each spring whose ends are both free.
+    spring: Vec<Option<(BlockPos, BlockPos)>>,
+}
+
+impl Pattern {
+    fn new(model: &Model) -> Self {
+        let n = model.particle_count();
+        let mut free = vec![u32::MAX; n];
+        let mut particle = Vec::new();
+        for (p, (slot, &fixed)) in free.iter_mut().zip(model.fixed()).enumerate() {
+            if !fixed {
+                *slot = particle.len() as u32;
+                particle.push(p as u32);
+            }
+        }
+        let nf = particle.len();
+        // block rows of each block column: itself and its free spring neighbours, ascending
+        let mut rows: Vec<Vec<u32>> = (0..nf as u32).map(|a| vec![a]).collect();
+        for &[i, j] in &model.springs().ends {
+            let (a, b) = (free[i as usize], free[j as usize]);
+            if a != u32::MAX && b != u32::MAX {
+                rows[a as usize].push(b);
+                rows[b as usize].push(a);
+            }
+        }
+        for r in &mut rows {
+            r.sort_unstable();
+            r.dedup();
+        }
+        let mut col_ptr = Vec::with_capacity(3 * nf + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0usize);
+        for r in &rows {
+            for _c in 0..3 {
+                for &q in r {
+                    row_idx.extend_from_slice(&[3 * q as usize, 3 * q as usize + 1, 3 * q as usize + 2]);
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let pos = |q: u32, a: u32| -> BlockPos {
+            let rank = rows[a as usize].binary_search(&q).expect("block in the pattern");
+            std::array::from_fn(|c| col_ptr[3 * a as usize + c] + 3 * rank)
+        };
+        let diag = (0..nf as u32).map(|a| pos(a, a)).collect();
+        let spring = model
+            .springs()
+            .ends
+            .iter()
+            .map(|&[i, j]| {
+                let (a, b) = (free[i as usize], free[j as usize]);
+                (a != u32::MAX && b != u32::MAX).then(|| (pos(a, b), pos(b, a)))
+            })
+            .collect();
+        let symbolic = SymbolicSparseColMat::new_checked(3 * nf, 3 * nf, col_ptr, None, row_idx);
+        Self { free, particle, symbolic, diag, spring }
+    }
+
+    fn ndof(&self) -> usize {
+        3 * self.particle.len()
+    }
+}
+
+fn add_block(values: &mut [f64], pos: &BlockPos, m: &Matrix3<f64>) {
+    for c in 0..3 {
+        for r in 0..3 {
+            values[pos[c] + r] += m[(r, c)];
+        }
+    }
+}
+
+/// A block-diagonal preconditioner: the inverse of each particle's 3x3 diagonal block (or of
+/// its diagonal only, for Jacobi).
+#[derive(Debug, Clone, Default)]
+struct BlockDiagonal {
+    inverse: Vec<Matrix3<f64>>,
+}
+
+impl LinOp<f64> for BlockDiagonal {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        3 * self.inverse.len()
+    }
+    fn ncols(&self) -> usize {
+        3 * self.inverse.len()
+    }
+    fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
+        for k in 0..rhs.ncols() {
+            for (p, inv) in self.inverse.iter().enumerate() {
+                let r = Vector3::new(*rhs.get(3 * p, k), *rhs.get(3 * p + 1, k), *rhs.get(3 * p + 2, k));
+                let y = inv * r;
+                for d in 0..3 {
+                    *out.rb_mut().get_mut(3 * p + d, k) = y[d];
+                }
+            }
+        }
+    }
+    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, stack: &mut MemStack) {
+        self.apply(out, rhs, par, stack)
+    }
+}
+
+impl Precond<f64> for BlockDiagonal {}
+
+/// Implicit Euler; owns the pattern, the values, the factorisation and every buffer.
+pub struct ImplicitEuler {
+    options: ImplicitOptions,
+    pattern: Pattern,
+    values: Vec<f64>,
+    f: Vec<Vector3<f64>>,
+    /// `K v` per particle.
+    kv: Vec<Vector3<f64>>,
+    rhs: Vec<f64>,
+    /// The unknown of the linear solve (kept between steps: CG's warm start).
+    dv: Vec<f64>,
+    /// The last iterate of conjugate gradients (what is left if it breaks down).
+    cg_last: Vec<f64>,
+    /// The velocity iterate of Newton's method.
+    v1: Vec<Vector3<f64>>,
+    x1: Vec<Vector3<f64>>,
+    precond: BlockDiagonal,
+    cholesky: Option<(SymbolicCholesky<usize>, Vec<f64>)>,
+    buffer: MemBuffer,
+}
+
+impl std::fmt::Debug for ImplicitEuler {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ImplicitEuler")
+            .field("options", &self.options)
+            .field("dof", &self.pattern.ndof())
+            .field("nonzeros", &self.values.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl ImplicitEuler {
+    /// Builds the pattern (and, for Cholesky, the symbolic factorisation) of `model`.
+    pub fn new(model: &Model, options: ImplicitOptions) -> Result<Self> {
+        options.validate()?;
+        let pattern = Pattern::new(model);
+        let n = model.particle_count();
+        let ndof = pattern.ndof();
+        let values = vec![0.0; pattern.symbolic.row_idx().len()];
+        let precond = BlockDiagonal { inverse: vec![Matrix3::identity(); pattern.particle.len()] };
+        let (cholesky, buffer) = match options.solver {
+            LinearSolver::Cholesky => {
+                let sym = factorize_symbolic_cholesky(
+                    pattern.symbolic.as_ref(),
+                    Side::Lower,
+                    SymmetricOrdering::Amd,
+                    Default::default(),
+                )
+                .map_err(|e| Error::Solver(format!("symbolic Cholesky analysis failed: {e:?}")))?;
+                let req = StackReq::any_of(&[
+                    sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+                    sym.solve_in_place_scratch::<f64>(1, Par::Seq),
+                ]);
+                let l = vec![0.0; sym.len_val()];
+                (Some((sym, l)), MemBuffer::new(req))
+            }
+            LinearSolver::Cg => {
+                let a = SparseColMatRef::new(pattern.symbolic.as_ref(), &values);
+                (None, MemBuffer::new(conjugate_gradient_scratch(&precond, a, 1, Par::Seq)))
+            }
+        };
+        Ok(Self {
+            options,
+            pattern,
+            values,
+            f: zeros(n),
+            kv: zeros(n),
+            rhs: vec![0.0; ndof],
+            dv: vec![0.0; ndof],
+            cg_last: vec![0.0; ndof],
+            v1: zeros(n),
+            x1: zeros(n),
+            precond,
+            cholesky,
+            buffer,
+        })
+    }
+
+    /// Refills `M - h D - h^2 K` at `(x, v)`, and `K v` per particle.
+    fn assemble(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>], h: f64) {
+        let mode = Jacobian::System { clamp: self.options.clamp_compression };
+        let (p, values, kv) = (&self.pattern, &mut self.values, &mut self.kv);
+        values.fill(0.0);
+        kv.fill(Vector3::zeros());
+        let h2 = h * h;
+        for (a, &i) in p.particle.iter().enumerate() {
+            let i = i as usize;
+            let mut block = Matrix3::identity() * model.masses()[i];
+            for o in model.obstacles() {
+                let (k, d) = obstacle_blocks(o, x[i], v[i], mode);
+                block -= d * h + k * h2;
+                kv[i] += k * v[i];
+            }
+            add_block(values, &p.diag[a], &block);
+        }
+        for anchor in model.anchors() {
+            let i = anchor.particle as usize;
+            let a = p.free[i];
+            if a == u32::MAX {
+                continue;
+            }
+            let (b, c) = spring_blocks(
+                x[i],
+                anchor.target,
+                v[i],
+                Vector3::zeros(),
+                0.0,
+                anchor.stiffness,
+                anchor.damping,
+                mode,
+            );
+            // the anchor's force on i is F(target - x_i): K = -B, D = -C
+            add_block(values, &p.diag[a as usize], &(c * h + b * h2));
+            kv[i] -= b * v[i];
+        }
+        let sp = model.springs();
+        let law = model.spring_law();
+        for (s, &[i, j]) in sp.ends.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let k = law.effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
+            let (b, c) = spring_blocks(x[i], x[j], v[i], v[j], sp.rest_length[s], k, sp.damping[s], mode);
+            let on_diag = c * h + b * h2; // -h D_ii - h^2 K_ii with K_ii = -B, D_ii = -C
+            for (end, other) in [(i, j), (j, i)] {
+                let a = p.free[end];
+                if a != u32::MAX {
+                    add_block(values, &p.diag[a as usize], &on_diag);
+                }
+                kv[end] += b * (v[other] - v[end]);
+            }
+            if let Some((ij, ji)) = &p.spring[s] {
+                let off = -on_diag; // -h D_ij - h^2 K_ij with K_ij = B, D_ij = C
+                add_block(values, ij, &off);
+                add_block(values, ji, &off);
+            }
+        }
+    }
+
+    /// Solves the assembled system for `self.rhs`, writing `self.dv`; returns (iterations,
+    /// relative residual).
+    fn solve(&mut self) -> Result<(u32, f64)> {
+        if self.cholesky.is_none() {
+            self.update_preconditioner();
+        }
+        let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
+        let b_norm = self.rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
+        // a system at rest: squares of such tiny values underflow inside the solvers
+        if b_norm < 1e-150 {
+            self.dv.fill(0.0);
+            return Ok((0, 0.0));
+        }
+        match &mut self.cholesky {
+            Some((sym, l)) => {
+                let llt = sym
+                    .factorize_numeric_llt(
+                        l,
+                        a,
+                        Side::Lower,
+                        Default::default(),
+                        Par::Seq,
+                        MemStack::new(&mut self.buffer),
+                        Default::default(),
+                    )
+                    .map_err(|e| not_positive_definite(format!("{e:?}")))?;
+                self.dv.copy_from_slice(&self.rhs);
+                llt.solve_in_place_with_conj(
+                    Conj::No,
+                    ColMut::from_slice_mut(&mut self.dv).as_mat_mut(),
+                    Par::Seq,
+                    MemStack::new(&mut self.buffer),
+                );
+                Ok((1, relative_residual(a, &self.dv, &self.rhs, b_norm)))
+            }
+            None => {
+                let params = CgParams {
+                    // faer 0.24 leaves the residual unset with `Zero`: always pass MaybeNonZero
+                    initial_guess: InitialGuessStatus::MaybeNonZero,
+                    abs_tolerance: 0.0,
+                    rel_tolerance: self.options.tolerance,
+                    max_iters: self.options.max_iterations as usize,
+                    ..Default::default()
+                };
+                self.cg_last.copy_from_slice(&self.dv);
+                let out = ColMut::from_slice_mut(&mut self.dv).as_mat_mut();
+                let rhs = ColRef::from_slice(&self.rhs).as_mat();
+                let stack = MemStack::new(&mut self.buffer);
+                let mut count = 0u32;
+                let last = &mut self.cg_last;
+                // keep the last iterate: faer leaves NaN in `out` when it breaks down
+                let keep = |x: MatRef<'_, f64>| {
+                    count += 1;
+                    for (i, l) in last.iter_mut().enumerate() {
+                        *l = *x.get(i, 0);
+                    }
+                };
+                let result = conjugate_gradient(out, &self.precond, a, rhs, params, keep, Par::Seq, stack);
+                match result {
+                    Ok(info) => Ok((info.iter_count as u32, info.rel_residual)),
+                    Err(CgError::NoConvergence { rel_residual, .. }) => Ok((count, rel_residual)),
+                    Err(e) => {
+                        // faer reports a breakdown (p^T A p = 0) when the residual is already at
+                        // rounding level; a truly indefinite matrix leaves a large residual
+                        self.dv.copy_from_slice(&self.cg_last);
+                        let res = relative_residual(a, &self.dv, &self.rhs, b_norm);
+                        if res <= self.options.tolerance.max(1e-10) {
+                            Ok((count, res))
+                        } else {
+                            Err(not_positive_definite(format!(
+                                "conjugate gradients broke down ({e:?}) at relative residual {res:.2e}"
+                            )))
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn update_preconditioner(&mut self) {
+        let (values, jacobi) = (&self.values, self.options.preconditioner == Preconditioner::Jacobi);
+        let none = self.options.preconditioner == Preconditioner::None;
+        for (inv, pos) in self.precond.inverse.iter_mut().zip(&self.pattern.diag) {
+            let block = Matrix3::from_fn(|r, c| values[pos[c] + r]);
+            *inv = if none {
+                Matrix3::identity()
+            } else if jacobi {
+                Matrix3::from_diagonal(&block.diagonal().map(|d| 1.0 / d))
+            } else {
+                block
+                    .try_inverse()
+                    .unwrap_or_else(|| Matrix3::from_diagonal(&block.diagonal().map(|d| 1.0 / d)))
+            };
+        }
+    }
+}
+
+fn not_positive_definite(detail: String) -> Error {
+    Error::NotPositiveDefinite { detail }
+}
+
+fn relative_residual(a: SparseColMatRef<'_, usize, f64>, x: &[f64], b: &[f64], b_norm: f64) -> f64 {
+    // r = b - A x, column by column of the CSC matrix
+    let mut r = b.to_vec();
+    let (sym, val) = a.parts();
+    let (col_ptr, row_idx) = (sym.col_ptr(), sym.row_idx());
+    for (c, &xc) in x.iter().enumerate() {
+        for k in col_ptr[c]..col_ptr[c + 1] {
+            r[row_idx[k]] -= val[k] * xc;
+        }
+    }
+    r.iter().map(|v| v * v).sum::<f64>().sqrt() / b_norm
+}
+
+impl Integrator for ImplicitEuler {
+    fn name(&self) -> &'static str {
+        "implicit_euler"
+    }
+
+    fn step(
+        &mut self,
+        model: &Model,
+        forces: &mut ForceField,
+        cur: &State,
+        next: &mut State,
+        h: f64,
+    ) -> Result<StepStats> {
+        let w = model.inv_masses();
+        let m = model.masses();
+        let mut stats = StepStats::default();
+        // Newton iteration 1 (Baraff-Witkin): linearised at (x0, v0)
+        forces.eval(model, &cur.x, &cur.v, &mut self.f);
+        self.assemble(model, &cur.x, &cur.v, h);
+        for (a, &p) in self.pattern.particle.iter().enumerate() {
+            let p = p as usize;
+            let r = (self.f[p] + self.kv[p] * h) * h;
+            self.rhs[3 * a..3 * a + 3].copy_from_slice(r.as_slice());
+        }
+        let (it, res) = self.solve()?;
+        stats.iterations += it;
+        stats.residual = res;
+        self.v1.copy_from_slice(&cur.v);
+        for (a, &p) in self.pattern.particle.iter().enumerate() {
+            self.v1[p as usize] += Vector3::new(self.dv[3 * a], self.dv[3 * a + 1], self.dv[3 * a + 2]);
+        }
+        // further Newton iterations on M (v1 - v0) = h f(x0 + h v1, v1)
+        for _ in 1..self.options.newton_iterations {
+            for i in 0..cur.x.len() {
+                self.x1[i] = cur.x[i] + self.v1[i] * h;
+            }
+            forces.eval(model, &self.x1, &self.v1, &mut self.f);
+            let (x1, v1) = (std::mem::take(&mut self.x1), std::mem::take(&mut self.v1));
+            self.assemble(model, &x1, &v1, h);
+            for (a, &p) in self.pattern.particle.iter().enumerate() {
+                let p = p as usize;
+                let r = self.f[p] * h - (v1[p] - cur.v[p]) * m[p];
+                self.rhs[3 * a..3 * a + 3].copy_from_slice(r.as_slice());
+            }
+            (self.x1, self.v1) = (x1, v1);
+            self.dv.fill(0.0); // the Newton correction has no useful warm start
+            let (it, res) = self.solve()?;
+            stats.iterations += it;
+            stats.residual = res;
+            for (a, &p) in self.pattern.particle.iter().enumerate() {
+                self.v1[p as usize] += Vector3::new(self.dv[3 * a], self.dv[3 * a + 1], self.dv[3 * a + 2]);
+            }
+        }
+        // warm start of the next step's first solve: this step's whole dv
+        for (a, &p) in self.pattern.particle.iter().enumerate() {
+            let d = self.v1[p as usize] - cur.v[p as usize];
+            self.dv[3 * a..3 * a + 3].copy_from_slice(d.as_slice());
+        }
+        for (i, ((x, v), &wi)) in next.x.iter_mut().zip(next.v.iter_mut()).zip(w).enumerate() {
+            *v = if wi == 0.0 { Vector3::zeros() } else { self.v1[i] };
+            *x = cur.x[i] + *v * h;
+        }
+        next.t = cur.t + h;
+        Ok(stats)
+    }
+}
