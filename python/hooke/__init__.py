@@ -13,24 +13,26 @@
 from __future__ import annotations
 
 from . import _native
-from ._errors import DivergenceError, InvalidIndexError
-from ._native import Body, Energy, Model, ModelBuilder, StepStats, Verlet
+from ._errors import DivergenceError, InvalidIndexError, SolverError
+from ._native import Body, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, Verlet
 from .simulation import Simulation
 
 __version__: str = _native.__version__
 
 #: The integrator names ``Simulation`` accepts.
-INTEGRATORS = ("euler", "symplectic_euler", "midpoint", "rk2", "rk4", "verlet", "velocity_verlet")
+INTEGRATORS = ("euler", "symplectic_euler", "midpoint", "rk2", "rk4", "verlet", "velocity_verlet", "implicit_euler")
 
 __all__ = [
     "INTEGRATORS",
     "Body",
     "DivergenceError",
     "Energy",
+    "ImplicitEuler",
     "InvalidIndexError",
     "Model",
     "ModelBuilder",
     "Simulation",
+    "SolverError",
     "StepStats",
     "Verlet",
     "__version__",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["DivergenceError", "InvalidIndexError"]
+__all__ = ["DivergenceError", "InvalidIndexError", "SolverError"]
 
 
 class DivergenceError(ArithmeticError):
@@ -17,4 +17,12 @@ class InvalidIndexError(IndexError, ValueError):
     """An index (of a particle, spring, ...) out of range.
 
     Both an ``IndexError`` and a ``ValueError``, so either ``except`` catches it.
+    """
+
+
+class SolverError(ArithmeticError):
+    """The implicit Euler linear solve failed.
+
+    Typically the system matrix is not positive definite: compressed springs make it
+    indefinite when ``clamp_compression=False``. The simulation keeps its state.
     """

@@ -1,6 +1,6 @@
 """Type stubs of hooke's native module (checked against it with mypy.stubtest)."""
 
-from typing import Dict, List, Optional, Union
+from typing import Dict, List, Optional, Tuple, Union
 
 from typing import final
 
@@ -9,12 +9,12 @@ from typing_extensions import disjoint_base
 import numpy.typing as npt
 
 
-__all__ = ["Body", "Energy", "INTEGRATORS", "Model", "ModelBuilder", "Simulation", "StepStats", "Verlet", "__version__"]
+__all__ = ["Body", "Energy", "INTEGRATORS", "ImplicitEuler", "Model", "ModelBuilder", "Simulation", "StepStats", "Verlet", "__version__"]
 __version__: str
 INTEGRATORS: str
 
 _F = npt.ArrayLike
-_Integrator = Union[str, "Verlet"]
+_Integrator = Union[str, "Verlet", "ImplicitEuler"]
 
 @final
 class ModelBuilder:
@@ -138,6 +138,30 @@ class Verlet:
     def projection(self) -> str: ...
 
 @final
+class ImplicitEuler:
+    def __new__(
+        cls,
+        solver: str = "cg",
+        tolerance: float = 1e-8,
+        max_iterations: int = 500,
+        newton_iterations: int = 1,
+        clamp_compression: bool = True,
+        preconditioner: str = "block_jacobi",
+    ) -> "ImplicitEuler": ...
+    @property
+    def solver(self) -> str: ...
+    @property
+    def tolerance(self) -> float: ...
+    @property
+    def max_iterations(self) -> int: ...
+    @property
+    def newton_iterations(self) -> int: ...
+    @property
+    def clamp_compression(self) -> bool: ...
+    @property
+    def preconditioner(self) -> str: ...
+
+@final
 class Energy:
     @property
     def kinetic(self) -> float: ...
@@ -185,6 +209,12 @@ class Simulation:
     def set_positions(self, x: _F) -> None: ...
     def set_velocities(self, v: _F) -> None: ...
     def forces(self) -> npt.NDArray[np.float64]: ...
+    def jacobian_triplets(
+        self,
+    ) -> Tuple[
+        Tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.float64]],
+        Tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.float64]],
+    ]: ...
     def energy(self) -> Energy: ...
     def momentum(self) -> npt.NDArray[np.float64]: ...
     def angular_momentum(self) -> npt.NDArray[np.float64]: ...

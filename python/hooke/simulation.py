@@ -11,12 +11,20 @@ from ._progress import Progress
 __all__ = ["Simulation"]
 
 
+def _csr(rows: Any, cols: Any, values: Any, n: int) -> Any:
+    try:
+        import scipy.sparse
+    except ImportError as e:  # pragma: no cover - scipy is a dependency
+        raise ImportError("stiffness_matrix() and damping_matrix() need scipy: pip install scipy") from e
+    return scipy.sparse.csr_array((values, (rows, cols)), shape=(n, n))
+
+
 class Simulation(_native.Simulation):
     """Steps a ``Model`` forward in time.
 
     ``integrator`` is a name (``"euler"``, ``"symplectic_euler"``, ``"midpoint"`` or
-    ``"rk2"``, ``"rk4"``, ``"verlet"``, ``"velocity_verlet"``) or a configured
-    ``hooke.Verlet``. Creating one with an explicit integrator and a ``dt`` above
+    ``"rk2"``, ``"rk4"``, ``"verlet"``, ``"velocity_verlet"``, ``"implicit_euler"``) or a
+    configured ``hooke.Verlet`` or ``hooke.ImplicitEuler``. Creating one with an explicit integrator and a ``dt`` above
     ``critical_dt()`` warns (``RuntimeWarning``).
 
     >>> import hooke
@@ -28,6 +36,29 @@ class Simulation(_native.Simulation):
     >>> sim.steps
     500
     """
+
+    def stiffness_matrix(self) -> Any:
+        """``K = df/dx`` at the current state: a ``scipy.sparse.csr_array`` of shape (3N, 3N).
+
+        The true derivative of ``forces()`` (unclamped; dampers and friction included), with
+        pinned particles' rows and columns too. Row ``3 i + a``, column ``3 j + b`` is
+        ``d f_i[a] / d x_j[b]``.
+
+        >>> import hooke
+        >>> b = hooke.ModelBuilder(gravity=(0, 0, 0))
+        >>> _ = b.add_particle((0, 0, 0)); _ = b.add_particle((2, 0, 0))
+        >>> _ = b.add_spring(0, 1, stiffness=10.0, rest_length=1.0)
+        >>> K = hooke.Simulation(b.build()).stiffness_matrix()
+        >>> K.shape, float(K[0, 3]), float(K[1, 4])  # along the spring: k; across: k (1 - l0/L)
+        ((6, 6), 10.0, 5.0)
+        """
+        (rows, cols, values), _ = self.jacobian_triplets()
+        return _csr(rows, cols, values, 3 * self.model.particle_count)
+
+    def damping_matrix(self) -> Any:
+        """``D = df/dv`` at the current state: a ``scipy.sparse.csr_array`` of shape (3N, 3N)."""
+        _, (rows, cols, values) = self.jacobian_triplets()
+        return _csr(rows, cols, values, 3 * self.model.particle_count)
 
     def run(self, seconds: float, progress: bool = True, recorder: Optional[Any] = None) -> None:
         """Simulates ``seconds`` more (rounded to whole steps of ``dt``).

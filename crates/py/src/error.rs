@@ -8,6 +8,7 @@ use pyo3::types::PyType;
 
 static DIVERGENCE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static INVALID_INDEX: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static SOLVER: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
 fn class<'py>(
     py: Python<'py>,
@@ -19,13 +20,15 @@ fn class<'py>(
 
 /// Converts a core error into the Python exception the API promises: out-of-range indices
 /// raise `hooke.InvalidIndexError` (an `IndexError` and a `ValueError`), divergence raises
-/// `hooke.DivergenceError` (an `ArithmeticError`), everything else `ValueError`.
+/// `hooke.DivergenceError` (an `ArithmeticError`), a failed implicit solve `hooke.SolverError`
+/// (an `ArithmeticError`), everything else `ValueError`.
 pub fn to_py(err: Error) -> PyErr {
     let msg = err.to_string();
     Python::attach(|py| {
         let cls = match &err {
             Error::IndexOutOfRange { .. } => class(py, &INVALID_INDEX, "InvalidIndexError"),
             Error::Divergence { .. } => class(py, &DIVERGENCE, "DivergenceError"),
+            Error::NotPositiveDefinite { .. } | Error::Solver(_) => class(py, &SOLVER, "SolverError"),
             _ => return PyValueError::new_err(msg),
         };
         match cls {

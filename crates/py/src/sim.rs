@@ -3,7 +3,7 @@
 use std::ffi::CString;
 
 use hooke_core as core;
-use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
 use pyo3::exceptions::{PyRuntimeWarning, PyTypeError};
 use pyo3::prelude::*;
 
@@ -70,6 +70,86 @@ impl Verlet {
     }
 }
 
+/// Implicit (backward) Euler, Baraff-Witkin step with optional Newton iterations, as an
+/// integrator option object.
+///
+/// >>> import hooke
+/// >>> hooke.ImplicitEuler(solver="cholesky").solver
+/// 'cholesky'
+#[pyclass(module = "hooke._native", frozen)]
+#[derive(Clone)]
+pub struct ImplicitEuler {
+    inner: core::ImplicitOptions,
+}
+
+#[pymethods]
+impl ImplicitEuler {
+    #[new]
+    #[pyo3(signature = (solver = "cg", tolerance = 1e-8, max_iterations = 500, newton_iterations = 1,
+                        clamp_compression = true, preconditioner = "block_jacobi"))]
+    fn new(
+        solver: &str,
+        tolerance: f64,
+        max_iterations: u32,
+        newton_iterations: u32,
+        clamp_compression: bool,
+        preconditioner: &str,
+    ) -> PyResult<Self> {
+        let inner = core::ImplicitOptions {
+            solver: core::LinearSolver::from_name(solver).py()?,
+            tolerance,
+            max_iterations,
+            newton_iterations,
+            clamp_compression,
+            preconditioner: core::Preconditioner::from_name(preconditioner).py()?,
+        };
+        inner.validate().py()?;
+        Ok(Self { inner })
+    }
+    /// "cg" (preconditioned conjugate gradients) or "cholesky" (sparse LLT).
+    #[getter]
+    fn solver(&self) -> &'static str {
+        self.inner.solver.name()
+    }
+    /// Relative residual at which conjugate gradients stop.
+    #[getter]
+    fn tolerance(&self) -> f64 {
+        self.inner.tolerance
+    }
+    /// Iteration cap of conjugate gradients per Newton iteration.
+    #[getter]
+    fn max_iterations(&self) -> u32 {
+        self.inner.max_iterations
+    }
+    /// Newton iterations per step (1: the Baraff-Witkin step).
+    #[getter]
+    fn newton_iterations(&self) -> u32 {
+        self.inner.newton_iterations
+    }
+    /// Whether compressed springs' negative transverse stiffness is clamped at zero.
+    #[getter]
+    fn clamp_compression(&self) -> bool {
+        self.inner.clamp_compression
+    }
+    /// "none", "jacobi" or "block_jacobi".
+    #[getter]
+    fn preconditioner(&self) -> &'static str {
+        self.inner.preconditioner.name()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "ImplicitEuler(solver={:?}, tolerance={:e}, max_iterations={}, newton_iterations={}, \
+             clamp_compression={}, preconditioner={:?})",
+            self.inner.solver.name(),
+            self.inner.tolerance,
+            self.inner.max_iterations,
+            self.inner.newton_iterations,
+            if self.inner.clamp_compression { "True" } else { "False" },
+            self.inner.preconditioner.name()
+        )
+    }
+}
+
 /// Energies of a state [J].
 #[pyclass(module = "hooke._native", frozen, get_all)]
 #[derive(Clone)]
@@ -132,6 +212,8 @@ impl StepStats {
     }
 }
 
+type Triplets<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
+
 fn integrator_config(obj: &Bound<'_, PyAny>) -> PyResult<core::IntegratorConfig> {
     if let Ok(name) = obj.extract::<String>() {
         return core::IntegratorConfig::from_name(&name).py();
@@ -139,8 +221,11 @@ fn integrator_config(obj: &Bound<'_, PyAny>) -> PyResult<core::IntegratorConfig>
     if let Ok(v) = obj.cast::<Verlet>() {
         return Ok(core::IntegratorConfig::Verlet(v.get().inner));
     }
+    if let Ok(v) = obj.cast::<ImplicitEuler>() {
+        return Ok(core::IntegratorConfig::ImplicitEuler(v.get().inner));
+    }
     Err(PyTypeError::new_err(format!(
-        "integrator must be a name ({}) or a hooke.Verlet, got {}",
+        "integrator must be a name ({}), a hooke.Verlet or a hooke.ImplicitEuler, got {}",
         core::INTEGRATOR_NAMES,
         obj.get_type().name()?
     )))
@@ -251,6 +336,17 @@ impl Simulation {
     fn forces<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let f = self.inner.forces();
         to_numpy3(py, &f)
+    }
+    /// The true Jacobians `(K, D) = (df/dx, df/dv)` at the current state over all 3N degrees
+    /// of freedom, unclamped, as `((rows, cols, values), (rows, cols, values))` triplets whose
+    /// duplicates sum (`stiffness_matrix()` and `damping_matrix()` wrap them in scipy).
+    fn jacobian_triplets<'py>(&self, py: Python<'py>) -> (Triplets<'py>, Triplets<'py>) {
+        let (k, d) = self.inner.jacobians();
+        let conv = |t: hooke_core::forces::jacobian::Triplets| {
+            let idx = |v: Vec<usize>| v.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py);
+            (idx(t.rows), idx(t.cols), t.values.into_pyarray(py))
+        };
+        (conv(k), conv(d))
     }
     /// Kinetic, spring, gravity and contact energy [J] of the current state.
     fn energy(&self) -> Energy {
