@@ -36,3 +36,11 @@ def test_bench_prints_a_ratio_table(capsys):
     assert row, out
     springs, ratio = int(row[0].split()[1]), row[0].split()[-1]
     assert springs == 306 and ratio.endswith("x") and float(ratio[:-1]) > 0
+
+
+def test_bench_implicit_prints_both_solvers_and_ratios(capsys):
+    assert main(["bench", "implicit", "--sizes", "6", "--steps", "2"]) == 0
+    out = capsys.readouterr().out
+    rows = {" ".join(line.split()[1:-5]): line for line in out.splitlines() if line.split()[:1] == ["6"]}
+    assert any("cholesky" in k for k in rows) and any("cg" in k for k in rows), out
+    assert all(line.rstrip().endswith("x") for k, line in rows.items() if k.startswith("hooke")), out

@@ -9,11 +9,12 @@ import hooke
 import hooke._native
 import hooke._progress
 import hooke.bench
+import hooke.bench_implicit
 import hooke.scenes
 import hooke.simulation
 
 
-@pytest.mark.parametrize("module", [hooke, hooke._native, hooke.simulation, hooke.scenes, hooke._progress, hooke.bench])
+@pytest.mark.parametrize("module", [hooke, hooke._native, hooke.simulation, hooke.scenes, hooke._progress, hooke.bench, hooke.bench_implicit])
 def test_docstring_examples(module):
     finder = doctest.DocTestFinder(exclude_empty=True)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)

@@ -43,9 +43,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     demo = sub.add_parser("demo", help="run the built-in demo scene (a cloth falling onto a sphere)")
     demo.add_argument("--seconds", type=float, default=None, help="simulated time (default 3 s)")
     demo.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    bench = sub.add_parser("bench", help="cloth-N benchmark: hooke against numpy, side by side")
-    bench.add_argument("--sizes", type=int, nargs="+", default=[64, 128, 256, 512])
-    bench.add_argument("--seconds", type=float, default=2.0, help="measuring time per engine and size")
+    bench = sub.add_parser("bench", help="benchmarks side by side: 'cloth' (hooke vs numpy, default) or "
+                           "'implicit' (implicit Euler vs scipy.sparse)")
+    bench.add_argument("which", nargs="?", choices=["cloth", "implicit"], default="cloth")
+    bench.add_argument("--sizes", type=int, nargs="+", default=None)
+    bench.add_argument("--seconds", type=float, default=2.0, help="cloth: measuring time per engine and size")
+    bench.add_argument("--steps", type=int, default=20, help="implicit: timed steps per solver")
     args = parser.parse_args(argv)
     if args.version:
         from . import __version__
@@ -59,9 +62,15 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(f"hooke demo: error: {e}", file=sys.stderr)
             return 1
     if args.command == "bench":
+        if args.which == "implicit":
+            from .bench_implicit import main as implicit_main
+
+            sizes = args.sizes or [81]
+            return implicit_main(["--sizes", *map(str, sizes), "--steps", str(args.steps)])
         from .bench import main as bench_main
 
-        return bench_main(["--sizes", *map(str, args.sizes), "--seconds", str(args.seconds)])
+        sizes = args.sizes or [64, 128, 256, 512]
+        return bench_main(["--sizes", *map(str, sizes), "--seconds", str(args.seconds)])
     parser.print_help()
     return 2
 

@@ -252,11 +252,25 @@ impl LinOp<f64> for BlockDiagonal {
     }
     fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
         for k in 0..rhs.ncols() {
-            for (p, inv) in self.inverse.iter().enumerate() {
-                let r = Vector3::new(*rhs.get(3 * p, k), *rhs.get(3 * p + 1, k), *rhs.get(3 * p + 2, k));
-                let y = inv * r;
-                for d in 0..3 {
-                    *out.rb_mut().get_mut(3 * p + d, k) = y[d];
+            let (src, mut dst) = (rhs.col(k), out.rb_mut().col_mut(k));
+            match (src.try_as_col_major(), dst.rb_mut().try_as_col_major_mut()) {
+                (Some(src), Some(dst)) => {
+                    let (src, dst) = (src.as_slice(), dst.as_slice_mut());
+                    for ((inv, s), d) in
+                        self.inverse.iter().zip(src.chunks_exact(3)).zip(dst.chunks_exact_mut(3))
+                    {
+                        let y = inv * Vector3::new(s[0], s[1], s[2]);
+                        d.copy_from_slice(y.as_slice());
+                    }
+                }
+                _ => {
+                    for (p, inv) in self.inverse.iter().enumerate() {
+                        let r = Vector3::new(*src.get(3 * p), *src.get(3 * p + 1), *src.get(3 * p + 2));
+                        let y = inv * r;
+                        for d in 0..3 {
+                            *dst.rb_mut().get_mut(3 * p + d) = y[d];
+                        }
+                    }
                 }
             }
         }
