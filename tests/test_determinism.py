@@ -13,7 +13,7 @@ b.fix([cloth.particles[0], cloth.particles[95]])
 b.add_sphere(center=(0.5, 0.6, 0.5), radius=0.3, stiffness=1e3, damping=1.0, friction=0.2)
 m = b.build()
 out = hashlib.sha256()
-for name in ("symplectic_euler", "rk4", "verlet"):
+for name in ("symplectic_euler", "rk4", "verlet", "implicit_euler"):
     sim = hooke.Simulation(m, integrator=name, dt=1e-4)
     sim.step(300)
     out.update(sim.positions.tobytes()); out.update(sim.velocities.tobytes())
