@@ -17,8 +17,10 @@
 //! the previous step's `dv`) and sparse Cholesky (`L L^T`, the symbolic analysis done once).
 //!
 //! First order, unconditionally stable (on linear springs), with numerical damping that grows
-//! with `h`. Everything runs on one thread (`Par::Seq`), so results do not depend on the thread
-//! count.
+//! with `h`. The assembly runs on several threads, each block written by one thread summing
+//! its springs in a fixed order; the solvers run on one (`Par::Seq`: faer's parallel
+//! factorisation measured slower here, 141 ms against 80 ms on cloth-81). The results do not
+//! depend on the thread count.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::matrix_free::conjugate_gradient::{
@@ -156,14 +158,23 @@ type BlockPos = [usize; 3];
 /// The sparsity pattern of `M - h D - h^2 K` over the free degrees of freedom, built once.
 #[derive(Debug)]
 struct Pattern {
-    /// Free index of each particle (`u32::MAX` for pinned ones).
-    free: Vec<u32>,
     /// The particle of each free index.
     particle: Vec<u32>,
     symbolic: SymbolicSparseColMat<usize>,
     diag: Vec<BlockPos>,
-    /// Blocks `(i, j)` and `(j, i)` of each spring whose ends are both free.
-    spring: Vec<Option<(BlockPos, BlockPos)>>,
+    /// Block rows of each block column (free indices, ascending); block column `a` holds
+    /// `9 rows[a].len()` consecutive values.
+    rows: Vec<Vec<u32>>,
+    /// The global number of each block column's first block.
+    entry_start: Vec<usize>,
+    /// Springs adding to each block (block `e` is entry `rank` of column `a`, numbered
+    /// column by column): `springs[offsets[e]..offsets[e + 1]]`, in spring order. A diagonal
+    /// block lists every spring at that particle.
+    offsets: Vec<u32>,
+    springs: Vec<u32>,
+    /// Anchors of each free particle: `anchors[anchor_offsets[a]..anchor_offsets[a + 1]]`.
+    anchor_offsets: Vec<u32>,
+    anchors: Vec<u32>,
 }
 
 impl Pattern {
@@ -207,29 +218,67 @@ impl Pattern {
             std::array::from_fn(|c| col_ptr[3 * a as usize + c] + 3 * rank)
         };
         let diag = (0..nf as u32).map(|a| pos(a, a)).collect();
-        let spring = model
-            .springs()
-            .ends
-            .iter()
-            .map(|&[i, j]| {
-                let (a, b) = (free[i as usize], free[j as usize]);
-                (a != u32::MAX && b != u32::MAX).then(|| (pos(a, b), pos(b, a)))
-            })
-            .collect();
+
+        // the springs of every block, column by column, in spring order
+        let mut entry_start = Vec::with_capacity(nf + 1);
+        entry_start.push(0usize);
+        for r in &rows {
+            entry_start.push(entry_start.last().copied().unwrap_or(0) + r.len());
+        }
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); entry_start[nf]];
+        for (s, &[i, j]) in model.springs().ends.iter().enumerate() {
+            let (a, b) = (free[i as usize], free[j as usize]);
+            for (end, other) in [(a, b), (b, a)] {
+                if end == u32::MAX {
+                    continue;
+                }
+                let col = end as usize;
+                let rank = |q: u32| rows[col].binary_search(&q).expect("block in the pattern");
+                lists[entry_start[col] + rank(end)].push(s as u32);
+                if other != u32::MAX {
+                    lists[entry_start[col] + rank(other)].push(s as u32);
+                }
+            }
+        }
+        let (mut offsets, mut springs) = (vec![0u32], Vec::new());
+        for l in &lists {
+            springs.extend_from_slice(l);
+            offsets.push(springs.len() as u32);
+        }
+        let mut per_particle: Vec<Vec<u32>> = vec![Vec::new(); nf];
+        for (k, a) in model.anchors().iter().enumerate() {
+            let f = free[a.particle as usize];
+            if f != u32::MAX {
+                per_particle[f as usize].push(k as u32);
+            }
+        }
+        let (mut anchor_offsets, mut anchors) = (vec![0u32], Vec::new());
+        for l in &per_particle {
+            anchors.extend_from_slice(l);
+            anchor_offsets.push(anchors.len() as u32);
+        }
         let symbolic = SymbolicSparseColMat::new_checked(3 * nf, 3 * nf, col_ptr, None, row_idx);
-        Self { free, particle, symbolic, diag, spring }
+        Self { particle, symbolic, diag, rows, entry_start, offsets, springs, anchor_offsets, anchors }
+    }
+
+    /// The springs of block `e`.
+    fn block_springs(&self, e: usize) -> &[u32] {
+        &self.springs[self.offsets[e] as usize..self.offsets[e + 1] as usize]
     }
 
     fn ndof(&self) -> usize {
         3 * self.particle.len()
     }
-}
 
-fn add_block(values: &mut [f64], pos: &BlockPos, m: &Matrix3<f64>) {
-    for c in 0..3 {
-        for r in 0..3 {
-            values[pos[c] + r] += m[(r, c)];
-        }
+    /// The global number of the block at `rank` in block column `a`.
+    fn entry(&self, a: usize, rank: usize) -> usize {
+        self.entry_start[a] + rank
+    }
+
+    /// The global number of particle `a`'s diagonal block.
+    fn diag_entry(&self, a: usize) -> usize {
+        let rank = self.rows[a].binary_search(&(a as u32)).expect("diagonal block");
+        self.entry(a, rank)
     }
 }
 
@@ -290,6 +339,13 @@ pub struct ImplicitEuler {
     f: Vec<Vector3<f64>>,
     /// `K v` per particle.
     kv: Vec<Vector3<f64>>,
+    /// `K v` per free particle (written in parallel, then spread to `kv`).
+    kv_free: Vec<Vector3<f64>>,
+    /// Per spring: `B` and `h C + h^2 B`.
+    spring_b: Vec<Matrix3<f64>>,
+    spring_on: Vec<Matrix3<f64>>,
+    /// Per free particle: mass, obstacle and anchor terms of its diagonal block.
+    diag_extra: Vec<Matrix3<f64>>,
     rhs: Vec<f64>,
     /// The unknown of the linear solve (kept between steps: CG's warm start).
     dv: Vec<f64>,
@@ -319,6 +375,7 @@ impl ImplicitEuler {
         options.validate()?;
         let pattern = Pattern::new(model);
         let n = model.particle_count();
+        let nf = pattern.particle.len();
         let ndof = pattern.ndof();
         let values = vec![0.0; pattern.symbolic.row_idx().len()];
         let precond = BlockDiagonal { inverse: vec![Matrix3::identity(); pattern.particle.len()] };
@@ -349,6 +406,10 @@ impl ImplicitEuler {
             values,
             f: zeros(n),
             kv: zeros(n),
+            kv_free: vec![Vector3::zeros(); nf],
+            spring_b: vec![Matrix3::zeros(); model.spring_count()],
+            spring_on: vec![Matrix3::zeros(); model.spring_count()],
+            diag_extra: vec![Matrix3::zeros(); nf],
             rhs: vec![0.0; ndof],
             dv: vec![0.0; ndof],
             cg_last: vec![0.0; ndof],
@@ -360,62 +421,99 @@ impl ImplicitEuler {
         })
     }
 
-    /// Refills `M - h D - h^2 K` at `(x, v)`, and `K v` per particle.
+    /// Refills `M - h D - h^2 K` at `(x, v)`, and `K v` per particle, in three parallel passes
+    /// that each write only their own outputs (spring blocks; per-particle terms; block
+    /// columns gathering their springs in spring order): the same bits on any thread count.
     fn assemble(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>], h: f64) {
+        use rayon::prelude::*;
         let mode = Jacobian::System { clamp: self.options.clamp_compression };
-        let (p, values, kv) = (&self.pattern, &mut self.values, &mut self.kv);
-        values.fill(0.0);
-        kv.fill(Vector3::zeros());
         let h2 = h * h;
-        for (a, &i) in p.particle.iter().enumerate() {
-            let i = i as usize;
-            let mut block = Matrix3::identity() * model.masses()[i];
-            for o in model.obstacles() {
-                let (k, d) = obstacle_blocks(o, x[i], v[i], mode);
-                block -= d * h + k * h2;
-                kv[i] += k * v[i];
-            }
-            add_block(values, &p.diag[a], &block);
-        }
-        for anchor in model.anchors() {
-            let i = anchor.particle as usize;
-            let a = p.free[i];
-            if a == u32::MAX {
-                continue;
-            }
-            let (b, c) = spring_blocks(
-                x[i],
-                anchor.target,
-                v[i],
-                Vector3::zeros(),
-                0.0,
-                anchor.stiffness,
-                anchor.damping,
-                mode,
-            );
-            // the anchor's force on i is F(target - x_i): K = -B, D = -C
-            add_block(values, &p.diag[a as usize], &(c * h + b * h2));
-            kv[i] -= b * v[i];
-        }
-        let sp = model.springs();
-        let law = model.spring_law();
-        for (s, &[i, j]) in sp.ends.iter().enumerate() {
-            let (i, j) = (i as usize, j as usize);
-            let k = law.effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
-            let (b, c) = spring_blocks(x[i], x[j], v[i], v[j], sp.rest_length[s], k, sp.damping[s], mode);
-            let on_diag = c * h + b * h2; // -h D_ii - h^2 K_ii with K_ii = -B, D_ii = -C
-            for (end, other) in [(i, j), (j, i)] {
-                let a = p.free[end];
-                if a != u32::MAX {
-                    add_block(values, &p.diag[a as usize], &on_diag);
+        let (sp, law) = (model.springs(), model.spring_law());
+        // 1. per spring: B and the diagonal contribution h C + h^2 B
+        self.spring_b
+            .par_iter_mut()
+            .zip(self.spring_on.par_iter_mut())
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(s, (b_out, on_out))| {
+                let [i, j] = sp.ends[s];
+                let (i, j) = (i as usize, j as usize);
+                let k = law.effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
+                let (b, c) = spring_blocks(x[i], x[j], v[i], v[j], sp.rest_length[s], k, sp.damping[s], mode);
+                *b_out = b;
+                *on_out = c * h + b * h2;
+            });
+        // 2. per free particle: mass, obstacles and anchors on the diagonal, and K v
+        let p = &self.pattern;
+        let (spring_b, spring_on) = (&self.spring_b, &self.spring_on);
+        self.diag_extra
+            .par_iter_mut()
+            .zip(self.kv_free.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(a, (extra, kv))| {
+                let i = p.particle[a] as usize;
+                let mut block = Matrix3::identity() * model.masses()[i];
+                let mut acc = Vector3::zeros();
+                for o in model.obstacles() {
+                    let (k, d) = obstacle_blocks(o, x[i], v[i], mode);
+                    block -= d * h + k * h2;
+                    acc += k * v[i];
                 }
-                kv[end] += b * (v[other] - v[end]);
+                for &an in &p.anchors[p.anchor_offsets[a] as usize..p.anchor_offsets[a + 1] as usize] {
+                    let anchor = &model.anchors()[an as usize];
+                    let (b, c) = spring_blocks(
+                        x[i],
+                        anchor.target,
+                        v[i],
+                        Vector3::zeros(),
+                        0.0,
+                        anchor.stiffness,
+                        anchor.damping,
+                        mode,
+                    );
+                    block += c * h + b * h2; // the anchor's K = -B, D = -C
+                    acc -= b * v[i];
+                }
+                let diag_entry = p.diag_entry(a);
+                for &s in p.block_springs(diag_entry) {
+                    let [si, sj] = sp.ends[s as usize];
+                    let other = if si as usize == i { sj } else { si } as usize;
+                    acc += spring_b[s as usize] * (v[other] - v[i]);
+                }
+                *extra = block;
+                *kv = acc;
+            });
+        // 3. per block column: every block gathers its springs
+        let diag_extra = &self.diag_extra;
+        let mut columns = Vec::with_capacity(p.rows.len());
+        let mut rest: &mut [f64] = &mut self.values;
+        for r in &p.rows {
+            let (head, tail) = rest.split_at_mut(9 * r.len());
+            columns.push(head);
+            rest = tail;
+        }
+        columns.into_par_iter().enumerate().with_min_len(64).for_each(|(a, vals)| {
+            let len = p.rows[a].len();
+            for (rank, &q) in p.rows[a].iter().enumerate() {
+                let e = p.entry(a, rank);
+                let mut m = if q as usize == a { diag_extra[a] } else { Matrix3::zeros() };
+                for &s in p.block_springs(e) {
+                    if q as usize == a {
+                        m += spring_on[s as usize]; // -h D_ii - h^2 K_ii with K_ii = -B
+                    } else {
+                        m -= spring_on[s as usize]; // -h D_ij - h^2 K_ij with K_ij = B
+                    }
+                }
+                for c in 0..3 {
+                    for r in 0..3 {
+                        vals[c * 3 * len + 3 * rank + r] = m[(r, c)];
+                    }
+                }
             }
-            if let Some((ij, ji)) = &p.spring[s] {
-                let off = -on_diag; // -h D_ij - h^2 K_ij with K_ij = B, D_ij = C
-                add_block(values, ij, &off);
-                add_block(values, ji, &off);
-            }
+        });
+        for (a, &i) in p.particle.iter().enumerate() {
+            self.kv[i as usize] = self.kv_free[a];
         }
     }
 
@@ -597,5 +695,86 @@ impl Integrator for ImplicitEuler {
         }
         next.t = cur.t + h;
         Ok(stats)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::random_network;
+
+    #[test]
+    fn parallel_assembly_matches_a_dense_reference() {
+        // pinned particles, anchors, obstacles with friction, duplicate and crossing springs
+        let (model, state) = random_network(400, 1600, 17, true);
+        let (x, v, h) = (&state.x, &state.v, 1.0 / 60.0);
+        let mut ie = ImplicitEuler::new(&model, ImplicitOptions::default()).unwrap();
+        ie.assemble(&model, x, v, h);
+        let p = &ie.pattern;
+        let nf = p.particle.len();
+        let mut free = vec![usize::MAX; model.particle_count()];
+        for (a, &i) in p.particle.iter().enumerate() {
+            free[i as usize] = a;
+        }
+        // the reference, straight from the definition A = M - h D - h^2 K
+        let mode = Jacobian::System { clamp: true };
+        let mut dense = vec![0.0; 9 * nf * nf];
+        let mut add = |a: usize, b: usize, m: Matrix3<f64>| {
+            for r in 0..3 {
+                for c in 0..3 {
+                    dense[(3 * a + r) * 3 * nf + 3 * b + c] += m[(r, c)];
+                }
+            }
+        };
+        for (a, &i) in p.particle.iter().enumerate() {
+            let i = i as usize;
+            add(a, a, Matrix3::identity() * model.masses()[i]);
+            for o in model.obstacles() {
+                let (k, d) = obstacle_blocks(o, x[i], v[i], mode);
+                add(a, a, -(d * h + k * h * h));
+            }
+        }
+        for an in model.anchors() {
+            let i = an.particle as usize;
+            if free[i] != usize::MAX {
+                let (b, c) = spring_blocks(
+                    x[i],
+                    an.target,
+                    v[i],
+                    Vector3::zeros(),
+                    0.0,
+                    an.stiffness,
+                    an.damping,
+                    mode,
+                );
+                add(free[i], free[i], c * h + b * h * h);
+            }
+        }
+        let sp = model.springs();
+        for (s, &[i, j]) in sp.ends.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
+            let (b, c) = spring_blocks(x[i], x[j], v[i], v[j], sp.rest_length[s], k, sp.damping[s], mode);
+            let on = c * h + b * h * h;
+            for (e, o) in [(i, j), (j, i)] {
+                if free[e] != usize::MAX {
+                    add(free[e], free[e], on);
+                    if free[o] != usize::MAX {
+                        add(free[e], free[o], -on);
+                    }
+                }
+            }
+        }
+        let mut got = vec![0.0; 9 * nf * nf];
+        let (col_ptr, row_idx) = (p.symbolic.col_ptr(), p.symbolic.row_idx());
+        for c in 0..3 * nf {
+            for k in col_ptr[c]..col_ptr[c + 1] {
+                got[row_idx[k] * 3 * nf + c] += ie.values[k];
+            }
+        }
+        let scale = dense.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (k, (a, b)) in got.iter().zip(&dense).enumerate() {
+            assert!((a - b).abs() <= 1e-12 * scale, "entry {k}: {a} vs {b}");
+        }
     }
 }
