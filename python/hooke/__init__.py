@@ -15,6 +15,7 @@ from __future__ import annotations
 from . import _native
 from ._errors import DivergenceError, InvalidIndexError, SolverError
 from ._native import Body, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, Verlet
+from .recording import Recorder, Recording, read_recording
 from .simulation import Simulation
 
 __version__: str = _native.__version__
@@ -31,9 +32,12 @@ __all__ = [
     "InvalidIndexError",
     "Model",
     "ModelBuilder",
+    "Recorder",
+    "Recording",
     "Simulation",
     "SolverError",
     "StepStats",
     "Verlet",
     "__version__",
+    "read_recording",
 ]

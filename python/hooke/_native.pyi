@@ -9,7 +9,7 @@ from typing_extensions import disjoint_base
 import numpy.typing as npt
 
 
-__all__ = ["Body", "Energy", "INTEGRATORS", "ImplicitEuler", "Model", "ModelBuilder", "Simulation", "StepStats", "Verlet", "__version__"]
+__all__ = ["Body", "Energy", "INTEGRATORS", "ImplicitEuler", "Model", "ModelBuilder", "NativeRecorder", "Simulation", "StepStats", "Verlet", "__version__", "read_recording_raw"]
 __version__: str
 INTEGRATORS: str
 
@@ -221,3 +221,24 @@ class Simulation:
     def critical_dt(self) -> float: ...
     @property
     def last_step(self) -> StepStats: ...
+
+
+@final
+class NativeRecorder:
+    def __new__(cls, path: str, sim: Simulation, compression: Optional[str] = ...) -> "NativeRecorder": ...
+    def log(self, sim: Simulation) -> None: ...
+    def finish(self) -> None: ...
+    @property
+    def frames(self) -> int: ...
+    @property
+    def last_logged_step(self) -> Optional[int]: ...
+    @property
+    def closed(self) -> bool: ...
+    @property
+    def path(self) -> str: ...
+
+def read_recording_raw(
+    path: str,
+) -> Tuple[
+    npt.NDArray[np.float64], npt.NDArray[np.float64], Dict[str, npt.NDArray[np.float64]], Dict[str, Dict[str, str]], Optional[str]
+]: ...

@@ -4,6 +4,8 @@
 mod convert;
 mod error;
 mod model;
+pub mod record;
+mod recording;
 mod sim;
 
 use pyo3::prelude::*;
@@ -18,6 +20,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::ImplicitEuler>()?;
     m.add_class::<sim::Energy>()?;
     m.add_class::<sim::StepStats>()?;
+    m.add_class::<recording::NativeRecorder>()?;
+    m.add_function(wrap_pyfunction!(recording::read_recording_raw, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("INTEGRATORS", hooke_core::INTEGRATOR_NAMES)?;
     Ok(())

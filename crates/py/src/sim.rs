@@ -242,7 +242,7 @@ fn integrator_config(obj: &Bound<'_, PyAny>) -> PyResult<core::IntegratorConfig>
 /// -3.905
 #[pyclass(module = "hooke._native", subclass)]
 pub struct Simulation {
-    inner: core::Simulation,
+    pub(crate) inner: core::Simulation,
     model: Py<Model>,
 }
 

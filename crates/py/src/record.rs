@@ -1,0 +1,488 @@
+//! Recording simulations to MCAP with Foxglove schemas, and reading them back. Pure Rust (no
+//! Python here): [`Recorder`] writes, [`read`] reads.
+//!
+//! Channels (see API.md, "Recordings"):
+//! - `/hooke/particles`: `foxglove.PointCloud` with float64 `x`, `y`, `z`: the exact positions.
+//! - `/hooke/scene`: `foxglove.SceneUpdate`: springs as a line list, body surfaces as triangle
+//!   lists, obstacles as primitives, coloured by body.
+//! - `/hooke/energy`: JSON `{t, kinetic, spring, gravity, contact, total, contacts, iterations, residual}`.
+//! - `/tf`: `foxglove.FrameTransforms` from the z-up frame `map` to hooke's y-up `world`.
+//!
+//! The metadata record `hooke` (version, integrator, dt, counts) and `hooke.topology` (springs,
+//! masses, pinned flags, as JSON) come first, so a recording is self-describing and a file
+//! whose writer died still says what it holds.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use foxglove::Encode;
+use foxglove::schemas::{
+    Color, CubePrimitive, FrameTransform, FrameTransforms, LinePrimitive, PackedElementField, Point3,
+    PointCloud, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp,
+    TriangleListPrimitive, Vector3, line_primitive, packed_element_field,
+};
+use hooke_core::{Shape, Simulation};
+
+/// Errors of recording and reading, naming the file.
+#[derive(Debug)]
+pub enum RecordError {
+    /// The file could not be created, written or read.
+    Io(PathBuf, std::io::Error),
+    /// The file is not a valid (or not a hooke) MCAP recording.
+    Invalid(PathBuf, String),
+}
+
+impl std::fmt::Display for RecordError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Io(p, e) => write!(f, "{}: {e}", p.display()),
+            Self::Invalid(p, e) => write!(f, "{}: {e}", p.display()),
+        }
+    }
+}
+
+impl std::error::Error for RecordError {}
+
+/// Chunk compression of a recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Compression {
+    /// zstd (the default).
+    Zstd,
+    /// lz4.
+    Lz4,
+    /// No compression.
+    None,
+}
+
+impl Compression {
+    /// Parses "zstd", "lz4" or "none".
+    pub fn from_name(name: Option<&str>) -> Result<Self, String> {
+        match name {
+            Some("zstd") => Ok(Self::Zstd),
+            Some("lz4") => Ok(Self::Lz4),
+            None | Some("none") => Ok(Self::None),
+            Some(other) => Err(format!("unknown compression {other:?}; expected one of: zstd, lz4, None")),
+        }
+    }
+}
+
+const TOPICS: [&str; 4] = ["/hooke/particles", "/hooke/scene", "/hooke/energy", "/tf"];
+
+/// The JSON schema of the energy channel.
+const ENERGY_SCHEMA: &str = r#"{"type":"object","title":"hooke.Energy","properties":{"t":{"type":"number"},"kinetic":{"type":"number"},"spring":{"type":"number"},"gravity":{"type":"number"},"contact":{"type":"number"},"total":{"type":"number"},"contacts":{"type":"integer"},"iterations":{"type":"integer"},"residual":{"type":"number"}}}"#;
+
+/// Writes a simulation's states to an MCAP file.
+pub struct Recorder {
+    path: PathBuf,
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    channels: [u16; 4],
+    sequence: u32,
+    frames: u64,
+    last_logged_step: Option<u64>,
+    buf: Vec<u8>,
+}
+
+fn timestamp(t: f64) -> (Timestamp, u64) {
+    let ns = (t.max(0.0) * 1e9).round() as u64;
+    (Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32), ns)
+}
+
+fn identity_pose() -> Option<Pose> {
+    Some(Pose {
+        position: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
+        orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+    })
+}
+
+/// A colour per body (and one for loose springs), from a fixed palette.
+fn color(k: usize) -> Color {
+    const PALETTE: [(f64, f64, f64); 6] = [
+        (0.12, 0.47, 0.71),
+        (1.0, 0.5, 0.05),
+        (0.17, 0.63, 0.17),
+        (0.84, 0.15, 0.16),
+        (0.58, 0.4, 0.74),
+        (0.55, 0.34, 0.29),
+    ];
+    let (r, g, b) = PALETTE[k % PALETTE.len()];
+    Color { r, g, b, a: 1.0 }
+}
+
+impl Recorder {
+    /// Creates (or overwrites) `path` and writes the metadata of `sim`'s model.
+    pub fn create(path: &Path, sim: &Simulation, compression: Compression) -> Result<Self, RecordError> {
+        let io = |e: std::io::Error| RecordError::Io(path.to_path_buf(), e);
+        let mcap_err = |e: mcap::McapError| RecordError::Invalid(path.to_path_buf(), e.to_string());
+        let file = File::create(path).map_err(io)?;
+        let compression = match compression {
+            Compression::Zstd => Some(mcap::Compression::Zstd),
+            Compression::Lz4 => Some(mcap::Compression::Lz4),
+            Compression::None => None,
+        };
+        let mut w = mcap::WriteOptions::new()
+            .compression(compression)
+            .profile("")
+            .library(format!("hooke {}", env!("CARGO_PKG_VERSION")))
+            .chunk_size(Some(256 * 1024))
+            .create(BufWriter::new(file))
+            .map_err(mcap_err)?;
+        let model = sim.model();
+        let mut meta = BTreeMap::new();
+        meta.insert("version".to_string(), env!("CARGO_PKG_VERSION").to_string());
+        meta.insert("integrator".to_string(), sim.integrator().name().to_string());
+        meta.insert("dt".to_string(), format!("{:e}", sim.dt()));
+        meta.insert("particle_count".to_string(), model.particle_count().to_string());
+        meta.insert("spring_count".to_string(), model.spring_count().to_string());
+        meta.insert("body_count".to_string(), model.bodies().len().to_string());
+        meta.insert("obstacle_count".to_string(), model.obstacles().len().to_string());
+        meta.insert("spring_law".to_string(), model.spring_law().name().to_string());
+        w.write_metadata(&mcap::records::Metadata { name: "hooke".into(), metadata: meta })
+            .map_err(mcap_err)?;
+        let mut topo = BTreeMap::new();
+        let json = |v: serde_json::Value| v.to_string();
+        topo.insert("springs".to_string(), json(serde_json::json!(model.springs().ends)));
+        topo.insert("masses".to_string(), json(serde_json::json!(model.masses())));
+        topo.insert("fixed".to_string(), json(serde_json::json!(model.fixed())));
+        topo.insert("rest_lengths".to_string(), json(serde_json::json!(model.springs().rest_length)));
+        let bodies: Vec<_> = model
+            .bodies()
+            .iter()
+            .map(|b| serde_json::json!({"particles": b.particles, "triangles": b.surface_triangles}))
+            .collect();
+        topo.insert("bodies".to_string(), json(serde_json::Value::Array(bodies)));
+        w.write_metadata(&mcap::records::Metadata { name: "hooke.topology".into(), metadata: topo })
+            .map_err(mcap_err)?;
+        let mut schema = |s: Option<foxglove::Schema>| -> Result<u16, RecordError> {
+            let s = s.expect("foxglove schemas are known");
+            w.add_schema(&s.name, &s.encoding, &s.data).map_err(mcap_err)
+        };
+        let s_cloud = schema(PointCloud::get_schema())?;
+        let s_scene = schema(SceneUpdate::get_schema())?;
+        let s_tf = schema(FrameTransforms::get_schema())?;
+        let s_energy =
+            w.add_schema("hooke.Energy", "jsonschema", ENERGY_SCHEMA.as_bytes()).map_err(mcap_err)?;
+        let none = BTreeMap::new();
+        let pb = PointCloud::get_message_encoding();
+        let channels = [
+            w.add_channel(s_cloud, TOPICS[0], &pb, &none).map_err(mcap_err)?,
+            w.add_channel(s_scene, TOPICS[1], &pb, &none).map_err(mcap_err)?,
+            w.add_channel(s_energy, TOPICS[2], "json", &none).map_err(mcap_err)?,
+            w.add_channel(s_tf, TOPICS[3], &pb, &none).map_err(mcap_err)?,
+        ];
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer: Some(w),
+            channels,
+            sequence: 0,
+            frames: 0,
+            last_logged_step: None,
+            buf: Vec::new(),
+        })
+    }
+
+    /// The file being written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Frames logged so far.
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// The step count of the last logged state, if any.
+    pub fn last_logged_step(&self) -> Option<u64> {
+        self.last_logged_step
+    }
+
+    /// Whether the file is finished.
+    pub fn is_closed(&self) -> bool {
+        self.writer.is_none()
+    }
+
+    fn write(
+        &mut self,
+        channel: usize,
+        log_time: u64,
+        data_from_buf: bool,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        let path = self.path.clone();
+        let w = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| RecordError::Invalid(path.clone(), "the recorder is closed".into()))?;
+        let header = mcap::records::MessageHeader {
+            channel_id: self.channels[channel],
+            sequence: self.sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        let bytes = if data_from_buf { &self.buf[..] } else { data };
+        w.write_to_known_channel(&header, bytes).map_err(|e| RecordError::Invalid(path, e.to_string()))
+    }
+
+    fn encode<M: Encode>(&mut self, msg: &M) {
+        self.buf.clear();
+        msg.encode(&mut self.buf).expect("encoding into a Vec cannot fail");
+    }
+
+    /// Logs the current state of `sim` on every channel.
+    pub fn log(&mut self, sim: &Simulation) -> Result<(), RecordError> {
+        let state = sim.state();
+        let (stamp, ns) = timestamp(state.t);
+        let mut data = Vec::with_capacity(24 * state.x.len());
+        for p in &state.x {
+            for c in p.iter() {
+                data.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        let field = |name: &str, offset| PackedElementField {
+            name: name.into(),
+            offset,
+            r#type: packed_element_field::NumericType::Float64 as i32,
+        };
+        let cloud = PointCloud {
+            timestamp: Some(stamp),
+            frame_id: "world".into(),
+            pose: identity_pose(),
+            point_stride: 24,
+            fields: vec![field("x", 0), field("y", 8), field("z", 16)],
+            data: data.into(),
+        };
+        self.encode(&cloud);
+        self.write(0, ns, true, &[])?;
+        let scene = scene_update(sim, stamp);
+        self.encode(&scene);
+        self.write(1, ns, true, &[])?;
+        let e = sim.energy();
+        let s = sim.last_step();
+        let energy = serde_json::json!({
+            "t": state.t, "kinetic": e.kinetic, "spring": e.spring, "gravity": e.gravity, "contact": e.contact,
+            "total": e.total(), "contacts": s.contacts, "iterations": s.iterations, "residual": s.residual,
+        })
+        .to_string();
+        self.write(2, ns, false, energy.as_bytes())?;
+        let tf = FrameTransforms {
+            transforms: vec![FrameTransform {
+                timestamp: Some(stamp),
+                parent_frame_id: "map".into(),
+                child_frame_id: "world".into(),
+                translation: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
+                // +90 degrees about x: hooke's y-up world shows upright in the z-up 3D panel
+                rotation: Some(Quaternion {
+                    x: std::f64::consts::FRAC_1_SQRT_2,
+                    y: 0.0,
+                    z: 0.0,
+                    w: std::f64::consts::FRAC_1_SQRT_2,
+                }),
+            }],
+        };
+        self.encode(&tf);
+        self.write(3, ns, true, &[])?;
+        self.sequence += 1;
+        self.frames += 1;
+        self.last_logged_step = Some(sim.steps());
+        Ok(())
+    }
+
+    /// Writes the summary and closes the file (idempotent).
+    pub fn finish(&mut self) -> Result<(), RecordError> {
+        if let Some(mut w) = self.writer.take() {
+            let path = self.path.clone();
+            w.finish().map_err(|e| RecordError::Invalid(path.clone(), e.to_string()))?;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        let _ = self.finish();
+    }
+}
+
+fn point(p: &nalgebra::Vector3<f64>) -> Point3 {
+    Point3 { x: p.x, y: p.y, z: p.z }
+}
+
+/// The scene of one frame: springs, body surfaces, obstacles.
+fn scene_update(sim: &Simulation, stamp: Timestamp) -> SceneUpdate {
+    let model = sim.model();
+    let x = &sim.state().x;
+    let entity = |id: String| SceneEntity {
+        timestamp: Some(stamp),
+        frame_id: "world".into(),
+        id,
+        frame_locked: true,
+        ..Default::default()
+    };
+    let mut entities = Vec::new();
+    if model.spring_count() > 0 {
+        let mut e = entity("springs".into());
+        e.lines.push(LinePrimitive {
+            r#type: line_primitive::Type::LineList as i32,
+            pose: identity_pose(),
+            thickness: 1.5,
+            scale_invariant: true,
+            points: x.iter().map(point).collect(),
+            color: Some(Color { r: 0.3, g: 0.3, b: 0.35, a: 0.8 }),
+            indices: model.springs().ends.iter().flat_map(|e| [e[0], e[1]]).collect(),
+            ..Default::default()
+        });
+        entities.push(e);
+    }
+    for (k, body) in model.bodies().iter().enumerate() {
+        if body.surface_triangles.is_empty() {
+            continue;
+        }
+        let mut e = entity(format!("body{k}"));
+        e.triangles.push(TriangleListPrimitive {
+            pose: identity_pose(),
+            points: body.particles.iter().map(|&p| point(&x[p as usize])).collect(),
+            color: Some(color(k)),
+            indices: body.surface_triangles.iter().flat_map(|t| t.iter().copied()).collect(),
+            ..Default::default()
+        });
+        entities.push(e);
+    }
+    for (k, o) in model.obstacles().iter().enumerate() {
+        let mut e = entity(format!("obstacle{k}"));
+        let grey = Some(Color { r: 0.6, g: 0.6, b: 0.6, a: 0.6 });
+        match &o.shape {
+            Shape::Sphere(s) => e.spheres.push(SpherePrimitive {
+                pose: Some(Pose {
+                    position: Some(Vector3 { x: s.center.x, y: s.center.y, z: s.center.z }),
+                    orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+                }),
+                size: Some(Vector3 { x: 2.0 * s.radius, y: 2.0 * s.radius, z: 2.0 * s.radius }),
+                color: grey,
+            }),
+            Shape::Plane(p) => {
+                // a thin slab whose top face is the plane: rotate +y onto the normal
+                let q = nalgebra::UnitQuaternion::rotation_between(&nalgebra::Vector3::y(), &p.normal)
+                    .unwrap_or_else(|| {
+                        nalgebra::UnitQuaternion::from_axis_angle(
+                            &nalgebra::Vector3::x_axis(),
+                            std::f64::consts::PI,
+                        )
+                    });
+                let c = p.point - p.normal * 0.005;
+                e.cubes.push(CubePrimitive {
+                    pose: Some(Pose {
+                        position: Some(Vector3 { x: c.x, y: c.y, z: c.z }),
+                        orientation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+                    }),
+                    size: Some(Vector3 { x: 10.0, y: 0.01, z: 10.0 }),
+                    color: grey,
+                })
+            }
+        }
+        entities.push(e);
+    }
+    SceneUpdate { deletions: vec![], entities }
+}
+
+/// What [`read`] returns.
+#[derive(Debug, Default)]
+pub struct Recording {
+    /// Times of the frames [s].
+    pub times: Vec<f64>,
+    /// Positions per frame, flat `x y z` per particle.
+    pub positions: Vec<Vec<f64>>,
+    /// Energy series by name (`t`, `kinetic`, ..., `contacts`, `iterations`, `residual`).
+    pub energy: BTreeMap<String, Vec<f64>>,
+    /// The metadata records by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Why the read stopped early, for a file whose writer died (no summary, a cut-off chunk).
+    pub truncated: Option<String>,
+}
+
+/// Reads a recording. A file cut off mid-chunk (its writer died) reads up to its last
+/// complete chunk, with `truncated` saying so; a corrupt chunk or a file that is not MCAP
+/// is an error.
+pub fn read(path: &Path) -> Result<Recording, RecordError> {
+    let invalid = |e: String| RecordError::Invalid(path.to_path_buf(), e);
+    let bytes = std::fs::read(path).map_err(|e| RecordError::Io(path.to_path_buf(), e))?;
+    if bytes.len() < 8 || &bytes[..8] != mcap::MAGIC {
+        return Err(invalid("not an MCAP file (bad magic)".into()));
+    }
+    let mut out = Recording::default();
+    // A writer that died leaves its last chunk cut off, or with the placeholder length it
+    // writes before the chunk is complete (u64::MAX): both read as the end of the data.
+    let is_truncation = |e: &mcap::McapError| {
+        matches!(
+            e,
+            mcap::McapError::UnexpectedEof
+                | mcap::McapError::UnexpectedEoc
+                | mcap::McapError::BadChunkLength { .. }
+                | mcap::McapError::RecordTooLarge { .. }
+                | mcap::McapError::ChunkTooLarge(_)
+                | mcap::McapError::Parse(_)
+                | mcap::McapError::Io(_)
+        )
+    };
+    // metadata: a linear pass over the top-level records
+    for record in mcap::read::LinearReader::new(&bytes).map_err(|e| invalid(e.to_string()))? {
+        match record {
+            Ok(mcap::records::Record::Metadata(m)) => {
+                out.metadata.insert(m.name, m.metadata);
+            }
+            Ok(_) => {}
+            Err(e) if is_truncation(&e) => break,
+            Err(e) => return Err(invalid(e.to_string())),
+        }
+    }
+    if !out.metadata.contains_key("hooke") {
+        return Err(invalid("not a hooke recording (no \"hooke\" metadata)".into()));
+    }
+    for message in mcap::MessageStream::new(&bytes).map_err(|e| invalid(e.to_string()))? {
+        let m = match message {
+            Ok(m) => m,
+            Err(e) if is_truncation(&e) => {
+                out.truncated =
+                    Some(format!("the file ends mid-record ({e}); read up to the last complete chunk"));
+                break;
+            }
+            Err(e) => return Err(invalid(e.to_string())),
+        };
+        match m.channel.topic.as_str() {
+            "/hooke/particles" => {
+                let cloud = <PointCloud as foxglove::Decode>::decode(&m.data[..])
+                    .map_err(|e| invalid(format!("bad PointCloud message: {e}")))?;
+                if cloud.point_stride != 24 || cloud.data.len() % 24 != 0 {
+                    return Err(invalid(format!(
+                        "unexpected PointCloud layout (stride {})",
+                        cloud.point_stride
+                    )));
+                }
+                let mut xs = Vec::with_capacity(cloud.data.len() / 8);
+                for c in cloud.data.chunks_exact(8) {
+                    xs.push(f64::from_le_bytes(c.try_into().expect("8 bytes")));
+                }
+                out.times.push(m.log_time as f64 * 1e-9);
+                out.positions.push(xs);
+            }
+            "/hooke/energy" => {
+                let v: serde_json::Value = serde_json::from_slice(&m.data)
+                    .map_err(|e| invalid(format!("bad energy message: {e}")))?;
+                if let Some(obj) = v.as_object() {
+                    for (k, val) in obj {
+                        out.energy.entry(k.clone()).or_default().push(val.as_f64().unwrap_or(f64::NAN));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    if out.truncated.is_none() {
+        // a complete file has a summary; without one the writer did not finish
+        let footer_ok = bytes.len() >= 8 && &bytes[bytes.len() - 8..] == mcap::MAGIC;
+        if !footer_ok {
+            out.truncated = Some("the file has no summary (its writer did not finish)".into());
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,90 @@
+//! Python bindings of [`crate::record`]: the native half of `hooke.Recorder` and
+//! `hooke.read_recording` (the Python half adds the context manager and numpy shapes).
+
+use std::path::PathBuf;
+
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::record::{self, Compression, RecordError};
+use crate::sim::Simulation;
+
+fn to_py(e: RecordError) -> PyErr {
+    match e {
+        RecordError::Io(..) => PyOSError::new_err(e.to_string()),
+        RecordError::Invalid(..) => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// Writes a simulation to an MCAP file (use `hooke.Recorder`, which wraps this).
+// the MCAP writer's compressor contexts are raw C pointers: the recorder stays on its thread
+#[pyclass(module = "hooke._native", unsendable)]
+pub struct NativeRecorder {
+    inner: record::Recorder,
+}
+
+#[pymethods]
+impl NativeRecorder {
+    #[new]
+    #[pyo3(signature = (path, sim, compression = Some("zstd")))]
+    fn new(path: PathBuf, sim: PyRef<'_, Simulation>, compression: Option<&str>) -> PyResult<Self> {
+        let compression = Compression::from_name(compression).map_err(PyValueError::new_err)?;
+        Ok(Self { inner: record::Recorder::create(&path, &sim.inner, compression).map_err(to_py)? })
+    }
+    /// Logs the simulation's current state.
+    fn log(&mut self, sim: PyRef<'_, Simulation>) -> PyResult<()> {
+        self.inner.log(&sim.inner).map_err(to_py)
+    }
+    /// Writes the summary and closes the file (idempotent).
+    fn finish(&mut self) -> PyResult<()> {
+        self.inner.finish().map_err(to_py)
+    }
+    /// Frames logged so far.
+    #[getter]
+    fn frames(&self) -> u64 {
+        self.inner.frames()
+    }
+    /// The step count of the last logged state (None before the first).
+    #[getter]
+    fn last_logged_step(&self) -> Option<u64> {
+        self.inner.last_logged_step()
+    }
+    /// Whether the file is finished.
+    #[getter]
+    fn closed(&self) -> bool {
+        self.inner.is_closed()
+    }
+    /// The file being written.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.inner.path().to_path_buf()
+    }
+}
+
+/// What [`read_recording_raw`] returns: times, flat positions, energy series, metadata and
+/// why the read stopped early (if it did).
+type RawRecording<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Option<String>,
+);
+
+/// Reads a recording into `(times, positions (T, 3N) flat, energy dict, metadata dict, truncated)`.
+#[pyfunction]
+pub fn read_recording_raw<'py>(py: Python<'py>, path: PathBuf) -> PyResult<RawRecording<'py>> {
+    let rec = py.detach(|| record::read(&path)).map_err(to_py)?;
+    let flat: Vec<f64> = rec.positions.iter().flatten().copied().collect();
+    let energy = PyDict::new(py);
+    for (k, v) in rec.energy {
+        energy.set_item(k, v.into_pyarray(py))?;
+    }
+    let meta = PyDict::new(py);
+    for (k, v) in rec.metadata {
+        meta.set_item(k, v)?;
+    }
+    Ok((rec.times.into_pyarray(py), flat.into_pyarray(py), energy, meta, rec.truncated))
+}

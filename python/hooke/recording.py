@@ -1,0 +1,123 @@
+"""Recording simulations to MCAP (Foxglove schemas) and reading them back without loss.
+
+>>> import hooke, os, tempfile
+>>> b = hooke.ModelBuilder()
+>>> _ = b.add_rope((0, 1, 0), (1, 1, 0), segments=4)
+>>> b.fix([0])
+>>> sim = hooke.Simulation(b.build(), integrator="verlet", dt=1e-3)
+>>> path = os.path.join(tempfile.mkdtemp(), "rope.mcap")
+>>> with hooke.Recorder(path, sim, every=100) as rec:
+...     sim.run(seconds=0.5, recorder=rec, progress=False)
+>>> r = hooke.read_recording(path)
+>>> r.positions.shape, float(r.times[-1])
+((6, 5, 3), 0.5)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Dict, Optional, Union
+
+import numpy as np
+
+from . import _native
+
+__all__ = ["Recorder", "Recording", "read_recording"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+class Recorder:
+    """Writes ``sim``'s states to an MCAP file at ``path`` (overwritten).
+
+    A context manager: it logs the state on entry, and on exit unless that state was just
+    logged; the file is finished on normal exit, on exceptions and on KeyboardInterrupt (and,
+    failing all that, when the recorder is garbage collected). ``every`` is how many steps
+    ``Simulation.run(recorder=...)`` takes between logs; ``log()`` logs now. ``compression``:
+    ``"zstd"``, ``"lz4"`` or ``None``.
+    """
+
+    def __init__(self, path: PathLike, sim: Any, every: int = 10, compression: Optional[str] = "zstd") -> None:
+        if not isinstance(every, int) or isinstance(every, bool) or every < 1:
+            raise ValueError(f"every must be an int >= 1, got {every!r}")
+        self.sim = sim
+        self.every = every
+        self.path = os.fspath(path)
+        self._native = _native.NativeRecorder(self.path, sim, compression)
+
+    @property
+    def frames(self) -> int:
+        """Frames logged so far."""
+        return int(self._native.frames)
+
+    @property
+    def closed(self) -> bool:
+        """Whether the file is finished."""
+        return bool(self._native.closed)
+
+    def log(self) -> None:
+        """Logs the simulation's current state."""
+        self._native.log(self.sim)
+
+    def close(self) -> None:
+        """Logs the final state (unless just logged) and finishes the file. Idempotent."""
+        if self._native.closed:
+            return
+        try:
+            if self._native.last_logged_step != self.sim.steps:
+                self._native.log(self.sim)
+        finally:
+            self._native.finish()
+
+    def __enter__(self) -> "Recorder":
+        self.log()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Recorder({self.path!r}, every={self.every}, frames={self.frames}, closed={self.closed})"
+
+
+@dataclass
+class Recording:
+    """A recording read back: ``times`` (T,), ``positions`` (T, N, 3) exactly as logged,
+    ``energy`` (name -> (T,) arrays: t, kinetic, spring, gravity, contact, total, contacts,
+    iterations, residual) and ``model_info`` (version, integrator, dt, counts, topology)."""
+
+    times: np.ndarray
+    positions: np.ndarray
+    energy: Dict[str, np.ndarray] = field(default_factory=dict)
+    model_info: Dict[str, Any] = field(default_factory=dict)
+
+
+def _parse(value: str) -> Any:
+    for conv in (int, float):
+        try:
+            return conv(value)
+        except ValueError:
+            pass
+    return value
+
+
+def read_recording(path: PathLike) -> Recording:
+    """Reads a hooke recording.
+
+    A file whose writer died (no summary, a cut-off chunk) is read up to its last complete
+    chunk with a ``RuntimeWarning``; a corrupt chunk, or a file that is not a hooke MCAP
+    recording, raises ``ValueError``; a missing or unreadable file raises ``OSError``.
+    """
+    times, flat, energy, meta, truncated = _native.read_recording_raw(os.fspath(path))
+    info: Dict[str, Any] = {k: _parse(v) for k, v in meta.get("hooke", {}).items()}
+    topo = meta.get("hooke.topology", {})
+    for k, v in topo.items():
+        info[k] = json.loads(v)
+    n = int(info.get("particle_count", 0))
+    positions = flat.reshape(len(times), n, 3) if n else flat.reshape(len(times), 0, 3)
+    if truncated:
+        warnings.warn(f"{os.fspath(path)}: {truncated} ({len(times)} frames)", RuntimeWarning, stacklevel=2)
+    return Recording(times=times, positions=positions, energy=dict(energy), model_info=info)

@@ -1,0 +1,192 @@
+"""Recordings: lossless round trip, an independent reader, truncated and corrupt files."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+import hooke
+
+
+def scene():
+    b = hooke.ModelBuilder()
+    cloth = b.add_cloth(rows=10, cols=12, mass=0.5, stiffness=500.0, damping=0.05)
+    b.fix(cloth.particles[[0, 11]])
+    b.add_rope((0, 1.5, 0), (1, 1.5, 0), segments=5)
+    b.add_sphere(center=(0.5, 0.6, 0.5), radius=0.3, stiffness=2e3, damping=2.0)
+    b.add_plane(point=(0, -0.5, 0), normal=(0, 1, 0))
+    return b.build()
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", None])
+def test_positions_read_back_bit_for_bit(tmp_path, compression):
+    sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=2e-4)
+    path = tmp_path / "run.mcap"
+    logged, times = [], []
+    with hooke.Recorder(path, sim, every=25, compression=compression) as rec:
+        logged.append(sim.positions); times.append(sim.time)
+        for _ in range(8):
+            sim.step(25)
+            rec.log()
+            logged.append(sim.positions); times.append(sim.time)
+    rec_ = hooke.read_recording(path)
+    assert rec_.positions.shape == (9, sim.model.particle_count, 3)
+    assert rec_.positions.tobytes() == np.array(logged).tobytes()
+    np.testing.assert_allclose(rec_.times, times, atol=1e-9)
+    np.testing.assert_allclose(rec_.energy["total"][-1], sim.energy().total, rtol=1e-12)
+    info = rec_.model_info
+    assert (info["integrator"], info["dt"], info["particle_count"], info["spring_count"]) == (
+        "symplectic_euler", 2e-4, sim.model.particle_count, sim.model.spring_count)
+    np.testing.assert_array_equal(info["springs"], sim.model.springs)
+
+
+def test_exit_logs_the_final_state_once_and_run_logs_every_k_steps(tmp_path):
+    sim = hooke.Simulation(scene(), integrator="verlet", dt=2e-4)
+    with hooke.Recorder(tmp_path / "a.mcap", sim, every=10) as rec:
+        sim.run(seconds=0.021, recorder=rec, progress=False)  # 105 steps: logs at 10, 20, ..., 100
+    assert rec.closed and rec.frames == 1 + 10 + 1  # entry, ten in the run, the final state on exit
+    r = hooke.read_recording(tmp_path / "a.mcap")
+    assert r.positions[-1].tobytes() == sim.positions.tobytes()
+    with hooke.Recorder(tmp_path / "b.mcap", sim, every=5) as rec:
+        pass
+    assert rec.frames == 1  # the state on entry was just logged
+
+
+def test_file_is_finished_when_the_block_raises(tmp_path):
+    sim = hooke.Simulation(scene(), dt=2e-4)
+    with pytest.raises(KeyboardInterrupt):
+        with hooke.Recorder(tmp_path / "k.mcap", sim) as rec:
+            sim.step(3)
+            raise KeyboardInterrupt
+    with open(tmp_path / "k.mcap", "rb") as f:
+        assert f.read()[-8:] == b"\x89MCAP0\r\n"
+    assert len(hooke.read_recording(tmp_path / "k.mcap").times) == 2
+
+
+def test_an_independent_reader_decodes_everything(tmp_path):
+    from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+    from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    model = scene()
+    sim = hooke.Simulation(model, integrator="rk4", dt=2e-4)
+    path = tmp_path / "ind.mcap"
+    with hooke.Recorder(path, sim, every=20) as rec:
+        sim.run(seconds=0.02, recorder=rec, progress=False)
+    counts = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        protobuf = DecoderFactory()
+        summary = reader.get_summary()
+        assert summary is not None and summary.chunk_indexes, "the file must be chunked and indexed"
+        assert summary.statistics.message_count == 4 * rec.frames
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        assert meta["hooke"]["integrator"] == "rk4" and int(meta["hooke"]["particle_count"]) == model.particle_count
+        for schema, channel, message in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == "/hooke/energy":
+                e = json.loads(message.data)
+                assert set(e) >= {"t", "kinetic", "spring", "gravity", "contact", "total"}
+                continue
+            assert schema.encoding == "protobuf" and channel.message_encoding == "protobuf"
+            decoded = protobuf.decoder_for(channel.message_encoding, schema)(message.data)  # the file's own schema
+            assert decoded.DESCRIPTOR.full_name == schema.name
+            # and with the official Foxglove definitions
+            official = {"/hooke/particles": PointCloud, "/hooke/scene": SceneUpdate, "/tf": FrameTransforms}[channel.topic]
+            assert official.FromString(message.data) == official.FromString(decoded.SerializeToString())
+            decoded = official.FromString(message.data)
+            if channel.topic == "/hooke/particles":
+                assert schema.name == "foxglove.PointCloud"
+                assert [f.name for f in decoded.fields] == ["x", "y", "z"] and decoded.point_stride == 24
+                assert all(f.type == 8 for f in decoded.fields)  # FLOAT64
+                assert len(decoded.data) == 24 * model.particle_count
+            elif channel.topic == "/hooke/scene":
+                assert schema.name == "foxglove.SceneUpdate"
+                ids = {e.id for e in decoded.entities}
+                assert {"springs", "body0", "obstacle0", "obstacle1"} <= ids
+                springs = next(e for e in decoded.entities if e.id == "springs")
+                assert len(springs.lines[0].indices) == 2 * model.spring_count
+                body = next(e for e in decoded.entities if e.id == "body0")
+                assert len(body.triangles[0].indices) == 3 * 2 * 9 * 11
+            elif channel.topic == "/tf":
+                assert schema.name == "foxglove.FrameTransforms"
+                t = decoded.transforms[0]
+                assert (t.parent_frame_id, t.child_frame_id) == ("map", "world")
+                assert t.rotation.x == pytest.approx(np.sqrt(0.5)) and t.rotation.w == pytest.approx(np.sqrt(0.5))
+    assert counts == {t: rec.frames for t in ("/hooke/particles", "/hooke/scene", "/hooke/energy", "/tf")}
+
+
+def test_truncated_and_corrupt_files(tmp_path):
+    sim = hooke.Simulation(scene(), dt=2e-4)
+    path = tmp_path / "full.mcap"
+    with hooke.Recorder(path, sim, every=10, compression=None) as rec:
+        for _ in range(200):
+            sim.step(1)
+            rec.log()
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.warns(RuntimeWarning, match="cut.mcap"):
+        r = hooke.read_recording(cut)
+    assert 0 < len(r.times) < 201
+    full = hooke.read_recording(path)
+    assert r.positions.tobytes() == full.positions[: len(r.times)].tobytes()
+    with pytest.raises(ValueError, match="not an MCAP file"):
+        (tmp_path / "junk.mcap").write_bytes(b"hello world, not mcap")
+        hooke.read_recording(tmp_path / "junk.mcap")
+    with pytest.raises(OSError, match="missing.mcap"):
+        hooke.read_recording(tmp_path / "missing.mcap")
+    with pytest.raises(ValueError, match="unknown compression"):
+        hooke.Recorder(tmp_path / "x.mcap", sim, compression="gzip")
+    with pytest.raises(ValueError, match="every must be an int >= 1"):
+        hooke.Recorder(tmp_path / "x.mcap", sim, every=0)
+
+
+def test_corrupt_chunk_raises(tmp_path):
+    sim = hooke.Simulation(scene(), dt=2e-4)
+    path = tmp_path / "c.mcap"
+    with hooke.Recorder(path, sim, compression="zstd") as rec:
+        sim.step(5)
+    data = bytearray(path.read_bytes())
+    i = data.find(b"zstd")  # inside the first chunk header: flip bytes of its compressed payload
+    assert i > 0
+    for k in range(i + 40, i + 60):
+        data[k] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError):
+        hooke.read_recording(path)
+
+
+def test_a_killed_writer_leaves_a_readable_file(tmp_path):
+    path = tmp_path / "killed.mcap"
+    script = textwrap.dedent(f"""
+        import hooke, sys
+        b = hooke.ModelBuilder()
+        b.add_cloth(rows=30, cols=30)
+        sim = hooke.Simulation(b.build(), integrator="symplectic_euler", dt=1e-4)
+        rec = hooke.Recorder({str(path)!r}, sim, every=1)
+        rec.log()
+        print("started", flush=True)
+        while True:
+            sim.step(1)
+            rec.log()
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "started"
+    deadline = time.time() + 20
+    while (not path.exists() or path.stat().st_size < 2_000_000) and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    with pytest.warns(RuntimeWarning, match="writer did not finish|ends mid-record"):
+        r = hooke.read_recording(path)
+    assert len(r.times) > 5
+    assert np.isfinite(r.positions).all() and r.positions.shape[1:] == (900, 3)
