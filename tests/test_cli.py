@@ -3,19 +3,28 @@
 import subprocess
 import sys
 
+import pytest
+
 from hooke.cli import main
 
 
-def test_demo_prints_a_summary(capsys):
-    assert main(["demo", "--seconds", "0.2", "-q"]) == 0
+def test_demo_prints_a_summary_and_records(capsys, tmp_path):
+    out_file = tmp_path / "demo.mcap"
+    assert main(["demo", "--seconds", "0.2", "-q", "-o", str(out_file)]) == 0
     out = capsys.readouterr().out
+    import hooke
+
+    rec = hooke.read_recording(out_file)
+    assert rec.times[-1] == pytest.approx(0.2) and rec.positions.shape[1:] == (1024, 3)
+    assert (tmp_path / "demo.png").stat().st_size > 1000
+    assert "Foxglove" in out and "demo.png" in out
     assert "steps:          2000" in out
     assert "simulated time: 0.200 s" in out
     assert "energy start:" in out and "energy end:" in out
 
 
-def test_demo_cloth_falls_and_loses_potential_energy(capsys):
-    main(["demo", "--seconds", "1.0", "-q"])
+def test_demo_cloth_falls_and_loses_potential_energy(capsys, tmp_path):
+    main(["demo", "--seconds", "1.0", "-q", "--no-preview", "-o", str(tmp_path / "d.mcap")])
     out = capsys.readouterr().out
     start = float(out.split("energy start:")[1].split()[0])
     end = float(out.split("energy end:")[1].split()[0])
@@ -44,3 +53,29 @@ def test_bench_implicit_prints_both_solvers_and_ratios(capsys):
     rows = {" ".join(line.split()[1:-5]): line for line in out.splitlines() if line.split()[:1] == ["6"]}
     assert any("cholesky" in k for k in rows) and any("cg" in k for k in rows), out
     assert all(line.rstrip().endswith("x") for k, line in rows.items() if k.startswith("hooke")), out
+
+
+def test_info_and_render(capsys, tmp_path):
+    rec = tmp_path / "r.mcap"
+    assert main(["demo", "--seconds", "0.3", "-q", "--no-preview", "-o", str(rec)]) == 0
+    capsys.readouterr()
+    assert main(["info", str(rec)]) == 0
+    out = capsys.readouterr().out
+    assert "1024 particles" in out and "symplectic_euler" in out
+    import hooke
+
+    frames = len(hooke.read_recording(rec).times)
+    assert frames == 1 + 3000 // 333 + 1  # entry, every 1/30 s of simulated time, exit
+    for topic in ("/hooke/particles", "/hooke/scene", "/hooke/energy", "/tf"):
+        assert f"{topic} ({frames} messages)" in out, out
+    assert main(["render", str(rec), "-o", str(tmp_path / "a.png"), "--frame", "3"]) == 0
+    assert main(["render", str(rec), "-o", str(tmp_path / "a.gif"), "--frames", "4"]) == 0
+    assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (tmp_path / "a.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+    capsys.readouterr()
+    assert main(["render", str(rec), "-o", str(tmp_path / "a.bmp")]) == 1
+    assert "must end in .png or .gif" in capsys.readouterr().err
+    assert main(["info", str(tmp_path / "nope.mcap")]) == 1
+    assert "nope.mcap" in capsys.readouterr().err
+    assert main(["render", str(rec), "-o", str(tmp_path / "b.png"), "--frame", "99"]) == 1
+    assert "frame 99 is out of range" in capsys.readouterr().err

@@ -1,16 +1,20 @@
-"""The ``hooke`` command line."""
+"""The ``hooke`` command line: ``demo``, ``info``, ``render``, ``bench``."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from typing import List, Optional
 
 __all__ = ["main"]
 
+LAYOUT = "foxglove-layout.json"
+
 
 def _demo(args: argparse.Namespace) -> int:
+    from .recording import Recorder, read_recording
     from .scenes import demo_scene
     from .simulation import Simulation
 
@@ -21,7 +25,9 @@ def _demo(args: argparse.Namespace) -> int:
     print(f"hooke demo: cloth of {model.particle_count} particles and {model.spring_count} springs "
           f"pinned at two corners, falling onto a sphere; {opts['integrator']}, dt = {opts['dt']:g} s")
     start = time.perf_counter()
-    sim.run(seconds=seconds, progress=not args.quiet)
+    every = max(1, int(round(1 / 30 / sim.dt)))  # 30 frames per simulated second
+    with Recorder(args.output, sim, every=every) as rec:
+        sim.run(seconds=seconds, progress=not args.quiet, recorder=rec)
     wall = time.perf_counter() - start
     e1 = sim.energy()
     print(f"steps:          {sim.steps}")
@@ -32,6 +38,53 @@ def _demo(args: argparse.Namespace) -> int:
     print(f"energy end:     {e1.total:+.6f} J (kinetic {e1.kinetic:.4f}, spring {e1.spring:.4f}, "
           f"gravity {e1.gravity:+.4f}, contact {e1.contact:.4f})")
     print(f"contacts:       {sim.last_step.contacts} particles touching the sphere")
+    print(f"recording:      {args.output} ({rec.frames} frames, {os.path.getsize(args.output) / 1e6:.2f} MB)")
+    if not args.no_preview:
+        from .render import render
+
+        png = os.path.splitext(args.output)[0] + ".png"
+        try:
+            render(read_recording(args.output), png)
+            print(f"preview:        {png}")
+        except ImportError as e:
+            print(f"preview:        skipped ({e})")
+    print(f"open it: drag {args.output} into Foxglove or Lichtblick (web or desktop app); "
+          f"the layout {LAYOUT} in the hooke repository shows the 3D scene and the energy plot")
+    return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .recording import read_recording
+
+    rec = read_recording(args.file)
+    info = rec.model_info
+    print(f"file:        {args.file} ({os.path.getsize(args.file) / 1e6:.2f} MB)")
+    print(f"written by:  hooke {info.get('version', '?')}, integrator {info.get('integrator', '?')}, "
+          f"dt = {info.get('dt', '?')} s")
+    print(f"model:       {info.get('particle_count', '?')} particles, {info.get('spring_count', '?')} springs, "
+          f"{info.get('body_count', '?')} bodies, {info.get('obstacle_count', '?')} obstacles")
+    if len(rec.times):
+        print(f"frames:      {len(rec.times)}, t = {rec.times[0]:.4f} .. {rec.times[-1]:.4f} s")
+    else:
+        print("frames:      0")
+    print("channels:    " + ", ".join(f"{t} ({n} messages)" for t, n in sorted(info.get("message_counts", {}).items())))
+    total = rec.energy.get("total")
+    if total is not None and len(total):
+        print(f"energy:      total {total[0]:+.6g} J at start, {total[-1]:+.6g} J at end "
+              f"(min {np.min(total):+.6g}, max {np.max(total):+.6g})")
+    if info.get("truncated"):
+        print(f"warning:     {info['truncated']}")
+    return 0
+
+
+def _render(args: argparse.Namespace) -> int:
+    from .recording import read_recording
+    from .render import render
+
+    out = render(read_recording(args.file), args.output, frame=args.frame, frames=args.frames)
+    print(f"wrote {out}")
     return 0
 
 
@@ -40,9 +93,18 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="hooke", description="hooke: mass-spring and soft-body simulation")
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     sub = parser.add_subparsers(dest="command")
-    demo = sub.add_parser("demo", help="run the built-in demo scene (a cloth falling onto a sphere)")
+    demo = sub.add_parser("demo", help="run the built-in demo scene (a cloth falling onto a sphere) and record it")
+    demo.add_argument("-o", "--output", default="demo.mcap", help="recording to write (default demo.mcap)")
     demo.add_argument("--seconds", type=float, default=None, help="simulated time (default 3 s)")
+    demo.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
     demo.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    info = sub.add_parser("info", help="what a recording holds")
+    info.add_argument("file")
+    rend = sub.add_parser("render", help="a picture (.png) or an animation (.gif) of a recording")
+    rend.add_argument("file")
+    rend.add_argument("-o", "--output", required=True, help="out.png or out.gif")
+    rend.add_argument("--frame", type=int, default=None, help="PNG: which frame (default the last)")
+    rend.add_argument("--frames", type=int, default=60, help="GIF: how many frames")
     bench = sub.add_parser("bench", help="benchmarks side by side: 'cloth' (hooke vs numpy, default) or "
                            "'implicit' (implicit Euler vs scipy.sparse)")
     bench.add_argument("which", nargs="?", choices=["cloth", "implicit"], default="cloth")
@@ -55,11 +117,12 @@ def main(argv: Optional[List[str]] = None) -> int:
 
         print(f"hooke {__version__}")
         return 0
-    if args.command == "demo":
+    commands = {"demo": _demo, "info": _info, "render": _render}
+    if args.command in commands:
         try:
-            return _demo(args)
-        except (ValueError, ArithmeticError) as e:
-            print(f"hooke demo: error: {e}", file=sys.stderr)
+            return commands[args.command](args)
+        except (ValueError, ArithmeticError, OSError) as e:
+            print(f"hooke {args.command}: error: {e}", file=sys.stderr)
             return 1
     if args.command == "bench":
         if args.which == "implicit":

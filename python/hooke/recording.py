@@ -113,6 +113,8 @@ def read_recording(path: PathLike) -> Recording:
     """
     times, flat, energy, meta, truncated = _native.read_recording_raw(os.fspath(path))
     info: Dict[str, Any] = {k: _parse(v) for k, v in meta.get("hooke", {}).items()}
+    info["message_counts"] = {k: int(v) for k, v in meta.get("_message_counts", {}).items()}
+    info["truncated"] = truncated
     topo = meta.get("hooke.topology", {})
     for k, v in topo.items():
         info[k] = json.loads(v)

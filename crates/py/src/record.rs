@@ -398,6 +398,8 @@ pub struct Recording {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// Why the read stopped early, for a file whose writer died (no summary, a cut-off chunk).
     pub truncated: Option<String>,
+    /// Messages read per topic.
+    pub message_counts: BTreeMap<String, u64>,
 }
 
 /// Reads a recording. A file cut off mid-chunk (its writer died) reads up to its last
@@ -448,6 +450,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
             }
             Err(e) => return Err(invalid(e.to_string())),
         };
+        *out.message_counts.entry(m.channel.topic.clone()).or_default() += 1;
         match m.channel.topic.as_str() {
             "/hooke/particles" => {
                 let cloud = <PointCloud as foxglove::Decode>::decode(&m.data[..])

@@ -1,6 +1,7 @@
 //! Python bindings of [`crate::record`]: the native half of `hooke.Recorder` and
 //! `hooke.read_recording` (the Python half adds the context manager and numpy shapes).
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use numpy::{IntoPyArray, PyArray1};
@@ -86,5 +87,7 @@ pub fn read_recording_raw<'py>(py: Python<'py>, path: PathBuf) -> PyResult<RawRe
     for (k, v) in rec.metadata {
         meta.set_item(k, v)?;
     }
+    let counts: BTreeMap<String, String> = rec.message_counts.iter().map(|(k, v)| (k.clone(), v.to_string())).collect();
+    meta.set_item("_message_counts", counts)?;
     Ok((rec.times.into_pyarray(py), flat.into_pyarray(py), energy, meta, rec.truncated))
 }
