@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from hooke.cli import main
@@ -79,3 +80,31 @@ def test_info_and_render(capsys, tmp_path):
     assert "nope.mcap" in capsys.readouterr().err
     assert main(["render", str(rec), "-o", str(tmp_path / "b.png"), "--frame", "99"]) == 1
     assert "frame 99 is out of range" in capsys.readouterr().err
+
+
+SCENES = sorted((__import__("pathlib").Path(__file__).resolve().parent.parent / "scenes").glob("*.toml"))
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=[s.name for s in SCENES])
+def test_run_every_scene_file(capsys, tmp_path, scene):
+    import hooke
+
+    out = tmp_path / (scene.stem + ".mcap")
+    assert main(["run", str(scene), "-o", str(out), "--seconds", "0.2", "-q"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    rec = hooke.read_recording(out)
+    assert rec.times[-1] == pytest.approx(0.2, abs=0.02) and np.isfinite(rec.positions).all()
+
+
+def test_scene_errors_name_the_table_and_key(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[simulation]\ndt = 1e-3\n[[sphere]]\nradius = 0.5\ncolour = 'red'\n")
+    assert main(["run", str(bad), "-o", str(tmp_path / "x.mcap")]) == 1
+    err = capsys.readouterr().err
+    assert "bad.toml: [[sphere]] #1: unknown key(s) 'colour'" in err
+    bad.write_text("[[springs]]\ni = 0\nj = 5\n")
+    assert main(["run", str(bad), "-o", str(tmp_path / "x.mcap")]) == 1
+    assert "[[springs]] #1: particle index 0 is out of range" in capsys.readouterr().err
+    bad.write_text("[simulation\n")
+    assert main(["run", str(bad), "-o", str(tmp_path / "x.mcap")]) == 1
+    assert "not valid TOML" in capsys.readouterr().err

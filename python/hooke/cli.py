@@ -1,4 +1,4 @@
-"""The ``hooke`` command line: ``demo``, ``info``, ``render``, ``bench``."""
+"""The ``hooke`` command line: ``demo``, ``run``, ``info``, ``render``, ``bench``."""
 
 from __future__ import annotations
 
@@ -53,6 +53,25 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run(args: argparse.Namespace) -> int:
+    from .recording import Recorder
+    from .scene_file import load_scene
+    from .simulation import Simulation
+
+    model, opts = load_scene(args.scene)
+    seconds = args.seconds if args.seconds is not None else opts["seconds"]
+    sim = Simulation(model, integrator=opts["integrator"], dt=opts["dt"])
+    every = opts["record_every"] or max(1, int(round(1 / 30 / sim.dt)))
+    start = time.perf_counter()
+    with Recorder(args.output, sim, every=int(every)) as rec:
+        sim.run(seconds=seconds, progress=not args.quiet, recorder=rec)
+    wall = time.perf_counter() - start
+    print(f"{args.scene}: {model.particle_count} particles, {model.spring_count} springs, {sim.integrator}, "
+          f"dt = {sim.dt:g} s; {sim.steps} steps to t = {sim.time:.3f} s in {wall:.2f} s wall")
+    print(f"energy {sim.energy().total:+.6f} J; wrote {args.output} ({rec.frames} frames)")
+    return 0
+
+
 def _info(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -98,6 +117,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     demo.add_argument("--seconds", type=float, default=None, help="simulated time (default 3 s)")
     demo.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
     demo.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run = sub.add_parser("run", help="simulate a TOML scene file and record it (format: hooke.scene_file)")
+    run.add_argument("scene")
+    run.add_argument("-o", "--output", required=True, help="recording to write (.mcap)")
+    run.add_argument("--seconds", type=float, default=None, help="override the scene's simulated time")
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     info = sub.add_parser("info", help="what a recording holds")
     info.add_argument("file")
     rend = sub.add_parser("render", help="a picture (.png) or an animation (.gif) of a recording")
@@ -117,7 +141,7 @@ def main(argv: Optional[List[str]] = None) -> int:
 
         print(f"hooke {__version__}")
         return 0
-    commands = {"demo": _demo, "info": _info, "render": _render}
+    commands = {"demo": _demo, "run": _run, "info": _info, "render": _render}
     if args.command in commands:
         try:
             return commands[args.command](args)
