@@ -24,9 +24,44 @@ def test_integrators_on_a_spring():
     assert ratio("implicit_euler") < 0.5
 
 
-def test_hanging_cloth():
-    out = run("hanging_cloth.py", "--seconds", "0.5")
-    assert "lowest point" in out
+def test_hanging_cloth(tmp_path):
+    out = run("hanging_cloth.py", "--seconds", "0.5", "--out", str(tmp_path))
+    assert "lowest point" in out and (tmp_path / "hanging_cloth.png").exists()
+
+
+def test_euler_overshoot(tmp_path):
+    out = run("euler_overshoot.py", "--out", str(tmp_path))
+    amp = {line.split(":")[0].strip(): float(line.split()[-2]) for line in out.splitlines() if "max |x - l0|" in line}
+    # 200 steps of growth by sqrt(1 + 0.04): far past the rest length, where it turns nonlinear
+    assert amp["euler"] > 1.0
+    assert amp["symplectic_euler"] < 0.12 and amp["rk4"] <= 0.1 + 1e-9
+    assert (tmp_path / "euler_overshoot.png").exists()
+
+
+def test_test_equation(tmp_path):
+    out = run("test_equation.py", "--out", str(tmp_path))
+    factors = [float(line.split("factor per step")[1].split()[0]) for line in out.splitlines() if "factor per step" in line]
+    assert factors == pytest.approx([0.5, -0.5, -1.2], abs=1e-12)
+    assert (tmp_path / "test_equation.png").exists()
+
+
+def test_rotation_field(tmp_path):
+    out = run("rotation_field.py", "--out", str(tmp_path))
+    radius = {(line.split(":")[0], line.split()[3]): float(line.split()[-1]) for line in out.splitlines() if "final radius" in line}
+    for h in ("h = 0.3", "h = 0.1", "h = 0.03"):
+        assert radius[(h, "euler")] > 1.2  # outward at every step size
+        assert abs(radius[(h, "rk4")] - 1) < 1e-2 and abs(radius[(h, "verlet")] - 1) < 2e-2
+    assert (tmp_path / "rotation_field.png").exists()
+
+
+def test_explicit_vs_implicit(tmp_path):
+    out = run("explicit_vs_implicit.py", "--n", "8", "--seconds", "0.5", "--out", str(tmp_path))
+    first = next(line for line in out.splitlines() if line.startswith("symplectic Euler, 60 Hz:"))
+    energy = float(first.split("final energy")[1].split()[0])
+    assert "simulation diverged" in out or not energy < 1e6  # exploded (or inf)
+    implicit = next(line for line in out.splitlines() if line.startswith("implicit Euler, 60 Hz:"))
+    assert "30 steps" in implicit and abs(float(implicit.split("final energy")[1].split()[0])) < 20
+    assert (tmp_path / "explicit_vs_implicit.png").exists()
 
 
 @pytest.mark.filterwarnings("ignore")
