@@ -108,3 +108,9 @@ def test_scene_errors_name_the_table_and_key(tmp_path, capsys):
     bad.write_text("[simulation\n")
     assert main(["run", str(bad), "-o", str(tmp_path / "x.mcap")]) == 1
     assert "not valid TOML" in capsys.readouterr().err
+
+
+def test_bench_recording_prints_overheads(capsys):
+    assert main(["bench", "recording", "--sizes", "8", "--steps", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "no recording" in out and "every 10 steps" in out and "every 1 steps" in out

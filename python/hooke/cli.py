@@ -129,9 +129,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     rend.add_argument("-o", "--output", required=True, help="out.png or out.gif")
     rend.add_argument("--frame", type=int, default=None, help="PNG: which frame (default the last)")
     rend.add_argument("--frames", type=int, default=60, help="GIF: how many frames")
-    bench = sub.add_parser("bench", help="benchmarks side by side: 'cloth' (hooke vs numpy, default) or "
-                           "'implicit' (implicit Euler vs scipy.sparse)")
-    bench.add_argument("which", nargs="?", choices=["cloth", "implicit"], default="cloth")
+    bench = sub.add_parser("bench", help="benchmarks side by side: 'cloth' (hooke vs numpy, default), "
+                           "'implicit' (implicit Euler vs scipy.sparse) or 'recording' (its overhead)")
+    bench.add_argument("which", nargs="?", choices=["cloth", "implicit", "recording"], default="cloth")
     bench.add_argument("--sizes", type=int, nargs="+", default=None)
     bench.add_argument("--seconds", type=float, default=2.0, help="cloth: measuring time per engine and size")
     bench.add_argument("--steps", type=int, default=20, help="implicit: timed steps per solver")
@@ -149,6 +149,11 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(f"hooke {args.command}: error: {e}", file=sys.stderr)
             return 1
     if args.command == "bench":
+        if args.which == "recording":
+            from .bench_recording import main as recording_main
+
+            sizes = args.sizes or [128]
+            return recording_main(["--sizes", *map(str, sizes), "--steps", str(args.steps * 20)])
         if args.which == "implicit":
             from .bench_implicit import main as implicit_main
 

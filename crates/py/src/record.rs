@@ -3,8 +3,9 @@
 //!
 //! Channels (see API.md, "Recordings"):
 //! - `/hooke/particles`: `foxglove.PointCloud` with float64 `x`, `y`, `z`: the exact positions.
-//! - `/hooke/scene`: `foxglove.SceneUpdate`: springs as a line list, body surfaces as triangle
-//!   lists, obstacles as primitives, coloured by body.
+//! - `/hooke/scene`: `foxglove.SceneUpdate`: springs as a line list (those not drawn by a
+//!   body's surface), body surfaces as triangle lists, obstacles as primitives, coloured by
+//!   body; at most [`SCENE_RATE`] updates per simulated second, and always the first frame.
 //! - `/hooke/energy`: JSON `{t, kinetic, spring, gravity, contact, total, contacts, iterations, residual}`.
 //! - `/tf`: `foxglove.FrameTransforms` from the z-up frame `map` to hooke's y-up `world`.
 //!
@@ -81,8 +82,16 @@ pub struct Recorder {
     sequence: u32,
     frames: u64,
     last_logged_step: Option<u64>,
+    /// Simulated time of the last scene update (the heavy message, logged at most
+    /// [`SCENE_RATE`] times per simulated second).
+    last_scene: Option<f64>,
+    /// Springs drawn as lines: those not inside a body that has a surface.
+    line_springs: Vec<u32>,
     buf: Vec<u8>,
 }
+
+/// Scene updates per simulated second at most (positions are logged at every frame).
+pub const SCENE_RATE: f64 = 60.0;
 
 fn timestamp(t: f64) -> (Timestamp, u64) {
     let ns = (t.max(0.0) * 1e9).round() as u64;
@@ -126,6 +135,8 @@ impl Recorder {
             .profile("")
             .library(format!("hooke {}", env!("CARGO_PKG_VERSION")))
             .chunk_size(Some(256 * 1024))
+            // level 1: most of zstd's gain on float data at a fraction of the default's time
+            .compression_level(1)
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
         let model = sim.model();
@@ -178,6 +189,8 @@ impl Recorder {
             sequence: 0,
             frames: 0,
             last_logged_step: None,
+            last_scene: None,
+            line_springs: line_springs(model),
             buf: Vec::new(),
         })
     }
@@ -254,9 +267,12 @@ impl Recorder {
         };
         self.encode(&cloud);
         self.write(0, ns, true, &[])?;
-        let scene = scene_update(sim, stamp);
-        self.encode(&scene);
-        self.write(1, ns, true, &[])?;
+        if self.last_scene.is_none_or(|t| state.t - t >= 1.0 / SCENE_RATE - 1e-12) {
+            let scene = scene_update(sim, stamp, &self.line_springs);
+            self.encode(&scene);
+            self.write(1, ns, true, &[])?;
+            self.last_scene = Some(state.t);
+        }
         let e = sim.energy();
         let s = sim.last_step();
         let energy = serde_json::json!({
@@ -308,8 +324,25 @@ fn point(p: &nalgebra::Vector3<f64>) -> Point3 {
     Point3 { x: p.x, y: p.y, z: p.z }
 }
 
+/// The springs to draw as lines: those with an end outside every body that has a surface
+/// (a cloth's springs are drawn by its triangles).
+fn line_springs(model: &hooke_core::Model) -> Vec<u32> {
+    let mut covered = vec![false; model.particle_count()];
+    for b in model.bodies().iter().filter(|b| !b.surface_triangles.is_empty()) {
+        for &p in &b.particles {
+            covered[p as usize] = true;
+        }
+    }
+    (0..model.spring_count() as u32)
+        .filter(|&s| {
+            let [i, j] = model.springs().ends[s as usize];
+            !(covered[i as usize] && covered[j as usize])
+        })
+        .collect()
+}
+
 /// The scene of one frame: springs, body surfaces, obstacles.
-fn scene_update(sim: &Simulation, stamp: Timestamp) -> SceneUpdate {
+fn scene_update(sim: &Simulation, stamp: Timestamp, line_springs: &[u32]) -> SceneUpdate {
     let model = sim.model();
     let x = &sim.state().x;
     let entity = |id: String| SceneEntity {
@@ -320,7 +353,7 @@ fn scene_update(sim: &Simulation, stamp: Timestamp) -> SceneUpdate {
         ..Default::default()
     };
     let mut entities = Vec::new();
-    if model.spring_count() > 0 {
+    if !line_springs.is_empty() {
         let mut e = entity("springs".into());
         e.lines.push(LinePrimitive {
             r#type: line_primitive::Type::LineList as i32,
@@ -329,7 +362,7 @@ fn scene_update(sim: &Simulation, stamp: Timestamp) -> SceneUpdate {
             scale_invariant: true,
             points: x.iter().map(point).collect(),
             color: Some(Color { r: 0.3, g: 0.3, b: 0.35, a: 0.8 }),
-            indices: model.springs().ends.iter().flat_map(|e| [e[0], e[1]]).collect(),
+            indices: line_springs.iter().flat_map(|&s| model.springs().ends[s as usize]).collect(),
             ..Default::default()
         });
         entities.push(e);

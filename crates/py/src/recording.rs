@@ -87,7 +87,8 @@ pub fn read_recording_raw<'py>(py: Python<'py>, path: PathBuf) -> PyResult<RawRe
     for (k, v) in rec.metadata {
         meta.set_item(k, v)?;
     }
-    let counts: BTreeMap<String, String> = rec.message_counts.iter().map(|(k, v)| (k.clone(), v.to_string())).collect();
+    let counts: BTreeMap<String, String> =
+        rec.message_counts.iter().map(|(k, v)| (k.clone(), v.to_string())).collect();
     meta.set_item("_message_counts", counts)?;
     Ok((rec.times.into_pyarray(py), flat.into_pyarray(py), energy, meta, rec.truncated))
 }
