@@ -87,7 +87,10 @@ def test_an_independent_reader_decodes_everything(tmp_path):
         protobuf = DecoderFactory()
         summary = reader.get_summary()
         assert summary is not None and summary.chunk_indexes, "the file must be chunked and indexed"
-        assert summary.statistics.message_count == 4 * rec.frames
+        scenes = summary.statistics.channel_message_counts[
+            next(c.id for c in summary.channels.values() if c.topic == "/hooke/scene")]
+        assert 2 <= scenes <= rec.frames  # at most 60 per simulated second, always the first and last
+        assert summary.statistics.message_count == 3 * rec.frames + scenes
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         assert meta["hooke"]["integrator"] == "rk4" and int(meta["hooke"]["particle_count"]) == model.particle_count
         for schema, channel, message in reader.iter_messages():
@@ -113,7 +116,9 @@ def test_an_independent_reader_decodes_everything(tmp_path):
                 ids = {e.id for e in decoded.entities}
                 assert {"springs", "body0", "obstacle0", "obstacle1"} <= ids
                 springs = next(e for e in decoded.entities if e.id == "springs")
-                assert len(springs.lines[0].indices) == 2 * model.spring_count
+                cloth = set(model.bodies[0].particles.tolist())
+                loose = [s for s in model.springs.tolist() if not (s[0] in cloth and s[1] in cloth)]
+                assert list(springs.lines[0].indices) == [k for s in loose for k in s]  # the cloth draws its own
                 body = next(e for e in decoded.entities if e.id == "body0")
                 assert len(body.triangles[0].indices) == 3 * 2 * 9 * 11
             elif channel.topic == "/tf":
@@ -121,7 +126,7 @@ def test_an_independent_reader_decodes_everything(tmp_path):
                 t = decoded.transforms[0]
                 assert (t.parent_frame_id, t.child_frame_id) == ("map", "world")
                 assert t.rotation.x == pytest.approx(np.sqrt(0.5)) and t.rotation.w == pytest.approx(np.sqrt(0.5))
-    assert counts == {t: rec.frames for t in ("/hooke/particles", "/hooke/scene", "/hooke/energy", "/tf")}
+    assert counts == {**{t: rec.frames for t in ("/hooke/particles", "/hooke/energy", "/tf")}, "/hooke/scene": scenes}
 
 
 def test_truncated_and_corrupt_files(tmp_path):

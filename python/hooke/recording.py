@@ -37,7 +37,9 @@ class Recorder:
     logged; the file is finished on normal exit, on exceptions and on KeyboardInterrupt (and,
     failing all that, when the recorder is garbage collected). ``every`` is how many steps
     ``Simulation.run(recorder=...)`` takes between logs; ``log()`` logs now. ``compression``:
-    ``"zstd"``, ``"lz4"`` or ``None``.
+    ``"zstd"``, ``"lz4"`` or ``None``. Positions, energy and ``/tf`` are logged at every frame;
+    the heavier scene update at most 60 times per simulated second (and on the first and the
+    final frame).
     """
 
     def __init__(self, path: PathLike, sim: Any, every: int = 10, compression: Optional[str] = "zstd") -> None:
@@ -68,11 +70,13 @@ class Recorder:
             return
         try:
             if self._native.last_logged_step != self.sim.steps:
-                self._native.log(self.sim)
+                self._native.log(self.sim, True)  # the final state always with its scene
+            elif not self._native.last_frame_has_scene:
+                self._native.log_scene(self.sim)
         finally:
             self._native.finish()
 
-    def __enter__(self) -> "Recorder":
+    def __enter__(self) -> "Recorder":  # the first frame always has a scene update
         self.log()
         return self
 

@@ -85,6 +85,8 @@ pub struct Recorder {
     /// Simulated time of the last scene update (the heavy message, logged at most
     /// [`SCENE_RATE`] times per simulated second).
     last_scene: Option<f64>,
+    /// Simulated time of the last frame.
+    last_frame_time: Option<f64>,
     /// Springs drawn as lines: those not inside a body that has a surface.
     line_springs: Vec<u32>,
     buf: Vec<u8>,
@@ -190,6 +192,7 @@ impl Recorder {
             frames: 0,
             last_logged_step: None,
             last_scene: None,
+            last_frame_time: None,
             line_springs: line_springs(model),
             buf: Vec::new(),
         })
@@ -242,8 +245,19 @@ impl Recorder {
         msg.encode(&mut self.buf).expect("encoding into a Vec cannot fail");
     }
 
-    /// Logs the current state of `sim` on every channel.
-    pub fn log(&mut self, sim: &Simulation) -> Result<(), RecordError> {
+    /// Writes only a scene update of `sim`'s current state (for a final frame logged without one).
+    pub fn log_scene(&mut self, sim: &Simulation) -> Result<(), RecordError> {
+        let (stamp, ns) = timestamp(sim.state().t);
+        let scene = scene_update(sim, stamp, &self.line_springs);
+        self.encode(&scene);
+        self.write(1, ns, true, &[])?;
+        self.last_scene = Some(sim.state().t);
+        Ok(())
+    }
+
+    /// Logs the current state of `sim` on every channel (the scene only if [`SCENE_RATE`]
+    /// allows, or `force_scene`).
+    pub fn log(&mut self, sim: &Simulation, force_scene: bool) -> Result<(), RecordError> {
         let state = sim.state();
         let (stamp, ns) = timestamp(state.t);
         let mut data = Vec::with_capacity(24 * state.x.len());
@@ -267,7 +281,8 @@ impl Recorder {
         };
         self.encode(&cloud);
         self.write(0, ns, true, &[])?;
-        if self.last_scene.is_none_or(|t| state.t - t >= 1.0 / SCENE_RATE - 1e-12) {
+        self.last_frame_time = Some(state.t);
+        if force_scene || self.last_scene.is_none_or(|t| state.t - t >= 1.0 / SCENE_RATE - 1e-12) {
             let scene = scene_update(sim, stamp, &self.line_springs);
             self.encode(&scene);
             self.write(1, ns, true, &[])?;
@@ -302,6 +317,11 @@ impl Recorder {
         self.frames += 1;
         self.last_logged_step = Some(sim.steps());
         Ok(())
+    }
+
+    /// Whether the last logged frame carried a scene update.
+    pub fn last_frame_has_scene(&self) -> bool {
+        self.last_scene.is_some() && self.last_scene == self.last_frame_time
     }
 
     /// Writes the summary and closes the file (idempotent).

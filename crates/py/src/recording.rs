@@ -34,9 +34,20 @@ impl NativeRecorder {
         let compression = Compression::from_name(compression).map_err(PyValueError::new_err)?;
         Ok(Self { inner: record::Recorder::create(&path, &sim.inner, compression).map_err(to_py)? })
     }
-    /// Logs the simulation's current state.
-    fn log(&mut self, sim: PyRef<'_, Simulation>) -> PyResult<()> {
-        self.inner.log(&sim.inner).map_err(to_py)
+    /// Logs the simulation's current state (with a scene update if at most 60 per simulated
+    /// second allow, or `force_scene`).
+    #[pyo3(signature = (sim, force_scene = false))]
+    fn log(&mut self, sim: PyRef<'_, Simulation>, force_scene: bool) -> PyResult<()> {
+        self.inner.log(&sim.inner, force_scene).map_err(to_py)
+    }
+    /// Writes only a scene update of the current state.
+    fn log_scene(&mut self, sim: PyRef<'_, Simulation>) -> PyResult<()> {
+        self.inner.log_scene(&sim.inner).map_err(to_py)
+    }
+    /// Whether the last logged frame carried a scene update.
+    #[getter]
+    fn last_frame_has_scene(&self) -> bool {
+        self.inner.last_frame_has_scene()
     }
     /// Writes the summary and closes the file (idempotent).
     fn finish(&mut self) -> PyResult<()> {
