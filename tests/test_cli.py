@@ -113,4 +113,4 @@ def test_scene_errors_name_the_table_and_key(tmp_path, capsys):
 def test_bench_recording_prints_overheads(capsys):
     assert main(["bench", "recording", "--sizes", "8", "--steps", "2"]) == 0
     out = capsys.readouterr().out
-    assert "no recording" in out and "every 10 steps" in out and "every 1 steps" in out
+    assert "no recording" in out and "zstd, every 10 steps" in out and "none, every 1 steps" in out

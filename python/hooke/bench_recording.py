@@ -40,22 +40,24 @@ def main(argv: Optional[List[str]] = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[128])
     ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--compression", nargs="+", default=["zstd", "lz4", "none"], help="codecs to time")
     args = ap.parse_args(argv)
-    print(f"{'N':>5} {'mode':>16} {'ms/step':>9} {'overhead':>9} {'MB':>8}")
+    print(f"{'N':>5} {'mode':>22} {'ms/step':>9} {'overhead':>9} {'MB':>8}")
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
             model = build(n)
             base = _time(hooke.Simulation(model, integrator="symplectic_euler", dt=DT), args.steps, None, 10)
-            print(f"{n:>5} {'no recording':>16} {base / args.steps * 1e3:>9.3f} {'':>9} {'':>8}")
-            for every in (10, 1):
-                sim = hooke.Simulation(model, integrator="symplectic_euler", dt=DT)
-                path = os.path.join(tmp, f"r{n}_{every}.mcap")
-                rec = hooke.Recorder(path, sim, every=every)
-                t = _time(sim, args.steps, rec, every)
-                rec.close()
-                size = os.path.getsize(path) / 1e6
-                print(f"{n:>5} {'every ' + str(every) + ' steps':>16} {t / args.steps * 1e3:>9.3f} "
-                      f"{(t / base - 1) * 100:>8.1f}% {size:>8.2f}")
+            print(f"{n:>5} {'no recording':>22} {base / args.steps * 1e3:>9.3f} {'':>9} {'':>8}")
+            for codec in args.compression:
+                for every in (10, 1):
+                    sim = hooke.Simulation(model, integrator="symplectic_euler", dt=DT)
+                    path = os.path.join(tmp, f"r{n}_{every}_{codec}.mcap")
+                    rec = hooke.Recorder(path, sim, every=every, compression=None if codec == "none" else codec)
+                    t = _time(sim, args.steps, rec, every)
+                    rec.close()
+                    size = os.path.getsize(path) / 1e6
+                    mode = f"{codec}, every {every} steps"
+                    print(f"{n:>5} {mode:>22} {t / args.steps * 1e3:>9.3f} {(t / base - 1) * 100:>8.1f}% {size:>8.2f}")
     return 0
 
 
