@@ -195,3 +195,17 @@ def test_a_killed_writer_leaves_a_readable_file(tmp_path):
         r = hooke.read_recording(path)
     assert len(r.times) > 5
     assert np.isfinite(r.positions).all() and r.positions.shape[1:] == (900, 3)
+
+
+def test_a_flipped_byte_in_an_uncompressed_chunk_fails_its_crc(tmp_path):
+    sim = hooke.Simulation(scene(), dt=2e-4)
+    path = tmp_path / "crc.mcap"
+    with hooke.Recorder(path, sim, compression=None) as rec:
+        for _ in range(5):
+            sim.step(10)
+            rec.log()
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF  # inside the chunk's positions: the protobuf still decodes
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match="(?i)crc"):
+        hooke.read_recording(path)

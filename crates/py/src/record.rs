@@ -493,7 +493,10 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
     if !out.metadata.contains_key("hooke") {
         return Err(invalid("not a hooke recording (no \"hooke\" metadata)".into()));
     }
-    for message in mcap::MessageStream::new(&bytes).map_err(|e| invalid(e.to_string()))? {
+    let check_crcs = mcap::read::Options::ValidateChunkCrcs.into();
+    for message in
+        mcap::MessageStream::new_with_options(&bytes, check_crcs).map_err(|e| invalid(e.to_string()))?
+    {
         let m = match message {
             Ok(m) => m,
             Err(e) if is_truncation(&e) => {
