@@ -365,24 +365,45 @@ impl Energy {
 /// move, contribute neither kinetic nor gravitational energy).
 pub fn energy(model: &Model, state: &State) -> Energy {
     let (x, v) = (&state.x, &state.v);
-    let mut e = Energy::default();
     let g = model.gravity();
-    for i in 0..model.particle_count() {
-        if model.fixed()[i] {
-            continue;
+    // Fixed-size blocks summed in parallel, then the block sums in order: the same bits on
+    // any thread count.
+    const BLOCK: usize = 4096;
+    let particles = |start: usize| {
+        let mut e = Energy::default();
+        for i in start..(start + BLOCK).min(model.particle_count()) {
+            if model.fixed()[i] {
+                continue;
+            }
+            let m = model.masses()[i];
+            e.kinetic += 0.5 * m * v[i].norm_squared();
+            e.gravity += gravity::gravity_energy(m, g, x[i]);
+            for o in model.obstacles() {
+                e.contact += obstacle::obstacle_energy(o, x[i]);
+            }
         }
-        let m = model.masses()[i];
-        e.kinetic += 0.5 * m * v[i].norm_squared();
-        e.gravity += gravity::gravity_energy(m, g, x[i]);
-        for o in model.obstacles() {
-            e.contact += obstacle::obstacle_energy(o, x[i]);
-        }
-    }
+        e
+    };
     let sp = model.springs();
-    for (s, &[i, j]) in sp.ends.iter().enumerate() {
-        let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
-        e.spring += spring::spring_energy(x[i as usize], x[j as usize], sp.rest_length[s], k);
+    let springs = |start: usize| {
+        let mut e = 0.0;
+        for s in start..(start + BLOCK).min(sp.len()) {
+            let [i, j] = sp.ends[s];
+            let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
+            e += spring::spring_energy(x[i as usize], x[j as usize], sp.rest_length[s], k);
+        }
+        e
+    };
+    let starts = |n: usize| (0..n.div_ceil(BLOCK)).map(|b| b * BLOCK).collect::<Vec<_>>();
+    let part: Vec<Energy> = starts(model.particle_count()).into_par_iter().map(particles).collect();
+    let spr: Vec<f64> = starts(sp.len()).into_par_iter().map(springs).collect();
+    let mut e = Energy::default();
+    for p in &part {
+        e.kinetic += p.kinetic;
+        e.gravity += p.gravity;
+        e.contact += p.contact;
     }
+    e.spring = spr.iter().sum();
     for a in model.anchors() {
         e.spring += spring::spring_energy(x[a.particle as usize], a.target, 0.0, a.stiffness);
     }
