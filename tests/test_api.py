@@ -89,6 +89,8 @@ def test_energy_momentum_and_forces_of_a_known_state(spring_pair):
     f = sim.forces()
     np.testing.assert_allclose(f[1], [0, 100.0 * 0.1 - 20.0, 0], atol=1e-12)
     assert set(e.as_dict()) == {"kinetic", "spring", "gravity", "contact", "total"}
+    kinetic, spring, gravity, contact, total = e  # unpacks like a named tuple
+    assert (kinetic, total, e[-1], len(e)) == (e.kinetic, e.total, e.total, 5)
 
 
 def test_strain_law_divides_by_rest_length():

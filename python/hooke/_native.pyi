@@ -1,6 +1,6 @@
 """Type stubs of hooke's native module (checked against it with mypy.stubtest)."""
 
-from typing import Dict, List, Optional, Tuple, Union
+from typing import Dict, Iterator, List, Optional, Tuple, Union
 
 from typing import final
 
@@ -174,6 +174,9 @@ class Energy:
     @property
     def total(self) -> float: ...
     def as_dict(self) -> Dict[str, float]: ...
+    def __iter__(self) -> Iterator[float]: ...
+    def __len__(self) -> int: ...
+    def __getitem__(self, key: int, /) -> float: ...
 
 @final
 class StepStats:

@@ -168,6 +168,20 @@ pub struct Energy {
 
 #[pymethods]
 impl Energy {
+    /// `(kinetic, spring, gravity, contact, total)`, so that it unpacks like a named tuple.
+    fn __iter__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyIterator>> {
+        pyo3::types::PyTuple::new(py, self.values())?.into_any().try_iter()
+    }
+    fn __len__(&self) -> usize {
+        5
+    }
+    fn __getitem__(&self, index: isize) -> PyResult<f64> {
+        let v = self.values();
+        let i = if index < 0 { index + 5 } else { index };
+        usize::try_from(i).ok().and_then(|i| v.get(i).copied()).ok_or_else(|| {
+            pyo3::exceptions::PyIndexError::new_err(format!("Energy index {index} out of range"))
+        })
+    }
     /// The energies as a dict.
     fn as_dict(&self) -> std::collections::BTreeMap<&'static str, f64> {
         [
@@ -213,6 +227,12 @@ impl StepStats {
 }
 
 type Triplets<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
+
+impl Energy {
+    fn values(&self) -> [f64; 5] {
+        [self.kinetic, self.spring, self.gravity, self.contact, self.total]
+    }
+}
 
 fn integrator_config(obj: &Bound<'_, PyAny>) -> PyResult<core::IntegratorConfig> {
     if let Ok(name) = obj.extract::<String>() {
