@@ -24,7 +24,11 @@ use foxglove::schemas::{
     PointCloud, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp,
     TriangleListPrimitive, Vector3, line_primitive, packed_element_field,
 };
-use hooke_core::{Shape, Simulation};
+use std::sync::Arc;
+use std::sync::mpsc::{SyncSender, sync_channel};
+use std::thread::JoinHandle;
+
+use hooke_core::{Model, Shape, Simulation};
 
 /// Errors of recording and reading, naming the file.
 #[derive(Debug)]
@@ -74,12 +78,15 @@ const TOPICS: [&str; 4] = ["/hooke/particles", "/hooke/scene", "/hooke/energy", 
 /// The JSON schema of the energy channel.
 const ENERGY_SCHEMA: &str = r#"{"type":"object","title":"hooke.Energy","properties":{"t":{"type":"number"},"kinetic":{"type":"number"},"spring":{"type":"number"},"gravity":{"type":"number"},"contact":{"type":"number"},"total":{"type":"number"},"contacts":{"type":"integer"},"iterations":{"type":"integer"},"residual":{"type":"number"}}}"#;
 
-/// Writes a simulation's states to an MCAP file.
+/// Writes a simulation's states to an MCAP file. The calling thread only copies the state
+/// and computes the energies; a writer thread encodes, compresses and writes, so recording
+/// costs the simulation little.
 pub struct Recorder {
     path: PathBuf,
-    writer: Option<mcap::Writer<BufWriter<File>>>,
-    channels: [u16; 4],
-    sequence: u32,
+    /// Frames to the writer thread (bounded: a slow disk slows the logging, it does not fill
+    /// memory).
+    frames_tx: Option<SyncSender<Frame>>,
+    writer: Option<JoinHandle<Result<(), RecordError>>>,
     frames: u64,
     last_logged_step: Option<u64>,
     /// Simulated time of the last scene update (the heavy message, logged at most
@@ -87,9 +94,15 @@ pub struct Recorder {
     last_scene: Option<f64>,
     /// Simulated time of the last frame.
     last_frame_time: Option<f64>,
-    /// Springs drawn as lines: those not inside a body that has a surface.
-    line_springs: Vec<u32>,
-    buf: Vec<u8>,
+}
+
+/// One frame for the writer thread.
+struct Frame {
+    t: f64,
+    positions: Vec<nalgebra::Vector3<f64>>,
+    /// The energy message; `None` for a scene-only frame.
+    energy: Option<String>,
+    scene: bool,
 }
 
 /// Scene updates per simulated second at most (positions are logged at every frame).
@@ -121,9 +134,25 @@ fn color(k: usize) -> Color {
     Color { r, g, b, a: 1.0 }
 }
 
-impl Recorder {
-    /// Creates (or overwrites) `path` and writes the metadata of `sim`'s model.
-    pub fn create(path: &Path, sim: &Simulation, compression: Compression) -> Result<Self, RecordError> {
+/// The writer thread's side: the MCAP writer and what it needs to draw scenes.
+struct Sink {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    channels: [u16; 4],
+    sequence: u32,
+    model: Arc<Model>,
+    /// Springs drawn as lines: those not inside a body that has a surface.
+    line_springs: Vec<u32>,
+    buf: Vec<u8>,
+}
+
+impl Sink {
+    fn create(
+        path: &Path,
+        compression: Compression,
+        metadata: Vec<(String, BTreeMap<String, String>)>,
+        model: Arc<Model>,
+    ) -> Result<Self, RecordError> {
         let io = |e: std::io::Error| RecordError::Io(path.to_path_buf(), e);
         let mcap_err = |e: mcap::McapError| RecordError::Invalid(path.to_path_buf(), e.to_string());
         let file = File::create(path).map_err(io)?;
@@ -141,32 +170,9 @@ impl Recorder {
             .compression_level(1)
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
-        let model = sim.model();
-        let mut meta = BTreeMap::new();
-        meta.insert("version".to_string(), env!("CARGO_PKG_VERSION").to_string());
-        meta.insert("integrator".to_string(), sim.integrator().name().to_string());
-        meta.insert("dt".to_string(), format!("{:e}", sim.dt()));
-        meta.insert("particle_count".to_string(), model.particle_count().to_string());
-        meta.insert("spring_count".to_string(), model.spring_count().to_string());
-        meta.insert("body_count".to_string(), model.bodies().len().to_string());
-        meta.insert("obstacle_count".to_string(), model.obstacles().len().to_string());
-        meta.insert("spring_law".to_string(), model.spring_law().name().to_string());
-        w.write_metadata(&mcap::records::Metadata { name: "hooke".into(), metadata: meta })
-            .map_err(mcap_err)?;
-        let mut topo = BTreeMap::new();
-        let json = |v: serde_json::Value| v.to_string();
-        topo.insert("springs".to_string(), json(serde_json::json!(model.springs().ends)));
-        topo.insert("masses".to_string(), json(serde_json::json!(model.masses())));
-        topo.insert("fixed".to_string(), json(serde_json::json!(model.fixed())));
-        topo.insert("rest_lengths".to_string(), json(serde_json::json!(model.springs().rest_length)));
-        let bodies: Vec<_> = model
-            .bodies()
-            .iter()
-            .map(|b| serde_json::json!({"particles": b.particles, "triangles": b.surface_triangles}))
-            .collect();
-        topo.insert("bodies".to_string(), json(serde_json::Value::Array(bodies)));
-        w.write_metadata(&mcap::records::Metadata { name: "hooke.topology".into(), metadata: topo })
-            .map_err(mcap_err)?;
+        for (name, metadata) in metadata {
+            w.write_metadata(&mcap::records::Metadata { name, metadata }).map_err(mcap_err)?;
+        }
         let mut schema = |s: Option<foxglove::Schema>| -> Result<u16, RecordError> {
             let s = s.expect("foxglove schemas are known");
             w.add_schema(&s.name, &s.encoding, &s.data).map_err(mcap_err)
@@ -184,17 +190,156 @@ impl Recorder {
             w.add_channel(s_energy, TOPICS[2], "json", &none).map_err(mcap_err)?,
             w.add_channel(s_tf, TOPICS[3], &pb, &none).map_err(mcap_err)?,
         ];
+        let line_springs = line_springs(&model);
         Ok(Self {
             path: path.to_path_buf(),
-            writer: Some(w),
+            writer: w,
             channels,
             sequence: 0,
+            model,
+            line_springs,
+            buf: Vec::new(),
+        })
+    }
+
+    fn write(&mut self, channel: usize, log_time: u64, encoded: Option<&[u8]>) -> Result<(), RecordError> {
+        let header = mcap::records::MessageHeader {
+            channel_id: self.channels[channel],
+            sequence: self.sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        let bytes = encoded.unwrap_or(&self.buf[..]);
+        self.writer
+            .write_to_known_channel(&header, bytes)
+            .map_err(|e| RecordError::Invalid(self.path.clone(), e.to_string()))
+    }
+
+    fn encode<M: Encode>(&mut self, msg: &M) {
+        self.buf.clear();
+        msg.encode(&mut self.buf).expect("encoding into a Vec cannot fail");
+    }
+
+    fn frame(&mut self, f: &Frame) -> Result<(), RecordError> {
+        let (stamp, ns) = timestamp(f.t);
+        if f.scene {
+            let scene = scene_update(&self.model, &f.positions, stamp, &self.line_springs);
+            self.encode(&scene);
+            self.write(1, ns, None)?;
+        }
+        let Some(energy) = &f.energy else { return Ok(()) };
+        let mut data = Vec::with_capacity(24 * f.positions.len());
+        for p in &f.positions {
+            for c in p.iter() {
+                data.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        let field = |name: &str, offset| PackedElementField {
+            name: name.into(),
+            offset,
+            r#type: packed_element_field::NumericType::Float64 as i32,
+        };
+        let cloud = PointCloud {
+            timestamp: Some(stamp),
+            frame_id: "world".into(),
+            pose: identity_pose(),
+            point_stride: 24,
+            fields: vec![field("x", 0), field("y", 8), field("z", 16)],
+            data: data.into(),
+        };
+        self.encode(&cloud);
+        self.write(0, ns, None)?;
+        self.write(2, ns, Some(energy.as_bytes()))?;
+        let tf = FrameTransforms {
+            transforms: vec![FrameTransform {
+                timestamp: Some(stamp),
+                parent_frame_id: "map".into(),
+                child_frame_id: "world".into(),
+                translation: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
+                // +90 degrees about x: hooke's y-up world shows upright in the z-up 3D panel
+                rotation: Some(Quaternion {
+                    x: std::f64::consts::FRAC_1_SQRT_2,
+                    y: 0.0,
+                    z: 0.0,
+                    w: std::f64::consts::FRAC_1_SQRT_2,
+                }),
+            }],
+        };
+        self.encode(&tf);
+        self.write(3, ns, None)?;
+        self.sequence += 1;
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<(), RecordError> {
+        self.writer.finish().map(|_| ()).map_err(|e| RecordError::Invalid(self.path.clone(), e.to_string()))
+    }
+}
+
+impl Recorder {
+    /// Creates (or overwrites) `path` and writes the metadata of `sim`'s model.
+    pub fn create(path: &Path, sim: &Simulation, compression: Compression) -> Result<Self, RecordError> {
+        let model = sim.model();
+        let mut meta = BTreeMap::new();
+        meta.insert("version".to_string(), env!("CARGO_PKG_VERSION").to_string());
+        meta.insert("integrator".to_string(), sim.integrator().name().to_string());
+        meta.insert("dt".to_string(), format!("{:e}", sim.dt()));
+        meta.insert("particle_count".to_string(), model.particle_count().to_string());
+        meta.insert("spring_count".to_string(), model.spring_count().to_string());
+        meta.insert("body_count".to_string(), model.bodies().len().to_string());
+        meta.insert("obstacle_count".to_string(), model.obstacles().len().to_string());
+        meta.insert("spring_law".to_string(), model.spring_law().name().to_string());
+        let mut topo = BTreeMap::new();
+        let json = |v: serde_json::Value| v.to_string();
+        topo.insert("springs".to_string(), json(serde_json::json!(model.springs().ends)));
+        topo.insert("masses".to_string(), json(serde_json::json!(model.masses())));
+        topo.insert("fixed".to_string(), json(serde_json::json!(model.fixed())));
+        topo.insert("rest_lengths".to_string(), json(serde_json::json!(model.springs().rest_length)));
+        let bodies: Vec<_> = model
+            .bodies()
+            .iter()
+            .map(|b| serde_json::json!({"particles": b.particles, "triangles": b.surface_triangles}))
+            .collect();
+        topo.insert("bodies".to_string(), json(serde_json::Value::Array(bodies)));
+        let metadata = vec![("hooke".to_string(), meta), ("hooke.topology".to_string(), topo)];
+        let model = Arc::new(model.clone());
+        // The MCAP writer holds C compressor contexts, which cannot move between threads: it
+        // is created on the writer thread, which reports whether that worked before any frame.
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), RecordError>>();
+        let (frames_tx, frames_rx) = sync_channel::<Frame>(4);
+        let owned = path.to_path_buf();
+        let writer = std::thread::Builder::new()
+            .name("hooke-recorder".into())
+            .spawn(move || -> Result<(), RecordError> {
+                let mut sink = match Sink::create(&owned, compression, metadata, model) {
+                    Ok(sink) => {
+                        let _ = ready_tx.send(Ok(()));
+                        sink
+                    }
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return Ok(());
+                    }
+                };
+                for frame in frames_rx {
+                    sink.frame(&frame)?;
+                }
+                sink.finish()
+            })
+            .map_err(|e| RecordError::Io(path.to_path_buf(), e))?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(e),
+            Err(_) => return Err(RecordError::Invalid(path.to_path_buf(), "the writer thread died".into())),
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            frames_tx: Some(frames_tx),
+            writer: Some(writer),
             frames: 0,
             last_logged_step: None,
             last_scene: None,
             last_frame_time: None,
-            line_springs: line_springs(model),
-            buf: Vec::new(),
         })
     }
 
@@ -215,43 +360,26 @@ impl Recorder {
 
     /// Whether the file is finished.
     pub fn is_closed(&self) -> bool {
-        self.writer.is_none()
+        self.frames_tx.is_none()
     }
 
-    fn write(
-        &mut self,
-        channel: usize,
-        log_time: u64,
-        data_from_buf: bool,
-        data: &[u8],
-    ) -> Result<(), RecordError> {
-        let path = self.path.clone();
-        let w = self
-            .writer
-            .as_mut()
-            .ok_or_else(|| RecordError::Invalid(path.clone(), "the recorder is closed".into()))?;
-        let header = mcap::records::MessageHeader {
-            channel_id: self.channels[channel],
-            sequence: self.sequence,
-            log_time,
-            publish_time: log_time,
+    fn send(&mut self, frame: Frame) -> Result<(), RecordError> {
+        let Some(tx) = &self.frames_tx else {
+            return Err(RecordError::Invalid(self.path.clone(), "the recorder is closed".into()));
         };
-        let bytes = if data_from_buf { &self.buf[..] } else { data };
-        w.write_to_known_channel(&header, bytes).map_err(|e| RecordError::Invalid(path, e.to_string()))
-    }
-
-    fn encode<M: Encode>(&mut self, msg: &M) {
-        self.buf.clear();
-        msg.encode(&mut self.buf).expect("encoding into a Vec cannot fail");
+        if tx.send(frame).is_err() {
+            // the writer stopped on an error: finish() reports it
+            self.finish()?;
+            return Err(RecordError::Invalid(self.path.clone(), "the writer thread stopped".into()));
+        }
+        Ok(())
     }
 
     /// Writes only a scene update of `sim`'s current state (for a final frame logged without one).
     pub fn log_scene(&mut self, sim: &Simulation) -> Result<(), RecordError> {
-        let (stamp, ns) = timestamp(sim.state().t);
-        let scene = scene_update(sim, stamp, &self.line_springs);
-        self.encode(&scene);
-        self.write(1, ns, true, &[])?;
-        self.last_scene = Some(sim.state().t);
+        let t = sim.state().t;
+        self.send(Frame { t, positions: sim.state().x.clone(), energy: None, scene: true })?;
+        self.last_scene = Some(t);
         Ok(())
     }
 
@@ -259,35 +387,7 @@ impl Recorder {
     /// allows, or `force_scene`).
     pub fn log(&mut self, sim: &Simulation, force_scene: bool) -> Result<(), RecordError> {
         let state = sim.state();
-        let (stamp, ns) = timestamp(state.t);
-        let mut data = Vec::with_capacity(24 * state.x.len());
-        for p in &state.x {
-            for c in p.iter() {
-                data.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        let field = |name: &str, offset| PackedElementField {
-            name: name.into(),
-            offset,
-            r#type: packed_element_field::NumericType::Float64 as i32,
-        };
-        let cloud = PointCloud {
-            timestamp: Some(stamp),
-            frame_id: "world".into(),
-            pose: identity_pose(),
-            point_stride: 24,
-            fields: vec![field("x", 0), field("y", 8), field("z", 16)],
-            data: data.into(),
-        };
-        self.encode(&cloud);
-        self.write(0, ns, true, &[])?;
-        self.last_frame_time = Some(state.t);
-        if force_scene || self.last_scene.is_none_or(|t| state.t - t >= 1.0 / SCENE_RATE - 1e-12) {
-            let scene = scene_update(sim, stamp, &self.line_springs);
-            self.encode(&scene);
-            self.write(1, ns, true, &[])?;
-            self.last_scene = Some(state.t);
-        }
+        let scene = force_scene || self.last_scene.is_none_or(|t| state.t - t >= 1.0 / SCENE_RATE - 1e-12);
         let e = sim.energy();
         let s = sim.last_step();
         let energy = serde_json::json!({
@@ -295,25 +395,11 @@ impl Recorder {
             "total": e.total(), "contacts": s.contacts, "iterations": s.iterations, "residual": s.residual,
         })
         .to_string();
-        self.write(2, ns, false, energy.as_bytes())?;
-        let tf = FrameTransforms {
-            transforms: vec![FrameTransform {
-                timestamp: Some(stamp),
-                parent_frame_id: "map".into(),
-                child_frame_id: "world".into(),
-                translation: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
-                // +90 degrees about x: hooke's y-up world shows upright in the z-up 3D panel
-                rotation: Some(Quaternion {
-                    x: std::f64::consts::FRAC_1_SQRT_2,
-                    y: 0.0,
-                    z: 0.0,
-                    w: std::f64::consts::FRAC_1_SQRT_2,
-                }),
-            }],
-        };
-        self.encode(&tf);
-        self.write(3, ns, true, &[])?;
-        self.sequence += 1;
+        self.send(Frame { t: state.t, positions: state.x.clone(), energy: Some(energy), scene })?;
+        self.last_frame_time = Some(state.t);
+        if scene {
+            self.last_scene = Some(state.t);
+        }
         self.frames += 1;
         self.last_logged_step = Some(sim.steps());
         Ok(())
@@ -324,13 +410,15 @@ impl Recorder {
         self.last_scene.is_some() && self.last_scene == self.last_frame_time
     }
 
-    /// Writes the summary and closes the file (idempotent).
+    /// Waits for the writer, writes the summary and closes the file (idempotent).
     pub fn finish(&mut self) -> Result<(), RecordError> {
-        if let Some(mut w) = self.writer.take() {
-            let path = self.path.clone();
-            w.finish().map_err(|e| RecordError::Invalid(path.clone(), e.to_string()))?;
+        self.frames_tx = None; // ends the writer's loop
+        match self.writer.take() {
+            Some(handle) => handle.join().unwrap_or_else(|_| {
+                Err(RecordError::Invalid(self.path.clone(), "the writer thread panicked".into()))
+            }),
+            None => Ok(()),
         }
-        Ok(())
     }
 }
 
@@ -346,7 +434,7 @@ fn point(p: &nalgebra::Vector3<f64>) -> Point3 {
 
 /// The springs to draw as lines: those with an end outside every body that has a surface
 /// (a cloth's springs are drawn by its triangles).
-fn line_springs(model: &hooke_core::Model) -> Vec<u32> {
+fn line_springs(model: &Model) -> Vec<u32> {
     let mut covered = vec![false; model.particle_count()];
     for b in model.bodies().iter().filter(|b| !b.surface_triangles.is_empty()) {
         for &p in &b.particles {
@@ -362,9 +450,12 @@ fn line_springs(model: &hooke_core::Model) -> Vec<u32> {
 }
 
 /// The scene of one frame: springs, body surfaces, obstacles.
-fn scene_update(sim: &Simulation, stamp: Timestamp, line_springs: &[u32]) -> SceneUpdate {
-    let model = sim.model();
-    let x = &sim.state().x;
+fn scene_update(
+    model: &Model,
+    x: &[nalgebra::Vector3<f64>],
+    stamp: Timestamp,
+    line_springs: &[u32],
+) -> SceneUpdate {
     let entity = |id: String| SceneEntity {
         timestamp: Some(stamp),
         frame_id: "world".into(),
