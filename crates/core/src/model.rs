@@ -237,6 +237,10 @@ impl Model {
     pub fn initial_state(&self) -> State {
         self.initial.clone()
     }
+    /// That state, borrowed (no copy).
+    pub fn initial(&self) -> &State {
+        &self.initial
+    }
     /// Whether any force depends on velocity (dampers, obstacle damping or friction).
     pub fn has_velocity_forces(&self) -> bool {
         self.springs.damping.iter().any(|&c| c != 0.0)

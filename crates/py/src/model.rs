@@ -341,12 +341,12 @@ impl Model {
     /// Initial positions [m], (N, 3).
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        to_numpy3(py, &self.inner.initial_state().x)
+        to_numpy3(py, &self.inner.initial().x)
     }
     /// Initial velocities [m/s], (N, 3).
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        to_numpy3(py, &self.inner.initial_state().v)
+        to_numpy3(py, &self.inner.initial().v)
     }
     /// Gravity [m/s^2], (3,).
     #[getter]
