@@ -116,6 +116,39 @@ pub enum Error {
         /// The critical time step estimate of the model [s], for the hint.
         critical_dt: f64,
     },
+    /// A mesh element (vertex, triangle, tet) that is malformed.
+    #[error("{what} {index}: {reason}")]
+    InvalidMesh {
+        /// What the element is: "vertex", "triangle", "tet".
+        what: &'static str,
+        /// Index of the element.
+        index: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A surface that does not enclose a volume, or a mesh operation that cannot be done.
+    #[error("{0}")]
+    Mesh(String),
+    /// A mesh file that cannot be parsed: names the file, the line or record, and the problem.
+    #[error("{path}: {location}: {reason}")]
+    MeshFile {
+        /// The file.
+        path: String,
+        /// Where in it: "line 12", "element record 7", "header".
+        location: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A file that cannot be opened, read or written.
+    #[error("{path}: {reason}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The operating system's message.
+        reason: String,
+        /// The file does not exist (maps to FileNotFoundError in Python).
+        not_found: bool,
+    },
 }
 
 /// `Result` with hooke-core's [`Error`].

@@ -10,6 +10,7 @@
 //!   projection of distance and non-penetration constraints.
 //! - [`diagnostics`]: momenta and the critical time step.
 //! - [`builders`]: cloth grids and ropes.
+//! - [`mesh`]: triangle and tet meshes, their files, tetrahedralisation, embedding.
 //! - [`Simulation`]: model + state + integrator, with the divergence guard.
 //!
 //! Units are SI, f64 throughout, y up, gravity (0, -9.81, 0) by default.
@@ -20,6 +21,7 @@ pub mod diagnostics;
 pub mod error;
 pub mod forces;
 pub mod integrate;
+pub mod mesh;
 pub mod model;
 pub mod simulation;
 pub mod state;

@@ -1,0 +1,303 @@
+//! Meshes: triangle surfaces and tetrahedral volumes, and what turns one into the other
+//! (seed part 11).
+//!
+//! Map of the module:
+//! - [`TriMesh`], [`TetMesh`]: validated vertex and index arrays (this file).
+//! - [`shapes`]: procedural closed surfaces centred at the origin (box, icosphere, torus, capsule).
+//! - [`io`]: surface files (OBJ, STL, PLY) and tet files (Gmsh `.msh`, TetGen `.node`/`.ele`, VTK `.vtu`).
+//! - [`winding`]: the generalised winding number, the inside test that survives holes in scans.
+//! - [`tetrahedralize`](mod@tetrahedralize): a closed surface to tets, by a BCC lattice or by the
+//!   Delaunay triangulation ([`delaunay`]) of Steiner points, carved to the solid plus a layer.
+//! - [`quality`]: dihedral angles and aspect ratios.
+//! - [`embed`](mod@embed): barycentric anchoring of surface points in a tet mesh.
+//!
+//! Indices are `u32`; coordinates f64. A [`TetMesh`]'s tets are positively oriented:
+//! `(b - a) . ((c - a) x (d - a)) > 0`.
+
+pub mod delaunay;
+pub mod embed;
+pub mod io;
+pub mod quality;
+pub mod shapes;
+pub mod tetrahedralize;
+pub mod winding;
+
+use std::collections::HashSet;
+
+use nalgebra::Vector3;
+
+use crate::error::{Error, Result};
+
+pub use embed::{Embedding, embed};
+pub use quality::Quality;
+pub use tetrahedralize::{Method, TetrahedralizeOptions, tetrahedralize};
+
+/// A triangle surface: vertices [m] and triangles (outward by the right-hand rule when closed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TriMesh {
+    /// Vertex positions [m].
+    pub vertices: Vec<Vector3<f64>>,
+    /// Triangles, three vertex indices each.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// A tetrahedral mesh: vertices [m] and positively oriented tets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TetMesh {
+    /// Vertex positions [m].
+    pub vertices: Vec<Vector3<f64>>,
+    /// Tets, four vertex indices each, `(b - a) . ((c - a) x (d - a)) > 0`.
+    pub tets: Vec<[u32; 4]>,
+}
+
+fn check_vertices(vertices: &[Vector3<f64>]) -> Result<()> {
+    if vertices.len() > u32::MAX as usize {
+        return Err(Error::Mesh(format!("{} vertices do not fit u32 indices", vertices.len())));
+    }
+    for (i, v) in vertices.iter().enumerate() {
+        if !v.iter().all(|c| c.is_finite()) {
+            return Err(Error::InvalidMesh {
+                what: "vertex",
+                index: i,
+                reason: format!("coordinates must be finite, got [{}, {}, {}]", v.x, v.y, v.z),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn check_indices<const K: usize>(what: &'static str, elements: &[[u32; K]], n: usize) -> Result<()> {
+    let mut seen = HashSet::with_capacity(elements.len());
+    for (e, el) in elements.iter().enumerate() {
+        for &k in el {
+            if k as usize >= n {
+                return Err(Error::InvalidMesh {
+                    what,
+                    index: e,
+                    reason: format!("vertex index {k} is out of range (there are {n} vertices)"),
+                });
+            }
+        }
+        let mut sorted = *el;
+        sorted.sort_unstable();
+        if sorted.windows(2).any(|w| w[0] == w[1]) {
+            return Err(Error::InvalidMesh { what, index: e, reason: format!("repeats a vertex: {el:?}") });
+        }
+        if !seen.insert(sorted) {
+            return Err(Error::InvalidMesh {
+                what,
+                index: e,
+                reason: format!("duplicates an earlier {what} with the same vertices {el:?}"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Six times the signed volume of the tet `(a, b, c, d)`.
+#[inline]
+pub fn tet_volume6(a: &Vector3<f64>, b: &Vector3<f64>, c: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
+    (b - a).dot(&(c - a).cross(&(d - a)))
+}
+
+impl TriMesh {
+    /// Validates and wraps: indices in range, no repeated vertex in a triangle, no duplicate
+    /// triangle, finite coordinates, no zero-area triangle.
+    ///
+    /// ```
+    /// use hooke_core::mesh::TriMesh;
+    /// use nalgebra::Vector3;
+    /// let v = vec![Vector3::zeros(), Vector3::x(), Vector3::y()];
+    /// assert!(TriMesh::try_new(v.clone(), vec![[0, 1, 2]]).is_ok());
+    /// assert!(TriMesh::try_new(v, vec![[0, 1, 3]]).is_err());
+    /// ```
+    pub fn try_new(vertices: Vec<Vector3<f64>>, triangles: Vec<[u32; 3]>) -> Result<Self> {
+        check_vertices(&vertices)?;
+        check_indices("triangle", &triangles, vertices.len())?;
+        for (t, &[a, b, c]) in triangles.iter().enumerate() {
+            let (a, b, c) = (vertices[a as usize], vertices[b as usize], vertices[c as usize]);
+            let scale = (b - a).norm().max((c - a).norm());
+            if (b - a).cross(&(c - a)).norm() <= 1e-14 * scale * scale {
+                return Err(Error::InvalidMesh {
+                    what: "triangle",
+                    index: t,
+                    reason: "is degenerate (zero area)".into(),
+                });
+            }
+        }
+        Ok(Self { vertices, triangles })
+    }
+
+    /// Axis-aligned bounds `(min, max)`; `None` without vertices.
+    pub fn bounds(&self) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        bounds(&self.vertices)
+    }
+
+    /// Total area [m^2].
+    pub fn area(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|&[a, b, c]| {
+                let (a, b, c) = (self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]);
+                0.5 * (b - a).cross(&(c - a)).norm()
+            })
+            .sum()
+    }
+
+    /// Enclosed volume [m^3] by the divergence theorem (exact for a closed, outward surface).
+    pub fn signed_volume(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|&[a, b, c]| {
+                let (a, b, c) = (self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]);
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum()
+    }
+
+    /// Number of edges used by exactly one triangle (0 for a closed surface).
+    pub fn boundary_edge_count(&self) -> usize {
+        let mut count = std::collections::HashMap::<(u32, u32), u32>::new();
+        for t in &self.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *count.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        count.values().filter(|&&c| c == 1).count()
+    }
+}
+
+impl TetMesh {
+    /// Validates and wraps: indices in range, no repeated vertex, no duplicate tet, finite
+    /// coordinates, no degenerate (zero-volume) tet. A negatively oriented tet is reoriented by
+    /// swapping its last two vertices, so that every tet of the result is positive.
+    ///
+    /// ```
+    /// use hooke_core::mesh::TetMesh;
+    /// use nalgebra::Vector3;
+    /// let v = vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z()];
+    /// let m = TetMesh::try_new(v, vec![[0, 2, 1, 3]]).unwrap();
+    /// assert_eq!(m.tets, vec![[0, 2, 3, 1]]);
+    /// assert!((m.volumes()[0] - 1.0 / 6.0).abs() < 1e-15);
+    /// ```
+    pub fn try_new(vertices: Vec<Vector3<f64>>, mut tets: Vec<[u32; 4]>) -> Result<Self> {
+        check_vertices(&vertices)?;
+        check_indices("tet", &tets, vertices.len())?;
+        for (t, tet) in tets.iter_mut().enumerate() {
+            let p = tet.map(|k| vertices[k as usize]);
+            let v6 = tet_volume6(&p[0], &p[1], &p[2], &p[3]);
+            let scale = (1..4).map(|k| (p[k] - p[0]).norm()).fold(0.0, f64::max);
+            if !(v6.abs() > 1e-12 * scale * scale * scale) {
+                return Err(Error::InvalidMesh {
+                    what: "tet",
+                    index: t,
+                    reason: format!("is degenerate (volume {:.3e})", v6 / 6.0),
+                });
+            }
+            if v6 < 0.0 {
+                tet.swap(2, 3);
+            }
+        }
+        Ok(Self { vertices, tets })
+    }
+
+    /// Wraps arrays already known to be valid and positive (internal producers).
+    pub(crate) fn from_parts_unchecked(vertices: Vec<Vector3<f64>>, tets: Vec<[u32; 4]>) -> Self {
+        debug_assert!(tets.iter().all(|t| {
+            let p = t.map(|k| vertices[k as usize]);
+            tet_volume6(&p[0], &p[1], &p[2], &p[3]) > 0.0
+        }));
+        Self { vertices, tets }
+    }
+
+    /// Volume of each tet [m^3], all positive.
+    pub fn volumes(&self) -> Vec<f64> {
+        self.tets
+            .iter()
+            .map(|t| {
+                let p = t.map(|k| self.vertices[k as usize]);
+                tet_volume6(&p[0], &p[1], &p[2], &p[3]) / 6.0
+            })
+            .collect()
+    }
+
+    /// Total volume [m^3].
+    pub fn volume(&self) -> f64 {
+        self.volumes().iter().sum()
+    }
+
+    /// Unique edges `(a, b)` with `a < b`, sorted.
+    pub fn edges(&self) -> Vec<[u32; 2]> {
+        let mut edges: Vec<[u32; 2]> = Vec::with_capacity(self.tets.len() * 7);
+        for t in &self.tets {
+            for i in 0..4 {
+                for j in i + 1..4 {
+                    let (a, b) = (t[i], t[j]);
+                    edges.push([a.min(b), a.max(b)]);
+                }
+            }
+        }
+        edges.sort_unstable();
+        edges.dedup();
+        edges
+    }
+
+    /// Boundary faces: the faces that belong to one tet only, oriented outward, each with the
+    /// index of its tet. Sorted by (tet, local face).
+    pub fn boundary_faces(&self) -> Vec<([u32; 3], u32)> {
+        // Local faces opposite vertex 0..3, ordered so that the normal points away from it.
+        const FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
+        let mut keyed: Vec<([u32; 3], u32, u8)> = Vec::with_capacity(self.tets.len() * 4);
+        for (t, tet) in self.tets.iter().enumerate() {
+            for (f, face) in FACES.iter().enumerate() {
+                let mut key = face.map(|k| tet[k]);
+                key.sort_unstable();
+                keyed.push((key, t as u32, f as u8));
+            }
+        }
+        keyed.sort_unstable();
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < keyed.len() {
+            let mut j = i + 1;
+            while j < keyed.len() && keyed[j].0 == keyed[i].0 {
+                j += 1;
+            }
+            if j - i == 1 {
+                let (_, t, f) = keyed[i];
+                out.push((FACES[f as usize].map(|k| self.tets[t as usize][k]), t));
+            }
+            i = j;
+        }
+        out.sort_unstable_by_key(|&(face, t)| (t, face));
+        out
+    }
+
+    /// Per-vertex lumped mass [kg]: each tet's `density x volume` spread evenly over its four vertices.
+    pub fn lumped_masses(&self, density: f64) -> Vec<f64> {
+        let mut m = vec![0.0; self.vertices.len()];
+        for (t, vol) in self.tets.iter().zip(self.volumes()) {
+            for &k in t {
+                m[k as usize] += density * vol / 4.0;
+            }
+        }
+        m
+    }
+
+    /// Axis-aligned bounds `(min, max)`; `None` without vertices.
+    pub fn bounds(&self) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        bounds(&self.vertices)
+    }
+
+    /// Quality statistics of the tets.
+    pub fn quality(&self) -> Quality {
+        quality::quality(self)
+    }
+}
+
+/// Axis-aligned bounds of points.
+pub(crate) fn bounds(points: &[Vector3<f64>]) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    let first = *points.first()?;
+    Some(points.iter().fold((first, first), |(lo, hi), p| (lo.inf(p), hi.sup(p))))
+}

@@ -1,0 +1,1 @@
+//! Procedural closed surfaces centred at the origin.
