@@ -12,6 +12,7 @@
 //! crossing springs in increasing spring order over a precomputed adjacency. Every particle's
 //! force is thus the same sum in the same order on 1 or 64 threads: the same bits.
 
+pub mod external;
 pub mod gravity;
 pub mod jacobian;
 pub mod obstacle;

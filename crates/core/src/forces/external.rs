@@ -1,0 +1,46 @@
+//! Forces computed outside hooke-core and composed into a [`crate::Simulation`]: the contact
+//! forces of hooke-collide implement [`ExternalForce`], so core never depends on collide.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::Result;
+use crate::model::Model;
+
+/// What an external force reports about the last step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExternalStats {
+    /// Number of active contacts (penetrating points).
+    pub contacts: u32,
+    /// Wall time spent in detection during the last `begin_step` [s].
+    pub seconds: f64,
+}
+
+/// A force field that is refreshed once per step (collision detection) and then evaluated
+/// at every stage of the integrator.
+///
+/// Contract:
+/// - `begin_step` sees the state at the start of the step and may do expensive work
+///   (detection); it must be deterministic (same bits for any thread count).
+/// - `add_forces` adds (never overwrites) the force at `(x, v)` into `f`; it must be cheap and
+///   depend only on what `begin_step` found and on `(x, v)`.
+/// - `add_jacobian_diagonals` adds the particle-diagonal 3x3 blocks of `df/dx` and `df/dv`
+///   (implicit Euler keeps its sparsity pattern fixed, so only diagonal blocks are taken; they
+///   must keep `-K` and `-D` positive semidefinite).
+pub trait ExternalForce: Send + Sync + std::fmt::Debug {
+    /// Refreshes what the force depends on (contacts) from the state at the start of a step.
+    fn begin_step(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>]) -> Result<()>;
+    /// Adds the force [N] at positions `x` and velocities `v` to `f`.
+    fn add_forces(&self, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]);
+    /// Adds the diagonal blocks of `df/dx` (into `k`) and `df/dv` (into `d`), one per particle.
+    fn add_jacobian_diagonals(
+        &self,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        k: &mut [Matrix3<f64>],
+        d: &mut [Matrix3<f64>],
+    );
+    /// Potential energy of the force at `x` [J] (0 if it has none).
+    fn energy(&self, x: &[Vector3<f64>]) -> f64;
+    /// What the last `begin_step` found.
+    fn stats(&self) -> ExternalStats;
+}
