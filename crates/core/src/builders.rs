@@ -1,8 +1,10 @@
-//! Builders of common bodies on a [`ModelBuilder`]: cloth grids and ropes (seed part 11).
+//! Builders of common bodies on a [`ModelBuilder`]: cloth grids, ropes and soft bodies from
+//! tet meshes (seed part 11).
 
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
+use crate::mesh::{TetMesh, TriMesh, embed};
 use crate::model::{Body, ModelBuilder};
 
 /// A rectangular cloth in the plane `y = origin.y`: `rows x cols` particles, row `r`,
@@ -125,7 +127,7 @@ impl ModelBuilder {
                 tris.push([local(r, c + 1), local(r + 1, c), local(r + 1, c + 1)]);
             }
         }
-        let body = Body { particles, surface_triangles: tris };
+        let body = Body { particles, surface_triangles: tris, ..Body::default() };
         self.add_body(body.clone())?;
         Ok(body)
     }
@@ -158,7 +160,67 @@ impl ModelBuilder {
         for w in particles.windows(2) {
             self.add_spring(w[0] as usize, w[1] as usize, stiffness, damping, None)?;
         }
-        let body = Body { particles, surface_triangles: Vec::new() };
+        let body = Body { particles, ..Body::default() };
+        self.add_body(body.clone())?;
+        Ok(body)
+    }
+
+    /// Adds a soft body: every vertex of `tets` a particle, every unique edge a spring of
+    /// `stiffness` [N/m] and `damping` [N s/m] at its rest length, each tet's mass
+    /// `density x volume` [kg] spread evenly over its four vertices (mass lumping). With a
+    /// `surface`, its vertices are embedded in the tets (barycentric anchoring) and the body's
+    /// surface is that surface; without, it is the tet mesh's boundary.
+    ///
+    /// ```
+    /// use hooke_core::ModelBuilder;
+    /// use hooke_core::mesh::{shapes, tetrahedralize, Method, TetrahedralizeOptions};
+    /// let s = shapes::sphere(0.5, 2).unwrap();
+    /// let t = tetrahedralize(&s, &TetrahedralizeOptions { spacing: 0.2, method: Method::Bcc, seed: 0 }).unwrap();
+    /// let mut b = ModelBuilder::new();
+    /// let body = b.add_soft_body(&t, 1000.0, 1e4, 1.0, Some(&s)).unwrap();
+    /// let m = b.build().unwrap();
+    /// assert_eq!(m.springs().len(), t.edges().len());
+    /// assert!((m.masses().iter().sum::<f64>() - 1000.0 * t.volume()).abs() < 1e-9);
+    /// assert_eq!(body.surface_vertices(&m.initial_state().x).len(), s.vertices.len());
+    /// ```
+    pub fn add_soft_body(
+        &mut self,
+        tets: &TetMesh,
+        density: f64,
+        stiffness: f64,
+        damping: f64,
+        surface: Option<&TriMesh>,
+    ) -> Result<Body> {
+        if !(density.is_finite() && density > 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "density",
+                reason: format!("must be finite and > 0, got {density}"),
+            });
+        }
+        if tets.tets.is_empty() {
+            return Err(Error::InvalidParameter { name: "soft body", reason: "the tet mesh has no tets".into() });
+        }
+        let masses = tets.lumped_masses(density);
+        if let Some(v) = masses.iter().position(|&m| m <= 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "soft body",
+                reason: format!("vertex {v} of the tet mesh belongs to no tet (it would have no mass)"),
+            });
+        }
+        let embedding = surface.map(|s| embed(&s.vertices, tets)).transpose()?;
+        let first = self.particle_count();
+        let mut particles = Vec::with_capacity(tets.vertices.len());
+        for (x, &m) in tets.vertices.iter().zip(&masses) {
+            particles.push(self.add_particle([x.x, x.y, x.z], m, [0.0; 3])? as u32);
+        }
+        for [a, b] in tets.edges() {
+            self.add_spring(first + a as usize, first + b as usize, stiffness, damping, None)?;
+        }
+        let surface_triangles = match surface {
+            Some(s) => s.triangles.clone(),
+            None => tets.boundary_faces().into_iter().map(|(f, _)| f).collect(),
+        };
+        let body = Body { particles, surface_triangles, tets: tets.tets.clone(), embedding };
         self.add_body(body.clone())?;
         Ok(body)
     }

@@ -1,30 +1,334 @@
-//! Tetrahedralisation of a closed surface.
+//! Tetrahedralisation of a closed surface (seed part 11, made robust): Steiner points fill the
+//! solid and a layer just outside it, and tets join them.
+//!
+//! - [`Method::Bcc`]: the body-centred cubic lattice (Molino et al. 2003): cube corners at
+//!   spacing `h` plus cube centres; every pair of neighbouring centres and each edge of the
+//!   square face between them make a tet (12 per cube, dihedral angles 60 and 90 degrees).
+//! - [`Method::Delaunay`]: a cubic lattice at spacing `h`, each point jittered by up to
+//!   `h/4` per axis (deterministic for a seed), joined by the exact-predicate Delaunay
+//!   triangulation of [`super::delaunay`].
+//!
+//! Inside/outside is the generalised winding number ([`super::winding`]), `|w| >= 1/2`, so a
+//! scan with small holes still meshes. Kept: every tet with a vertex inside, and every tet that
+//! contains a surface vertex, so that each surface vertex embeds in the result. Vertices are
+//! renumbered in lattice order; the result is the same for the same input on any thread count.
+
+use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
-use crate::mesh::{TetMesh, TriMesh};
+use crate::mesh::embed::{INSIDE_TOLERANCE, barycentric, embed};
+use crate::mesh::winding::WindingNumber;
+use crate::mesh::{TetMesh, TriMesh, delaunay::delaunay, tet_volume6};
 
 /// How Steiner points are placed and connected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
-    /// A body-centred cubic lattice.
+    /// A body-centred cubic lattice: regular, well-shaped tets.
     Bcc,
-    /// Scattered points joined by a Delaunay triangulation.
+    /// Jittered lattice points joined by a Delaunay triangulation.
     Delaunay,
+}
+
+impl Method {
+    /// `"bcc"` or `"delaunay"`.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "bcc" => Ok(Self::Bcc),
+            "delaunay" => Ok(Self::Delaunay),
+            _ => Err(Error::UnknownName { what: "tetrahedralisation method", name: name.into(), expected: "bcc, delaunay" }),
+        }
+    }
 }
 
 /// Options of [`tetrahedralize`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TetrahedralizeOptions {
-    /// Lattice spacing / mean point spacing [m].
+    /// Lattice spacing [m]: the edge of the BCC cubes, or the mean distance of Delaunay points.
     pub spacing: f64,
     /// The method.
     pub method: Method,
-    /// Seed of the point scatter (delaunay).
+    /// Seed of the jitter (delaunay).
     pub seed: u64,
 }
 
+/// Largest number of lattice cells before the spacing is refused as too fine.
+pub const MAX_CELLS: usize = 50_000_000;
+
+/// Above this fraction of inside points with an ambiguous winding number (`1/2 <= |w| < 3/4`),
+/// the surface is taken as open.
+const AMBIGUOUS: f64 = 0.3;
+
 /// Tetrahedralises a closed surface.
+///
+/// ```
+/// use hooke_core::mesh::{shapes, tetrahedralize, Method, TetrahedralizeOptions};
+/// let s = shapes::cuboid([1.0, 1.0, 1.0]).unwrap();
+/// let t = tetrahedralize(&s, &TetrahedralizeOptions { spacing: 0.25, method: Method::Bcc, seed: 0 }).unwrap();
+/// assert!(t.volume() >= 1.0 && t.volume() < 2.5);
+/// assert_eq!(t.quality().inverted, 0);
+/// ```
 pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Result<TetMesh> {
-    let _ = (surface, options);
-    Err(Error::Unsupported("tetrahedralize: not implemented yet".into()))
+    let h = options.spacing;
+    if !(h.is_finite() && h > 0.0) {
+        return Err(Error::InvalidParameter { name: "spacing", reason: format!("must be finite and > 0, got {h}") });
+    }
+    let Some((lo, hi)) = surface.bounds().filter(|_| !surface.triangles.is_empty()) else {
+        return Err(Error::Mesh("cannot tetrahedralise a surface without triangles".into()));
+    };
+    let size = hi - lo;
+    let cells = size.map(|e| (e / h).ceil() + 4.0);
+    if cells.product() > MAX_CELLS as f64 {
+        return Err(Error::InvalidParameter {
+            name: "spacing",
+            reason: format!(
+                "{h} is too fine for a surface of extent {:.3} x {:.3} x {:.3}: {:.2e} lattice cells (the limit is {MAX_CELLS:.0e})",
+                size.x, size.y, size.z, cells.product()
+            ),
+        });
+    }
+    let winding = WindingNumber::new(surface);
+    let mut mesh = match options.method {
+        Method::Bcc => bcc(surface, &winding, lo, hi, h)?,
+        Method::Delaunay => jittered_delaunay(surface, &winding, lo, hi, h, options.seed)?,
+    };
+    if mesh.tets.is_empty() {
+        return Err(Error::Mesh("tetrahedralisation produced no tets".into()));
+    }
+    // vertices in order of first use by the lattice (deterministic), unused ones dropped
+    compact(&mut mesh);
+    Ok(mesh)
+}
+
+/// Winding numbers of the lattice points, with the checks that the surface encloses a volume.
+fn classify(winding: &WindingNumber, points: &[Vector3<f64>], h: f64) -> Result<Vec<bool>> {
+    let w = winding.at_all(points);
+    let inside: Vec<bool> = w.iter().map(|w| w.abs() >= 0.5).collect();
+    let count = inside.iter().filter(|&&b| b).count();
+    let max = w.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+    if count == 0 {
+        return Err(Error::Mesh(format!(
+            "the surface encloses no volume at spacing {h}: no lattice point is inside (largest |winding number| \
+             {max:.3}, 1 inside a closed surface); is the surface closed, and larger than the spacing?"
+        )));
+    }
+    let ambiguous = w.iter().filter(|w| (0.5..0.75).contains(&w.abs())).count();
+    if ambiguous as f64 > AMBIGUOUS * count as f64 {
+        return Err(Error::Mesh(format!(
+            "the surface does not enclose a volume: {ambiguous} of the {count} points classified inside have a \
+             winding number between 0.5 and 0.75 (a closed surface gives 1); close its holes"
+        )));
+    }
+    Ok(inside)
+}
+
+/// BCC lattice: corners `(i, j, k)`, `0 <= i <= n`, then centres `(i, j, k)`, `0 <= i < n`.
+fn bcc(surface: &TriMesh, winding: &WindingNumber, lo: Vector3<f64>, hi: Vector3<f64>, h: f64) -> Result<TetMesh> {
+    let origin = lo - Vector3::repeat(1.5 * h);
+    let n = ((hi - origin).map(|e| (e / h).ceil() as usize + 2)).into_owned();
+    let (nx, ny, nz) = (n.x, n.y, n.z);
+    let corner = |i: usize, j: usize, k: usize| (i + (nx + 1) * (j + (ny + 1) * k)) as u32;
+    let corners = (nx + 1) * (ny + 1) * (nz + 1);
+    let centre = |i: usize, j: usize, k: usize| (corners + i + nx * (j + ny * k)) as u32;
+    let mut points = Vec::with_capacity(corners + nx * ny * nz);
+    for k in 0..=nz {
+        for j in 0..=ny {
+            for i in 0..=nx {
+                points.push(origin + h * Vector3::new(i as f64, j as f64, k as f64));
+            }
+        }
+    }
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                points.push(origin + h * Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5));
+            }
+        }
+    }
+    let inside = classify(winding, &points, h)?;
+    // Tet (axis a, cell c, m): centres c and c + e_a with the m-th edge of the face between them.
+    let cells = nx * ny * nz;
+    let tet_of = |a: usize, i: usize, j: usize, k: usize, m: usize| -> Option<[u32; 4]> {
+        let c = [i, j, k];
+        let mut d = c;
+        d[a] += 1;
+        if d[a] >= [nx, ny, nz][a] {
+            return None;
+        }
+        let (b, e) = ((a + 1) % 3, (a + 2) % 3);
+        let square = [(0, 0), (1, 0), (1, 1), (0, 1)];
+        let q = |s: (usize, usize)| {
+            let mut p = c;
+            p[a] += 1;
+            p[b] += s.0;
+            p[e] += s.1;
+            corner(p[0], p[1], p[2])
+        };
+        Some([centre(c[0], c[1], c[2]), centre(d[0], d[1], d[2]), q(square[m]), q(square[(m + 1) % 4])])
+    };
+    let mut keep = vec![false; 3 * cells * 4];
+    let id = |a: usize, i: usize, j: usize, k: usize, m: usize| (a * cells + i + nx * (j + ny * k)) * 4 + m;
+    for a in 0..3 {
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    for m in 0..4 {
+                        if let Some(t) = tet_of(a, i, j, k, m) {
+                            keep[id(a, i, j, k, m)] = t.iter().any(|&v| inside[v as usize]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Every surface vertex in a kept tet: its cube is covered by the 24 tets around its centre
+    // (the 6 faces' 4 tets each, on either side).
+    for (s, p) in surface.vertices.iter().enumerate() {
+        let c = ((p - origin) / h).map(|x| x.floor() as usize);
+        let mut best: Option<(f64, usize)> = None;
+        for a in 0..3 {
+            for side in 0..2 {
+                let mut lower = [c.x, c.y, c.z];
+                if side == 0 {
+                    if lower[a] == 0 {
+                        continue;
+                    }
+                    lower[a] -= 1;
+                }
+                for m in 0..4 {
+                    let Some(t) = tet_of(a, lower[0], lower[1], lower[2], m) else { continue };
+                    let q = t.map(|v| points[v as usize]);
+                    if let Some(w) = barycentric(&q, p) {
+                        let min = w.iter().copied().fold(f64::INFINITY, f64::min);
+                        if best.is_none_or(|(b, _)| min > b) {
+                            best = Some((min, id(a, lower[0], lower[1], lower[2], m)));
+                        }
+                    }
+                }
+            }
+        }
+        match best {
+            Some((min, t)) if min >= -INSIDE_TOLERANCE => keep[t] = true,
+            _ => return Err(Error::Mesh(format!("surface vertex {s} lies in no lattice tet (a bug)"))),
+        }
+    }
+    let mut tets = Vec::new();
+    for a in 0..3 {
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    for m in 0..4 {
+                        if keep[id(a, i, j, k, m)] {
+                            let mut t = tet_of(a, i, j, k, m).expect("kept tets exist");
+                            let q = t.map(|v| points[v as usize]);
+                            if tet_volume6(&q[0], &q[1], &q[2], &q[3]) < 0.0 {
+                                t.swap(2, 3);
+                            }
+                            tets.push(t);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(TetMesh::from_parts_unchecked(points, tets))
+}
+
+/// splitmix64: a deterministic hash of the seed and the lattice index.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn jittered_delaunay(
+    surface: &TriMesh,
+    winding: &WindingNumber,
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+    h: f64,
+    seed: u64,
+) -> Result<TetMesh> {
+    let origin = lo - Vector3::repeat(1.5 * h);
+    let n = ((hi - origin).map(|e| (e / h).ceil() as usize + 2)).into_owned();
+    let (nx, ny, nz) = (n.x + 1, n.y + 1, n.z + 1);
+    let mut lattice = Vec::with_capacity(nx * ny * nz);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let index = (i + nx * (j + ny * k)) as u64;
+                let r = mix(seed ^ mix(index));
+                let u = |s: u32| ((r >> s) & 0xFFFF) as f64 / 65535.0 - 0.5; // in [-1/2, 1/2]
+                let jitter = Vector3::new(u(0), u(16), u(32)) * (0.5 * h);
+                lattice.push(origin + h * Vector3::new(i as f64, j as f64, k as f64) + jitter);
+            }
+        }
+    }
+    let inside = classify(winding, &lattice, h)?;
+    // the layer: outside points with an inside point among their 26 neighbours, so that the
+    // kept tets reach past the surface
+    let at = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
+    let mut used = inside.clone();
+    for k in 1..nz - 1 {
+        for j in 1..ny - 1 {
+            for i in 1..nx - 1 {
+                if inside[at(i, j, k)] {
+                    for dk in 0..3 {
+                        for dj in 0..3 {
+                            for di in 0..3 {
+                                used[at(i + di - 1, j + dj - 1, k + dk - 1)] = true;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let index: Vec<usize> = (0..lattice.len()).filter(|&p| used[p]).collect();
+    let points: Vec<Vector3<f64>> = index.iter().map(|&p| lattice[p]).collect();
+    let point_inside: Vec<bool> = index.iter().map(|&p| inside[p]).collect();
+    let all = delaunay(&points)?;
+    // drop (near-)flat tets of the hull, keep tets with an inside vertex or a surface vertex
+    let flat = 1e-9 * h * h * h;
+    let sound: Vec<[u32; 4]> = all
+        .into_iter()
+        .filter(|t| {
+            let q = t.map(|v| points[v as usize]);
+            tet_volume6(&q[0], &q[1], &q[2], &q[3]) > flat
+        })
+        .collect();
+    let full = TetMesh::from_parts_unchecked(points, sound);
+    let mut keep: Vec<bool> = full.tets.iter().map(|t| t.iter().any(|&v| point_inside[v as usize])).collect();
+    let located = embed(&surface.vertices, &full)?;
+    if let Some(&s) = located.outside.first() {
+        return Err(Error::Mesh(format!(
+            "surface vertex {s} lies outside the Delaunay triangulation of the Steiner points (a bug)"
+        )));
+    }
+    for &t in &located.tet_indices {
+        keep[t as usize] = true;
+    }
+    let tets = full.tets.iter().zip(&keep).filter(|&(_, &k)| k).map(|(t, _)| *t).collect();
+    Ok(TetMesh::from_parts_unchecked(full.vertices, tets))
+}
+
+/// Drops unused vertices, numbering the rest in their original order.
+fn compact(mesh: &mut TetMesh) {
+    let mut map = vec![u32::MAX; mesh.vertices.len()];
+    for t in &mesh.tets {
+        for &v in t {
+            map[v as usize] = 0;
+        }
+    }
+    let mut vertices = Vec::new();
+    for (v, m) in map.iter_mut().enumerate() {
+        if *m == 0 {
+            *m = vertices.len() as u32;
+            vertices.push(mesh.vertices[v]);
+        }
+    }
+    for t in &mut mesh.tets {
+        *t = t.map(|v| map[v as usize]);
+    }
+    mesh.vertices = vertices;
 }
