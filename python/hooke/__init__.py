@@ -12,9 +12,9 @@
 
 from __future__ import annotations
 
-from . import _native
+from . import _native, mesh
 from ._errors import DivergenceError, InvalidIndexError, SolverError
-from ._native import Body, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, Verlet
+from ._native import Body, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, TetMesh, TriMesh, Verlet
 from .recording import Recorder, Recording, read_recording
 from .simulation import Simulation
 
@@ -27,6 +27,7 @@ __all__ = [
     "INTEGRATORS",
     "Body",
     "DivergenceError",
+    "Embedding",
     "Energy",
     "ImplicitEuler",
     "InvalidIndexError",
@@ -37,7 +38,10 @@ __all__ = [
     "Simulation",
     "SolverError",
     "StepStats",
+    "TetMesh",
+    "TriMesh",
     "Verlet",
     "__version__",
+    "mesh",
     "read_recording",
 ]

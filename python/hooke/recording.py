@@ -19,7 +19,7 @@ import json
 import os
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Union
+from typing import Any, Dict, Optional, Tuple, Union
 
 import numpy as np
 
@@ -97,6 +97,23 @@ class Recording:
     positions: np.ndarray
     energy: Dict[str, np.ndarray] = field(default_factory=dict)
     model_info: Dict[str, Any] = field(default_factory=dict)
+
+    def surface(self, body: int, frame: int = -1) -> Tuple[np.ndarray, np.ndarray]:
+        """Vertices (V, 3) and triangles (F, 3) of body ``body``'s surface at ``frame``: the
+        embedded surface of a soft body built with one (through its barycentric weights), else
+        the body's particles."""
+        bodies = self.model_info.get("bodies", [])
+        if not 0 <= body < len(bodies):
+            raise IndexError(f"body {body} is out of range (the recording has {len(bodies)} bodies)")
+        b = bodies[body]
+        x = self.positions[frame][np.asarray(b["particles"], dtype=np.int64)]
+        tris = np.asarray(b.get("triangles", []), dtype=np.int64).reshape(-1, 3)
+        emb = b.get("embedding")
+        if emb is None:
+            return x, tris
+        tets = np.asarray(b["tets"], dtype=np.int64)[np.asarray(emb["tet_indices"], dtype=np.int64)]
+        w = np.asarray(emb["weights"], dtype=np.float64)
+        return np.einsum("vk,vkd->vd", w, x[tets]), tris
 
 
 def _parse(value: str) -> Any:

@@ -30,9 +30,9 @@ def _draw(ax: Any, rec: Recording, frame: int) -> None:
     bodies = info.get("bodies", [])
     drawn = False
     for k, body in enumerate(bodies):
-        tris = np.asarray(body.get("triangles", []), dtype=np.int64)
-        if len(tris):
-            pts = x[np.asarray(body["particles"], dtype=np.int64)]
+        if len(body.get("triangles", [])):
+            pts, tris = rec.surface(k, frame)
+            pts = pts[:, [0, 2, 1]]
             ax.add_collection3d(Poly3DCollection(pts[tris], facecolor=f"C{k}", edgecolor="none", alpha=0.85))
             drawn = True
     springs = np.asarray(info.get("springs", []), dtype=np.int64).reshape(-1, 2)

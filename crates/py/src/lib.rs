@@ -3,6 +3,7 @@
 
 mod convert;
 mod error;
+mod mesh;
 mod model;
 pub mod record;
 mod recording;
@@ -15,6 +16,19 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::ModelBuilder>()?;
     m.add_class::<model::Model>()?;
     m.add_class::<model::Body>()?;
+    m.add_class::<mesh::TriMesh>()?;
+    m.add_class::<mesh::TetMesh>()?;
+    m.add_class::<mesh::Embedding>()?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_box, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_sphere, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_torus, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_capsule, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_tetrahedralize, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_embed, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_load, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_save, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_load_tets, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_save_tets, m)?)?;
     m.add_class::<sim::Simulation>()?;
     m.add_class::<sim::Verlet>()?;
     m.add_class::<sim::ImplicitEuler>()?;

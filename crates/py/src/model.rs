@@ -284,6 +284,27 @@ impl ModelBuilder {
         Ok(Body { inner: body })
     }
 
+    /// Adds a soft body from a `TetMesh`: every vertex a particle, every unique edge a spring
+    /// (rest length = edge length), each tet's mass `density x volume` [kg/m^3 x m^3] spread
+    /// evenly over its four vertices. With a `TriMesh` `surface`, its vertices are embedded in
+    /// the tets and follow them (`Body.surface_vertices`). Returns its `Body`.
+    #[pyo3(signature = (tetmesh, density = 1000.0, stiffness = 1e4, damping = 1.0, surface = None))]
+    fn add_soft_body(
+        &mut self,
+        tetmesh: &crate::mesh::TetMesh,
+        density: f64,
+        stiffness: f64,
+        damping: f64,
+        surface: Option<&crate::mesh::TriMesh>,
+    ) -> PyResult<Body> {
+        let mut trial = self.inner.clone();
+        let body = trial
+            .add_soft_body(&tetmesh.inner, density, stiffness, damping, surface.map(|s| &s.inner))
+            .py()?;
+        self.inner = trial;
+        Ok(Body { inner: body })
+    }
+
     /// Validates everything and returns the immutable `Model`.
     fn build(&self) -> PyResult<Model> {
         Ok(Model { inner: self.inner.build().py()? })
@@ -410,34 +431,37 @@ impl Body {
     fn surface_triangles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
         indices_to_numpy(py, &self.inner.surface_triangles)
     }
-    /// The body's vertices taken from the full (N, 3) `positions` array, (K, 3).
+    /// A soft body's tets (T, 4) int64, indexing `particles` (local indices); empty otherwise.
+    #[getter]
+    fn tets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
+        indices_to_numpy(py, &self.inner.tets)
+    }
+    /// The surface's vertices for the full (N, 3) `positions` array: the embedded surface of a
+    /// soft body built with one (deformed through the barycentric weights), else the body's
+    /// particles, (K, 3).
     fn surface_vertices<'py>(
         &self,
         py: Python<'py>,
         positions: F64Like<'py>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let x = rows3(&positions, "positions")?;
-        let mut out = Vec::with_capacity(self.inner.particles.len());
-        for &p in &self.inner.particles {
-            let p = p as usize;
-            if p >= x.len() {
-                return Err(crate::error::invalid_index(format!(
-                    "positions has {} rows but the body uses particle {p}",
-                    x.len()
-                )));
-            }
-            out.push(x[p]);
+        if let Some(&p) = self.inner.particles.iter().find(|&&p| p as usize >= x.len()) {
+            return Err(crate::error::invalid_index(format!(
+                "positions has {} rows but the body uses particle {p}",
+                x.len()
+            )));
         }
-        Ok(to_numpy3(py, &out))
+        Ok(to_numpy3(py, &self.inner.surface_vertices(&x)))
     }
     fn __len__(&self) -> usize {
         self.inner.particles.len()
     }
     fn __repr__(&self) -> String {
         format!(
-            "Body(particles={}, triangles={})",
+            "Body(particles={}, triangles={}, tets={})",
             self.inner.particles.len(),
-            self.inner.surface_triangles.len()
+            self.inner.surface_triangles.len(),
+            self.inner.tets.len()
         )
     }
 }

@@ -298,7 +298,17 @@ impl Recorder {
         let bodies: Vec<_> = model
             .bodies()
             .iter()
-            .map(|b| serde_json::json!({"particles": b.particles, "triangles": b.surface_triangles}))
+            .map(|b| {
+                let mut body = serde_json::json!({"particles": b.particles, "triangles": b.surface_triangles});
+                if !b.tets.is_empty() {
+                    body["tets"] = serde_json::json!(b.tets);
+                }
+                if let Some(e) = &b.embedding {
+                    // the triangles index the embedded surface: vertex v = sum_k w[v][k] x[particles[tets[t[v]][k]]]
+                    body["embedding"] = serde_json::json!({"tet_indices": e.tet_indices, "weights": e.weights});
+                }
+                body
+            })
             .collect();
         topo.insert("bodies".to_string(), json(serde_json::Value::Array(bodies)));
         let metadata = vec![("hooke".to_string(), meta), ("hooke.topology".to_string(), topo)];
@@ -485,7 +495,7 @@ fn scene_update(
         let mut e = entity(format!("body{k}"));
         e.triangles.push(TriangleListPrimitive {
             pose: identity_pose(),
-            points: body.particles.iter().map(|&p| point(&x[p as usize])).collect(),
+            points: body.surface_vertices(x).iter().map(point).collect(),
             color: Some(color(k)),
             indices: body.surface_triangles.iter().flat_map(|t| t.iter().copied()).collect(),
             ..Default::default()

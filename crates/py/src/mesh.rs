@@ -1,0 +1,272 @@
+//! `TriMesh`, `TetMesh`, `Embedding` and the mesh functions of `hooke.mesh`: conversions around
+//! hooke-core's `mesh` module.
+
+use std::path::PathBuf;
+
+use hooke_core::mesh as core;
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
+use numpy::ndarray::Array2;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{index_rows, indices_to_numpy, rows3, to_numpy3};
+use crate::error::IntoPyResult;
+
+type F64Like<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+type I64Like<'py> = PyArrayLikeDyn<'py, i64, AllowTypeChange>;
+
+fn u32_rows<const K: usize>(a: &I64Like<'_>, what: &str) -> PyResult<Vec<[u32; K]>> {
+    index_rows::<K>(a, what)?
+        .into_iter()
+        .enumerate()
+        .map(|(r, row)| {
+            let mut out = [0u32; K];
+            for (k, v) in row.into_iter().enumerate() {
+                out[k] = u32::try_from(v).map_err(|_| {
+                    pyo3::exceptions::PyValueError::new_err(format!("{what}: row {r} has index {v} beyond u32"))
+                })?;
+            }
+            Ok(out)
+        })
+        .collect()
+}
+
+/// A triangle surface: `vertices` (V, 3) float64 and `triangles` (F, 3) int64, validated
+/// (indices in range, no repeated vertex, duplicate or zero-area triangle, finite coordinates).
+///
+/// >>> import hooke
+/// >>> s = hooke.TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+/// >>> s.triangles.shape
+/// (1, 3)
+#[pyclass(module = "hooke._native", frozen)]
+pub struct TriMesh {
+    pub(crate) inner: core::TriMesh,
+}
+
+#[pymethods]
+impl TriMesh {
+    #[new]
+    fn new(vertices: F64Like<'_>, triangles: I64Like<'_>) -> PyResult<Self> {
+        let v = rows3(&vertices, "vertices")?;
+        let t = u32_rows::<3>(&triangles, "triangles")?;
+        Ok(Self { inner: core::TriMesh::try_new(v, t).py()? })
+    }
+    /// Vertex positions (V, 3) [m].
+    #[getter]
+    fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_numpy3(py, &self.inner.vertices)
+    }
+    /// Triangles (F, 3), outward by the right-hand rule for a closed surface.
+    #[getter]
+    fn triangles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
+        indices_to_numpy(py, &self.inner.triangles)
+    }
+    /// Total area [m^2].
+    fn area(&self) -> f64 {
+        self.inner.area()
+    }
+    /// Enclosed volume [m^3] (divergence theorem; exact for a closed outward surface).
+    fn volume(&self) -> f64 {
+        self.inner.signed_volume()
+    }
+    /// Number of edges used by one triangle only (0 when closed).
+    fn boundary_edge_count(&self) -> usize {
+        self.inner.boundary_edge_count()
+    }
+    /// Whether every edge is shared by two triangles.
+    fn is_closed(&self) -> bool {
+        self.inner.boundary_edge_count() == 0
+    }
+    fn __repr__(&self) -> String {
+        format!("TriMesh(vertices={}, triangles={})", self.inner.vertices.len(), self.inner.triangles.len())
+    }
+}
+
+/// A tetrahedral mesh: `vertices` (V, 3) float64 and `tets` (T, 4) int64, validated (indices in
+/// range, no repeated vertex, duplicate or flat tet, finite coordinates); negatively oriented
+/// tets are reoriented (last two vertices swapped), so every tet is positive.
+///
+/// >>> import hooke
+/// >>> t = hooke.TetMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 1, 2, 3]])
+/// >>> float(t.volumes()[0]) == 1 / 6
+/// True
+#[pyclass(module = "hooke._native", frozen)]
+pub struct TetMesh {
+    pub(crate) inner: core::TetMesh,
+}
+
+#[pymethods]
+impl TetMesh {
+    #[new]
+    fn new(vertices: F64Like<'_>, tets: I64Like<'_>) -> PyResult<Self> {
+        let v = rows3(&vertices, "vertices")?;
+        let t = u32_rows::<4>(&tets, "tets")?;
+        Ok(Self { inner: core::TetMesh::try_new(v, t).py()? })
+    }
+    /// Vertex positions (V, 3) [m].
+    #[getter]
+    fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_numpy3(py, &self.inner.vertices)
+    }
+    /// Tets (T, 4), positively oriented.
+    #[getter]
+    fn tets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
+        indices_to_numpy(py, &self.inner.tets)
+    }
+    /// Volume of each tet (T,) [m^3].
+    fn volumes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.volumes().into_pyarray(py)
+    }
+    /// Total volume [m^3].
+    fn volume(&self) -> f64 {
+        self.inner.volume()
+    }
+    /// Unique edges (E, 2), `a < b`, sorted.
+    fn edges<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
+        indices_to_numpy(py, &self.inner.edges())
+    }
+    /// Boundary faces (F, 3): faces of one tet only, outward.
+    fn boundary_faces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
+        let f: Vec<[u32; 3]> = self.inner.boundary_faces().into_iter().map(|(f, _)| f).collect();
+        indices_to_numpy(py, &f)
+    }
+    /// Lumped vertex masses (V,) [kg]: each tet's `density x volume` spread over its 4 vertices.
+    fn lumped_masses<'py>(&self, py: Python<'py>, density: f64) -> Bound<'py, PyArray1<f64>> {
+        self.inner.lumped_masses(density).into_pyarray(py)
+    }
+    /// Quality statistics: a dict with tets, min_dihedral and max_dihedral [degrees],
+    /// min_aspect and mean_aspect (3 r_in / r_circ, 1 for a regular tet), poor (a dihedral
+    /// angle below 10 or above 170 degrees), inverted.
+    fn quality<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let q = self.inner.quality();
+        let d = PyDict::new(py);
+        d.set_item("tets", q.tets)?;
+        d.set_item("min_dihedral", q.min_dihedral)?;
+        d.set_item("max_dihedral", q.max_dihedral)?;
+        d.set_item("min_aspect", q.min_aspect)?;
+        d.set_item("mean_aspect", q.mean_aspect)?;
+        d.set_item("poor", q.poor)?;
+        d.set_item("inverted", q.inverted)?;
+        Ok(d)
+    }
+    fn __repr__(&self) -> String {
+        format!("TetMesh(vertices={}, tets={})", self.inner.vertices.len(), self.inner.tets.len())
+    }
+}
+
+/// Barycentric anchoring of points in a tet mesh: `tet_indices` (P,), `weights` (P, 4) whose
+/// rows sum to 1, `outside` (indices of points in no tet, extrapolated from the nearest).
+#[pyclass(module = "hooke._native", frozen)]
+pub struct Embedding {
+    pub(crate) inner: core::Embedding,
+}
+
+#[pymethods]
+impl Embedding {
+    /// Containing tet of each point (P,).
+    #[getter]
+    fn tet_indices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        let v: Vec<i64> = self.inner.tet_indices.iter().map(|&t| t as i64).collect();
+        v.into_pyarray(py)
+    }
+    /// Barycentric weights (P, 4).
+    #[getter]
+    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let flat: Vec<f64> = self.inner.weights.iter().flatten().copied().collect();
+        Array2::from_shape_vec((self.inner.weights.len(), 4), flat).expect("4 per row").into_pyarray(py)
+    }
+    /// Points that lie in no tet (their weights extrapolate).
+    #[getter]
+    fn outside<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        let v: Vec<i64> = self.inner.outside.iter().map(|&t| t as i64).collect();
+        v.into_pyarray(py)
+    }
+    /// The embedded points (P, 3) for tet-mesh vertex positions (V, 3).
+    fn apply<'py>(&self, py: Python<'py>, tet_positions: F64Like<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let x = rows3(&tet_positions, "tet_positions")?;
+        Ok(to_numpy3(py, &self.inner.apply(&x).py()?))
+    }
+    fn __len__(&self) -> usize {
+        self.inner.tet_indices.len()
+    }
+    fn __repr__(&self) -> String {
+        format!("Embedding(points={}, outside={})", self.inner.tet_indices.len(), self.inner.outside.len())
+    }
+}
+
+/// An axis-aligned box of extents `size` centred at the origin.
+#[pyfunction]
+#[pyo3(signature = (size = (1.0, 1.0, 1.0)))]
+pub fn mesh_box(size: (f64, f64, f64)) -> PyResult<TriMesh> {
+    Ok(TriMesh { inner: core::shapes::cuboid([size.0, size.1, size.2]).py()? })
+}
+
+/// An icosphere of `radius`, `subdivisions` times refined.
+#[pyfunction]
+#[pyo3(signature = (radius = 0.5, subdivisions = 3))]
+pub fn mesh_sphere(radius: f64, subdivisions: u32) -> PyResult<TriMesh> {
+    Ok(TriMesh { inner: core::shapes::sphere(radius, subdivisions).py()? })
+}
+
+/// A torus around the y axis.
+#[pyfunction]
+#[pyo3(signature = (major_radius = 0.5, minor_radius = 0.2, segments = 48, sides = 24))]
+pub fn mesh_torus(major_radius: f64, minor_radius: f64, segments: u32, sides: u32) -> PyResult<TriMesh> {
+    Ok(TriMesh { inner: core::shapes::torus(major_radius, minor_radius, segments, sides).py()? })
+}
+
+/// A capsule along the y axis: cylinder `length` between hemispheres of `radius`.
+#[pyfunction]
+#[pyo3(signature = (radius = 0.25, length = 0.5, segments = 32, rings = 8))]
+pub fn mesh_capsule(radius: f64, length: f64, segments: u32, rings: u32) -> PyResult<TriMesh> {
+    Ok(TriMesh { inner: core::shapes::capsule(radius, length, segments, rings).py()? })
+}
+
+/// Tetrahedralises a closed surface (see `hooke.mesh.tetrahedralize`).
+#[pyfunction]
+#[pyo3(signature = (surface, spacing, method = "bcc", seed = 0))]
+pub fn mesh_tetrahedralize(
+    py: Python<'_>,
+    surface: &TriMesh,
+    spacing: f64,
+    method: &str,
+    seed: u64,
+) -> PyResult<TetMesh> {
+    let options = core::TetrahedralizeOptions { spacing, method: core::Method::from_name(method).py()?, seed };
+    let s = &surface.inner;
+    Ok(TetMesh { inner: py.detach(|| core::tetrahedralize(s, &options)).py()? })
+}
+
+/// Embeds `points` (P, 3) in `tets`.
+#[pyfunction]
+pub fn mesh_embed(py: Python<'_>, points: F64Like<'_>, tets: &TetMesh) -> PyResult<Embedding> {
+    let p = rows3(&points, "points")?;
+    let t = &tets.inner;
+    Ok(Embedding { inner: py.detach(|| core::embed(&p, t)).py()? })
+}
+
+/// Reads a surface file (.obj, .stl, .ply).
+#[pyfunction]
+pub fn mesh_load(py: Python<'_>, path: PathBuf) -> PyResult<TriMesh> {
+    Ok(TriMesh { inner: py.detach(|| core::io::load_surface(&path)).py()? })
+}
+
+/// Writes a surface file (.obj).
+#[pyfunction]
+pub fn mesh_save(py: Python<'_>, mesh: &TriMesh, path: PathBuf) -> PyResult<()> {
+    let m = &mesh.inner;
+    py.detach(|| core::io::save_surface(m, &path)).py()
+}
+
+/// Reads a tet mesh file (.msh, .node/.ele, .vtu).
+#[pyfunction]
+pub fn mesh_load_tets(py: Python<'_>, path: PathBuf) -> PyResult<TetMesh> {
+    Ok(TetMesh { inner: py.detach(|| core::io::load_tets(&path)).py()? })
+}
+
+/// Writes a tet mesh file (.msh, .node/.ele, .vtu).
+#[pyfunction]
+pub fn mesh_save_tets(py: Python<'_>, mesh: &TetMesh, path: PathBuf) -> PyResult<()> {
+    let m = &mesh.inner;
+    py.detach(|| core::io::save_tets(m, &path)).py()
+}

@@ -1,0 +1,98 @@
+"""Meshes: procedural surfaces, mesh files, tetrahedralisation and barycentric embedding.
+
+>>> import hooke
+>>> surf = hooke.mesh.sphere(radius=0.5, subdivisions=2)
+>>> tets = hooke.mesh.tetrahedralize(surf, spacing=0.2, method="bcc")
+>>> tets.quality()["inverted"]
+0
+>>> emb = hooke.mesh.embed(surf.vertices, tets)
+>>> bool(abs(emb.apply(tets.vertices) - surf.vertices).max() < 1e-10)
+True
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _native
+from ._native import Embedding, TetMesh, TriMesh
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+__all__ = [
+    "Embedding",
+    "TetMesh",
+    "TriMesh",
+    "box",
+    "capsule",
+    "embed",
+    "load",
+    "load_tets",
+    "save",
+    "save_tets",
+    "sphere",
+    "tetrahedralize",
+    "torus",
+]
+
+
+def box(size: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> TriMesh:
+    """An axis-aligned box of extents ``size`` [m], centred at the origin (12 triangles)."""
+    return _native.mesh_box(tuple(float(s) for s in size))
+
+
+def sphere(radius: float = 0.5, subdivisions: int = 3) -> TriMesh:
+    """An icosphere of ``radius`` [m] centred at the origin (``10 * 4**subdivisions + 2`` vertices)."""
+    return _native.mesh_sphere(radius, subdivisions)
+
+
+def torus(major_radius: float = 0.5, minor_radius: float = 0.2, segments: int = 48, sides: int = 24) -> TriMesh:
+    """A torus around the y axis, centred at the origin."""
+    return _native.mesh_torus(major_radius, minor_radius, segments, sides)
+
+
+def capsule(radius: float = 0.25, length: float = 0.5, segments: int = 32, rings: int = 8) -> TriMesh:
+    """A capsule along y: a cylinder of ``length`` between hemispheres of ``radius``, centred at the origin."""
+    return _native.mesh_capsule(radius, length, segments, rings)
+
+
+def tetrahedralize(surface: TriMesh, spacing: float, method: str = "bcc", seed: int = 0) -> TetMesh:
+    """Fills a closed surface with tets at ``spacing`` [m].
+
+    ``method="bcc"``: a body-centred cubic lattice (dihedral angles 60 and 90 degrees);
+    ``method="delaunay"``: jittered lattice points (deterministic for ``seed``) joined by an
+    exact-predicate Delaunay triangulation. Inside is decided by the generalised winding number,
+    so scans with small holes mesh; kept are the tets with a vertex inside plus those holding a
+    surface vertex, so every surface vertex embeds. A surface that encloses no volume raises
+    ``ValueError``.
+    """
+    return _native.mesh_tetrahedralize(surface, spacing, method, seed)
+
+
+def embed(points: npt.ArrayLike, tets: TetMesh) -> Embedding:
+    """Barycentric anchoring of ``points`` (P, 3) in ``tets``: ``tet_indices``, ``weights`` (rows sum to 1)."""
+    return _native.mesh_embed(np.asarray(points, dtype=np.float64), tets)
+
+
+def load(path: PathLike) -> TriMesh:
+    """Reads a surface: OBJ, STL (ASCII or binary) or PLY (ASCII or binary), by extension."""
+    return _native.mesh_load(os.fspath(path))
+
+
+def save(mesh: TriMesh, path: PathLike) -> None:
+    """Writes a surface (OBJ)."""
+    _native.mesh_save(mesh, os.fspath(path))
+
+
+def load_tets(path: PathLike) -> TetMesh:
+    """Reads a tet mesh: Gmsh ``.msh`` (2.2 or 4.1), TetGen ``.node``/``.ele``, VTK ``.vtu``."""
+    return _native.mesh_load_tets(os.fspath(path))
+
+
+def save_tets(mesh: TetMesh, path: PathLike) -> None:
+    """Writes a tet mesh: ``.msh`` (Gmsh 4.1), ``.node`` (with ``.ele``), ``.vtu`` (ParaView, meshio)."""
+    _native.mesh_save_tets(mesh, os.fspath(path))
