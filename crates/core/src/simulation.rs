@@ -120,6 +120,7 @@ impl Simulation {
     /// Advances one step of `dt`. If the new state is not finite, the last finite state is
     /// kept and [`Error::Divergence`] names the step and the first bad particle.
     pub fn step(&mut self) -> Result<StepStats> {
+        self.forces.begin_step(&self.model, &self.state.x, &self.state.v)?;
         let mut stats =
             self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt)?;
         // an integrator that checked its output in its own loop saves a pass; otherwise (or if
@@ -142,6 +143,11 @@ impl Simulation {
         std::mem::swap(&mut self.state, &mut self.next);
         self.steps += 1;
         stats.contacts = self.count_contacts();
+        for e in self.forces.externals() {
+            let s = e.stats();
+            stats.contacts += s.contacts;
+            stats.collision_seconds += s.seconds;
+        }
         self.last = stats;
         Ok(stats)
     }
@@ -200,9 +206,18 @@ impl Simulation {
         crate::forces::jacobian::jacobians(&self.model, &self.state.x, &self.state.v)
     }
 
-    /// Energies of the current state [J].
+    /// Energies of the current state [J] (external forces' energy counts as contact energy).
     pub fn energy(&self) -> Energy {
-        forces::energy(&self.model, &self.state)
+        let mut e = forces::energy(&self.model, &self.state);
+        e.contact += self.forces.external_energy(&self.state.x);
+        e
+    }
+
+    /// Adds a force from outside core (the contact forces of hooke-collide), refreshed at the
+    /// start of every step and evaluated at every stage of the integrator.
+    pub fn add_external_force(&mut self, force: Box<dyn crate::ExternalForce>) {
+        self.forces.add_external(force);
+        self.integrator.reset();
     }
     /// Total linear momentum [kg m/s].
     pub fn momentum(&self) -> Vector3<f64> {

@@ -212,16 +212,18 @@ pub struct StepStats {
     residual: f64,
     /// Largest remaining constraint violation [m].
     constraint_error: f64,
-    /// Particles penetrating an obstacle after the step.
+    /// Particles penetrating an obstacle after the step, plus collision contacts found at its start.
     contacts: u32,
+    /// Wall time spent in collision detection during the step [s].
+    collision_seconds: f64,
 }
 
 #[pymethods]
 impl StepStats {
     fn __repr__(&self) -> String {
         format!(
-            "StepStats(iterations={}, residual={:e}, constraint_error={:e}, contacts={})",
-            self.iterations, self.residual, self.constraint_error, self.contacts
+            "StepStats(iterations={}, residual={:e}, constraint_error={:e}, contacts={}, collision_seconds={:e})",
+            self.iterations, self.residual, self.constraint_error, self.contacts, self.collision_seconds
         )
     }
 }
@@ -401,6 +403,7 @@ impl Simulation {
             residual: s.residual,
             constraint_error: s.constraint_error,
             contacts: s.contacts,
+            collision_seconds: s.collision_seconds,
         }
     }
     fn __repr__(&self) -> String {

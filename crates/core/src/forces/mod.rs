@@ -77,7 +77,7 @@ type Outputs<'a> = Option<(&'a mut [Vector3<f64>], &'a mut [Vector3<f64>])>;
 
 /// Evaluates the total force on every particle of a model; owns its scratch, so a step
 /// allocates nothing.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct ForceField {
     chunks: Vec<Chunk>,
     /// Distinct `[stiffness, damping]` pairs of the chunks' springs (the strain law divides
@@ -90,6 +90,8 @@ pub struct ForceField {
     /// `2 * s + side` for crossing spring `s`; side 0 is end `i` (adds), 1 is end `j` (subtracts).
     codes: Vec<u32>,
     parallel: bool,
+    /// Forces from outside core (contacts), added after the internal ones in this order.
+    external: Vec<Box<dyn external::ExternalForce>>,
 }
 
 impl ForceField {
@@ -172,7 +174,17 @@ impl ForceField {
             c.rows = first..rows.len();
         }
         let cross_force = vec![Vector3::zeros(); cross.len()];
-        Self { chunks, materials, strain, cross, cross_force, rows, codes, parallel: nchunks > 1 }
+        Self {
+            chunks,
+            materials,
+            strain,
+            cross,
+            cross_force,
+            rows,
+            codes,
+            parallel: nchunks > 1,
+            external: Vec::new(),
+        }
     }
 
     /// Whether the loop runs on several threads (models of more than one chunk).
@@ -186,9 +198,56 @@ impl ForceField {
         self.parallel = parallel && self.chunks.len() > 1;
     }
 
+    /// Adds a force from outside core (contacts of hooke-collide); it is refreshed by
+    /// [`ForceField::begin_step`] and added at every evaluation.
+    pub fn add_external(&mut self, force: Box<dyn external::ExternalForce>) {
+        self.external.push(force);
+    }
+
+    /// The external forces, in the order they were added.
+    pub fn externals(&self) -> &[Box<dyn external::ExternalForce>] {
+        &self.external
+    }
+
+    /// Lets every external force see the state at the start of a step (collision detection).
+    pub fn begin_step(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>]) -> crate::Result<()> {
+        for e in &mut self.external {
+            e.begin_step(model, x, v)?;
+        }
+        Ok(())
+    }
+
+    /// Sums the external forces' diagonal Jacobian blocks into `k` (df/dx) and `d` (df/dv),
+    /// which are zeroed first; returns false (leaving them untouched) when there are none.
+    pub fn external_jacobian_diagonals(
+        &self,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        k: &mut [nalgebra::Matrix3<f64>],
+        d: &mut [nalgebra::Matrix3<f64>],
+    ) -> bool {
+        if self.external.is_empty() {
+            return false;
+        }
+        k.fill(nalgebra::Matrix3::zeros());
+        d.fill(nalgebra::Matrix3::zeros());
+        for e in &self.external {
+            e.add_jacobian_diagonals(x, v, k, d);
+        }
+        true
+    }
+
+    /// Potential energy of the external forces at `x` [J].
+    pub fn external_energy(&self, x: &[Vector3<f64>]) -> f64 {
+        self.external.iter().map(|e| e.energy(x)).sum()
+    }
+
     /// Writes the total force [N] on every particle at positions `x` and velocities `v` into `f`.
     pub fn eval(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]) {
         self.run(model, x, v, f, None, |_, _, _, _| ());
+        for e in &self.external {
+            e.add_forces(x, v, f);
+        }
     }
 
     /// [`ForceField::eval`], then `update(i, f_i, &mut out_x[i], &mut out_v[i])` for every
@@ -212,7 +271,21 @@ impl ForceField {
             out_x.len() == f.len() && out_v.len() == f.len(),
             "output buffers must have one row per particle"
         );
-        self.run(model, x, v, f, Some((out_x, out_v)), update)
+        if self.external.is_empty() {
+            return self.run(model, x, v, f, Some((out_x, out_v)), update);
+        }
+        // External forces need every internal force first: evaluate, then update per particle.
+        self.eval(model, x, v, f);
+        out_x
+            .par_iter_mut()
+            .zip(out_v.par_iter_mut())
+            .enumerate()
+            .with_min_len(CHUNK)
+            .map(|(i, (xo, vo))| {
+                update(i, f[i], xo, vo);
+                crate::state::finite6(xo, vo)
+            })
+            .reduce(|| true, |a, b| a & b)
     }
 
     fn run<U>(

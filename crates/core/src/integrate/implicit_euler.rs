@@ -346,6 +346,9 @@ pub struct ImplicitEuler {
     spring_on: Vec<Matrix3<f64>>,
     /// Per free particle: mass, obstacle and anchor terms of its diagonal block.
     diag_extra: Vec<Matrix3<f64>>,
+    /// Per particle: the external forces' (contacts') diagonal blocks of df/dx and df/dv.
+    ext_k: Vec<Matrix3<f64>>,
+    ext_d: Vec<Matrix3<f64>>,
     rhs: Vec<f64>,
     /// The unknown of the linear solve (kept between steps: CG's warm start).
     dv: Vec<f64>,
@@ -410,6 +413,8 @@ impl ImplicitEuler {
             spring_b: vec![Matrix3::zeros(); model.spring_count()],
             spring_on: vec![Matrix3::zeros(); model.spring_count()],
             diag_extra: vec![Matrix3::zeros(); nf],
+            ext_k: vec![Matrix3::zeros(); model.particle_count()],
+            ext_d: vec![Matrix3::zeros(); model.particle_count()],
             rhs: vec![0.0; ndof],
             dv: vec![0.0; ndof],
             cg_last: vec![0.0; ndof],
@@ -424,8 +429,10 @@ impl ImplicitEuler {
     /// Refills `M - h D - h^2 K` at `(x, v)`, and `K v` per particle, in three parallel passes
     /// that each write only their own outputs (spring blocks; per-particle terms; block
     /// columns gathering their springs in spring order): the same bits on any thread count.
-    fn assemble(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>], h: f64) {
+    fn assemble(&mut self, model: &Model, forces: &ForceField, x: &[Vector3<f64>], v: &[Vector3<f64>], h: f64) {
         use rayon::prelude::*;
+        let external = forces.external_jacobian_diagonals(x, v, &mut self.ext_k, &mut self.ext_d);
+        let (ext_k, ext_d) = (&self.ext_k, &self.ext_d);
         let mode = Jacobian::System { clamp: self.options.clamp_compression };
         let h2 = h * h;
         let (sp, law) = (model.springs(), model.spring_law());
@@ -455,6 +462,10 @@ impl ImplicitEuler {
                 let i = p.particle[a] as usize;
                 let mut block = Matrix3::identity() * model.masses()[i];
                 let mut acc = Vector3::zeros();
+                if external {
+                    block -= ext_d[i] * h + ext_k[i] * h2;
+                    acc += ext_k[i] * v[i];
+                }
                 for o in model.obstacles() {
                     let (k, d) = obstacle_blocks(o, x[i], v[i], mode);
                     block -= d * h + k * h2;
@@ -649,7 +660,7 @@ impl Integrator for ImplicitEuler {
         let mut stats = StepStats::default();
         // Newton iteration 1 (Baraff-Witkin): linearised at (x0, v0)
         forces.eval(model, &cur.x, &cur.v, &mut self.f);
-        self.assemble(model, &cur.x, &cur.v, h);
+        self.assemble(model, forces, &cur.x, &cur.v, h);
         for (a, &p) in self.pattern.particle.iter().enumerate() {
             let p = p as usize;
             let r = (self.f[p] + self.kv[p] * h) * h;
@@ -669,7 +680,7 @@ impl Integrator for ImplicitEuler {
             }
             forces.eval(model, &self.x1, &self.v1, &mut self.f);
             let (x1, v1) = (std::mem::take(&mut self.x1), std::mem::take(&mut self.v1));
-            self.assemble(model, &x1, &v1, h);
+            self.assemble(model, forces, &x1, &v1, h);
             for (a, &p) in self.pattern.particle.iter().enumerate() {
                 let p = p as usize;
                 let r = self.f[p] * h - (v1[p] - cur.v[p]) * m[p];
@@ -709,7 +720,7 @@ mod tests {
         let (model, state) = random_network(400, 1600, 17, true);
         let (x, v, h) = (&state.x, &state.v, 1.0 / 60.0);
         let mut ie = ImplicitEuler::new(&model, ImplicitOptions::default()).unwrap();
-        ie.assemble(&model, x, v, h);
+        ie.assemble(&model, &ForceField::new(&model), x, v, h);
         let p = &ie.pattern;
         let nf = p.particle.len();
         let mut free = vec![usize::MAX; model.particle_count()];

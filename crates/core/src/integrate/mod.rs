@@ -41,8 +41,11 @@ pub struct StepStats {
     pub residual: f64,
     /// Largest remaining constraint violation after projection [m] (0 without constraints).
     pub constraint_error: f64,
-    /// Number of particles penetrating an obstacle at the end of the step.
+    /// Number of particles penetrating an obstacle at the end of the step, plus the contacts
+    /// external forces (collisions) found at its start.
     pub contacts: u32,
+    /// Wall time spent in collision detection during the step [s].
+    pub collision_seconds: f64,
 }
 
 /// One time-stepping scheme. `step` must write every particle of `next` (and `next.t`).
