@@ -198,7 +198,10 @@ impl ModelBuilder {
             });
         }
         if tets.tets.is_empty() {
-            return Err(Error::InvalidParameter { name: "soft body", reason: "the tet mesh has no tets".into() });
+            return Err(Error::InvalidParameter {
+                name: "soft body",
+                reason: "the tet mesh has no tets".into(),
+            });
         }
         let masses = tets.lumped_masses(density);
         if let Some(v) = masses.iter().position(|&m| m <= 0.0) {

@@ -38,8 +38,8 @@ pub use integrate::{
     Projection, StepStats, VerletOptions,
 };
 pub use model::{
-    Anchor, Body, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle, Plane, Shape, Sphere,
-    SpringLaw, Springs,
+    Anchor, Body, CollisionSettings, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle,
+    ObstacleMesh, Plane, Shape, Sphere, SpringLaw, Springs,
 };
 pub use simulation::Simulation;
 pub use state::State;

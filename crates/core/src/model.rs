@@ -205,6 +205,8 @@ pub struct Model {
     pub(crate) obstacles: Vec<Obstacle>,
     pub(crate) constraints: Vec<DistanceConstraint>,
     pub(crate) bodies: Vec<Body>,
+    pub(crate) collisions: Option<CollisionSettings>,
+    pub(crate) obstacle_meshes: Vec<ObstacleMesh>,
     pub(crate) initial: State,
 }
 
@@ -248,6 +250,14 @@ impl Model {
     /// Static obstacles.
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.obstacles
+    }
+    /// Collision settings, if collisions are on.
+    pub fn collisions(&self) -> Option<&CollisionSettings> {
+        self.collisions.as_ref()
+    }
+    /// Static triangle-mesh obstacles (handled by hooke-collide).
+    pub fn obstacle_meshes(&self) -> &[ObstacleMesh] {
+        &self.obstacle_meshes
     }
     /// Distance constraints (projected by Verlet).
     pub fn constraints(&self) -> &[DistanceConstraint] {
@@ -297,6 +307,33 @@ pub struct ModelBuilder {
     obstacles: Vec<Obstacle>,
     constraints: Vec<DistanceConstraint>,
     bodies: Vec<Body>,
+    collisions: Option<CollisionSettings>,
+    obstacle_meshes: Vec<ObstacleMesh>,
+}
+
+/// Collisions between (and within) soft bodies, to be handled by hooke-collide: plain settings
+/// that core stores and validates; the bindings compose the contact force from them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CollisionSettings {
+    /// Penalty stiffness `k_c` of a contact [N/m]: force `k_c d` at penetration depth `d`.
+    pub stiffness: f64,
+    /// Damping of a contact along its direction [N s/m].
+    pub damping: f64,
+    /// Also detect a body's vertices inside its own tets (not those of the tet itself).
+    pub self_collisions: bool,
+    /// Cell size of the spatial hash [m]; `None`: the average tet edge length.
+    pub cell_size: Option<f64>,
+}
+
+/// A static closed triangle mesh obstacle, pushing particles out by a penalty force.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleMesh {
+    /// The surface (closed, outward).
+    pub surface: crate::mesh::TriMesh,
+    /// Penalty stiffness [N/m].
+    pub stiffness: f64,
+    /// Damping along the normal [N s/m].
+    pub damping: f64,
 }
 
 impl Default for ModelBuilder {
@@ -324,7 +361,56 @@ impl ModelBuilder {
             obstacles: Vec::new(),
             constraints: Vec::new(),
             bodies: Vec::new(),
+            collisions: None,
+            obstacle_meshes: Vec::new(),
         }
+    }
+
+    /// Turns on collisions between the soft bodies (those with tets): penalty `stiffness`
+    /// [N/m] and `damping` [N s/m] along the consistent penetration direction.
+    pub fn enable_collisions(&mut self, settings: CollisionSettings) -> Result<()> {
+        let bad = |name: &'static str, reason: String| Error::InvalidParameter { name, reason };
+        crate::error::non_negative(settings.stiffness, "stiffness")
+            .map_err(|r| bad("collision stiffness", r))?;
+        crate::error::non_negative(settings.damping, "damping").map_err(|r| bad("collision damping", r))?;
+        if let Some(h) = settings.cell_size {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(bad("cell_size", format!("must be finite and > 0, got {h}")));
+            }
+        }
+        self.collisions = Some(settings);
+        Ok(())
+    }
+
+    /// Adds a static closed triangle mesh obstacle (penalty `stiffness` [N/m], `damping`
+    /// [N s/m] along its normal); returns its index among the mesh obstacles.
+    pub fn add_obstacle_mesh(
+        &mut self,
+        surface: crate::mesh::TriMesh,
+        stiffness: f64,
+        damping: f64,
+    ) -> Result<usize> {
+        let k = self.obstacle_meshes.len();
+        let bad = |reason: String| Error::InvalidObstacle {
+            obstacle: k,
+            reason: format!("mesh obstacle: {reason}"),
+        };
+        crate::error::non_negative(stiffness, "stiffness").map_err(bad)?;
+        crate::error::non_negative(damping, "damping").map_err(bad)?;
+        let open = surface.boundary_edge_count();
+        if open > 0 {
+            return Err(bad(format!(
+                "the surface must be closed, but {open} edges belong to one triangle only"
+            )));
+        }
+        if surface.signed_volume() <= 0.0 {
+            return Err(bad(format!(
+                "the surface must be oriented outward (right-hand rule), but it encloses a volume of {:.3e}",
+                surface.signed_volume()
+            )));
+        }
+        self.obstacle_meshes.push(ObstacleMesh { surface, stiffness, damping });
+        Ok(k)
     }
 
     /// Sets gravity [m/s^2].
@@ -558,7 +644,10 @@ impl ModelBuilder {
             if e.vertex_count != n {
                 return Err(Error::InvalidParameter {
                     name: "body embedding",
-                    reason: format!("refers to {} tet-mesh vertices, the body has {n} particles", e.vertex_count),
+                    reason: format!(
+                        "refers to {} tet-mesh vertices, the body has {n} particles",
+                        e.vertex_count
+                    ),
                 });
             }
         }
@@ -614,6 +703,8 @@ impl ModelBuilder {
             obstacles: self.obstacles.clone(),
             constraints: self.constraints.clone(),
             bodies: self.bodies.clone(),
+            collisions: self.collisions,
+            obstacle_meshes: self.obstacle_meshes.clone(),
             initial: State::new(self.positions.clone(), v),
         })
     }

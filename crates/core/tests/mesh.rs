@@ -160,9 +160,11 @@ fn open_or_empty_surfaces_and_bad_spacing_give_clear_errors() {
     let tri = TriMesh::try_new(vec![Vector3::zeros(), Vector3::x(), Vector3::y()], vec![[0, 1, 2]]).unwrap();
     let e = tetrahedralize(&tri, &opts(0.1, Method::Bcc)).unwrap_err().to_string();
     assert!(e.contains("does not enclose a volume") || e.contains("encloses no volume"), "{e}");
-    let e = tetrahedralize(&shapes::sphere(0.5, 1).unwrap(), &opts(-1.0, Method::Bcc)).unwrap_err().to_string();
+    let e =
+        tetrahedralize(&shapes::sphere(0.5, 1).unwrap(), &opts(-1.0, Method::Bcc)).unwrap_err().to_string();
     assert!(e.contains("spacing") && e.contains("-1"), "{e}");
-    let e = tetrahedralize(&shapes::sphere(0.5, 1).unwrap(), &opts(1e-5, Method::Bcc)).unwrap_err().to_string();
+    let e =
+        tetrahedralize(&shapes::sphere(0.5, 1).unwrap(), &opts(1e-5, Method::Bcc)).unwrap_err().to_string();
     assert!(e.contains("too fine"), "{e}");
     // a small hole does not stop it
     let mut holed = shapes::sphere(0.5, 3).unwrap();

@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use hooke_core::mesh as core;
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
 use numpy::ndarray::Array2;
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -23,7 +23,9 @@ fn u32_rows<const K: usize>(a: &I64Like<'_>, what: &str) -> PyResult<Vec<[u32; K
             let mut out = [0u32; K];
             for (k, v) in row.into_iter().enumerate() {
                 out[k] = u32::try_from(v).map_err(|_| {
-                    pyo3::exceptions::PyValueError::new_err(format!("{what}: row {r} has index {v} beyond u32"))
+                    pyo3::exceptions::PyValueError::new_err(format!(
+                        "{what}: row {r} has index {v} beyond u32"
+                    ))
                 })?;
             }
             Ok(out)
@@ -182,7 +184,11 @@ impl Embedding {
         v.into_pyarray(py)
     }
     /// The embedded points (P, 3) for tet-mesh vertex positions (V, 3).
-    fn apply<'py>(&self, py: Python<'py>, tet_positions: F64Like<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn apply<'py>(
+        &self,
+        py: Python<'py>,
+        tet_positions: F64Like<'py>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let x = rows3(&tet_positions, "tet_positions")?;
         Ok(to_numpy3(py, &self.inner.apply(&x).py()?))
     }
@@ -232,7 +238,8 @@ pub fn mesh_tetrahedralize(
     method: &str,
     seed: u64,
 ) -> PyResult<TetMesh> {
-    let options = core::TetrahedralizeOptions { spacing, method: core::Method::from_name(method).py()?, seed };
+    let options =
+        core::TetrahedralizeOptions { spacing, method: core::Method::from_name(method).py()?, seed };
     let s = &surface.inner;
     Ok(TetMesh { inner: py.detach(|| core::tetrahedralize(s, &options)).py()? })
 }

@@ -299,13 +299,15 @@ impl Recorder {
             .bodies()
             .iter()
             .map(|b| {
-                let mut body = serde_json::json!({"particles": b.particles, "triangles": b.surface_triangles});
+                let mut body =
+                    serde_json::json!({"particles": b.particles, "triangles": b.surface_triangles});
                 if !b.tets.is_empty() {
                     body["tets"] = serde_json::json!(b.tets);
                 }
                 if let Some(e) = &b.embedding {
                     // the triangles index the embedded surface: vertex v = sum_k w[v][k] x[particles[tets[t[v]][k]]]
-                    body["embedding"] = serde_json::json!({"tet_indices": e.tet_indices, "weights": e.weights});
+                    body["embedding"] =
+                        serde_json::json!({"tet_indices": e.tet_indices, "weights": e.weights});
                 }
                 body
             })

@@ -429,7 +429,14 @@ impl ImplicitEuler {
     /// Refills `M - h D - h^2 K` at `(x, v)`, and `K v` per particle, in three parallel passes
     /// that each write only their own outputs (spring blocks; per-particle terms; block
     /// columns gathering their springs in spring order): the same bits on any thread count.
-    fn assemble(&mut self, model: &Model, forces: &ForceField, x: &[Vector3<f64>], v: &[Vector3<f64>], h: f64) {
+    fn assemble(
+        &mut self,
+        model: &Model,
+        forces: &ForceField,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        h: f64,
+    ) {
         use rayon::prelude::*;
         let external = forces.external_jacobian_diagonals(x, v, &mut self.ext_k, &mut self.ext_d);
         let (ext_k, ext_d) = (&self.ext_k, &self.ext_d);

@@ -202,7 +202,8 @@ fn locate(grid: &Grid, mesh: &TetMesh, p: &Vector3<f64>) -> (u32, [f64; 4], bool
         }
     };
     let c = grid.cell_of(p);
-    let outside_box = (0..3).any(|a| p[a] < grid.lo[a] || p[a] > grid.lo[a] + grid.cell * grid.dims[a] as f64);
+    let outside_box =
+        (0..3).any(|a| p[a] < grid.lo[a] || p[a] > grid.lo[a] + grid.cell * grid.dims[a] as f64);
     if !outside_box {
         for &t in grid.cell_tets(c) {
             consider(t, &mut best);

@@ -138,7 +138,8 @@ impl TriMesh {
         self.triangles
             .iter()
             .map(|&[a, b, c]| {
-                let (a, b, c) = (self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]);
+                let (a, b, c) =
+                    (self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]);
                 0.5 * (b - a).cross(&(c - a)).norm()
             })
             .sum()
@@ -149,7 +150,8 @@ impl TriMesh {
         self.triangles
             .iter()
             .map(|&[a, b, c]| {
-                let (a, b, c) = (self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]);
+                let (a, b, c) =
+                    (self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]);
                 a.dot(&b.cross(&c)) / 6.0
             })
             .sum()

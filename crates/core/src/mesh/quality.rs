@@ -53,8 +53,9 @@ pub fn aspect_ratio(p: &[Vector3<f64>; 4]) -> f64 {
     let faces = area(a, b) + area(a, c) + area(b, c) + area(p[2] - p[1], p[3] - p[1]);
     let r_in = 3.0 * (v6 / 6.0) / faces;
     // Circumcentre relative to p0: solves 2 [a b c]^T o = (|a|^2, |b|^2, |c|^2).
-    let o = (a.norm_squared() * b.cross(&c) + b.norm_squared() * c.cross(&a) + c.norm_squared() * a.cross(&b))
-        / (2.0 * v6);
+    let o =
+        (a.norm_squared() * b.cross(&c) + b.norm_squared() * c.cross(&a) + c.norm_squared() * a.cross(&b))
+            / (2.0 * v6);
     3.0 * r_in / o.norm()
 }
 
@@ -69,7 +70,13 @@ pub(crate) fn quality(mesh: &TetMesh) -> Quality {
         inverted: 0,
     };
     if mesh.tets.is_empty() {
-        return Quality { min_dihedral: f64::NAN, max_dihedral: f64::NAN, min_aspect: f64::NAN, mean_aspect: f64::NAN, ..q };
+        return Quality {
+            min_dihedral: f64::NAN,
+            max_dihedral: f64::NAN,
+            min_aspect: f64::NAN,
+            mean_aspect: f64::NAN,
+            ..q
+        };
     }
     let mut sum = 0.0;
     for t in &mesh.tets {
@@ -80,7 +87,8 @@ pub(crate) fn quality(mesh: &TetMesh) -> Quality {
             continue;
         }
         let angles = dihedral_angles(&p).map(f64::to_degrees);
-        let (lo, hi) = angles.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &a| (l.min(a), h.max(a)));
+        let (lo, hi) =
+            angles.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &a| (l.min(a), h.max(a)));
         q.min_dihedral = q.min_dihedral.min(lo);
         q.max_dihedral = q.max_dihedral.max(hi);
         if lo < 10.0 || hi > 170.0 {
@@ -107,7 +115,11 @@ mod tests {
             Vector3::new(0.0, 1.0, s),
             Vector3::new(0.0, -1.0, s),
         ];
-        let p = if crate::mesh::tet_volume6(&p[0], &p[1], &p[2], &p[3]) < 0.0 { [p[0], p[1], p[3], p[2]] } else { p };
+        let p = if crate::mesh::tet_volume6(&p[0], &p[1], &p[2], &p[3]) < 0.0 {
+            [p[0], p[1], p[3], p[2]]
+        } else {
+            p
+        };
         for a in dihedral_angles(&p) {
             assert!((a.to_degrees() - (1.0f64 / 3.0).acos().to_degrees()).abs() < 1e-9, "{}", a.to_degrees());
         }

@@ -41,12 +41,18 @@ pub fn cuboid(size: [f64; 3]) -> Result<TriMesh> {
         .collect();
     // Two triangles per face, counter-clockwise seen from outside.
     let triangles = vec![
-        [0, 4, 6], [0, 6, 2], // -x
-        [1, 3, 7], [1, 7, 5], // +x
-        [0, 1, 5], [0, 5, 4], // -y
-        [2, 6, 7], [2, 7, 3], // +y
-        [0, 2, 3], [0, 3, 1], // -z
-        [4, 5, 7], [4, 7, 6], // +z
+        [0, 4, 6],
+        [0, 6, 2], // -x
+        [1, 3, 7],
+        [1, 7, 5], // +x
+        [0, 1, 5],
+        [0, 5, 4], // -y
+        [2, 6, 7],
+        [2, 7, 3], // +y
+        [0, 2, 3],
+        [0, 3, 1], // -z
+        [4, 5, 7],
+        [4, 7, 6], // +z
     ];
     TriMesh::try_new(vertices, triangles)
 }
@@ -63,18 +69,43 @@ pub fn sphere(radius: f64, subdivisions: u32) -> Result<TriMesh> {
     }
     let t = (1.0 + 5f64.sqrt()) / 2.0;
     let mut vertices: Vec<Vector3<f64>> = [
-        [-1.0, t, 0.0], [1.0, t, 0.0], [-1.0, -t, 0.0], [1.0, -t, 0.0],
-        [0.0, -1.0, t], [0.0, 1.0, t], [0.0, -1.0, -t], [0.0, 1.0, -t],
-        [t, 0.0, -1.0], [t, 0.0, 1.0], [-t, 0.0, -1.0], [-t, 0.0, 1.0],
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
     ]
     .iter()
     .map(|p| Vector3::from(*p).normalize())
     .collect();
     let mut triangles: Vec<[u32; 3]> = vec![
-        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
-        [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
-        [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
-        [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
     ];
     for _ in 0..subdivisions {
         let mut mid = HashMap::<(u32, u32), u32>::new();
@@ -231,7 +262,11 @@ mod tests {
         check_closed_outward(&sphere(0.5, 4).unwrap(), 4.0 / 3.0 * PI * 0.125, 5e-3);
         check_closed_outward(&torus(1.0, 0.25, 96, 48).unwrap(), 2.0 * PI * PI * 1.0 * 0.0625, 5e-3);
         let (r, l) = (0.3, 1.0);
-        check_closed_outward(&capsule(r, l, 96, 24).unwrap(), PI * r * r * l + 4.0 / 3.0 * PI * r * r * r, 5e-3);
+        check_closed_outward(
+            &capsule(r, l, 96, 24).unwrap(),
+            PI * r * r * l + 4.0 / 3.0 * PI * r * r * r,
+            5e-3,
+        );
         check_closed_outward(&capsule(r, 0.0, 64, 16).unwrap(), 4.0 / 3.0 * PI * r * r * r, 5e-3);
         assert_eq!(sphere(1.0, 2).unwrap().vertices.len(), 162);
     }

@@ -35,7 +35,11 @@ impl Method {
         match name {
             "bcc" => Ok(Self::Bcc),
             "delaunay" => Ok(Self::Delaunay),
-            _ => Err(Error::UnknownName { what: "tetrahedralisation method", name: name.into(), expected: "bcc, delaunay" }),
+            _ => Err(Error::UnknownName {
+                what: "tetrahedralisation method",
+                name: name.into(),
+                expected: "bcc, delaunay",
+            }),
         }
     }
 }
@@ -70,7 +74,10 @@ const AMBIGUOUS: f64 = 0.3;
 pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Result<TetMesh> {
     let h = options.spacing;
     if !(h.is_finite() && h > 0.0) {
-        return Err(Error::InvalidParameter { name: "spacing", reason: format!("must be finite and > 0, got {h}") });
+        return Err(Error::InvalidParameter {
+            name: "spacing",
+            reason: format!("must be finite and > 0, got {h}"),
+        });
     }
     let Some((lo, hi)) = surface.bounds().filter(|_| !surface.triangles.is_empty()) else {
         return Err(Error::Mesh("cannot tetrahedralise a surface without triangles".into()));
@@ -82,7 +89,10 @@ pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Res
             name: "spacing",
             reason: format!(
                 "{h} is too fine for a surface of extent {:.3} x {:.3} x {:.3}: {:.2e} lattice cells (the limit is {MAX_CELLS:.0e})",
-                size.x, size.y, size.z, cells.product()
+                size.x,
+                size.y,
+                size.z,
+                cells.product()
             ),
         });
     }
@@ -122,7 +132,13 @@ fn classify(winding: &WindingNumber, points: &[Vector3<f64>], h: f64) -> Result<
 }
 
 /// BCC lattice: corners `(i, j, k)`, `0 <= i <= n`, then centres `(i, j, k)`, `0 <= i < n`.
-fn bcc(surface: &TriMesh, winding: &WindingNumber, lo: Vector3<f64>, hi: Vector3<f64>, h: f64) -> Result<TetMesh> {
+fn bcc(
+    surface: &TriMesh,
+    winding: &WindingNumber,
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+    h: f64,
+) -> Result<TetMesh> {
     let origin = lo - Vector3::repeat(1.5 * h);
     let n = ((hi - origin).map(|e| (e / h).ceil() as usize + 2)).into_owned();
     let (nx, ny, nz) = (n.x, n.y, n.z);

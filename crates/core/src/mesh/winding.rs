@@ -127,11 +127,7 @@ fn build(tris: &mut [[Vector3<f64>; 3]], start: usize, end: usize, nodes: &mut V
         let a = (t[1] - t[0]).cross(&(t[2] - t[0])) / 2.0;
         m + ((t[0] + t[1] + t[2]) / 3.0 - centre) * a.transpose()
     });
-    let radius = slice
-        .iter()
-        .flat_map(|t| t.iter())
-        .map(|v| (v - centre).norm())
-        .fold(0.0, f64::max);
+    let radius = slice.iter().flat_map(|t| t.iter()).map(|v| (v - centre).norm()).fold(0.0, f64::max);
     let index = nodes.len() as u32;
     nodes.push(Node { centre, area, moment, radius, start: start as u32, end: end as u32, leaf: true });
     if end - start > LEAF {
@@ -181,7 +177,11 @@ mod tests {
         assert!(worst < 2e-2, "worst dipole error {worst}");
         eprintln!("worst dipole error {worst}");
         // in the tube and in the hole
-        assert!((w.at(&Vector3::new(1.0, 0.0, 0.0)) - 1.0).abs() < 2e-2, "{}", w.at(&Vector3::new(1.0, 0.0, 0.0)));
+        assert!(
+            (w.at(&Vector3::new(1.0, 0.0, 0.0)) - 1.0).abs() < 2e-2,
+            "{}",
+            w.at(&Vector3::new(1.0, 0.0, 0.0))
+        );
         assert!(w.at(&Vector3::zeros()).abs() < 2e-2);
     }
 
