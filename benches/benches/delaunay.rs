@@ -21,9 +21,8 @@ fn uniform(seed: u64) -> impl FnMut() -> f64 {
 
 fn random_points(n: usize) -> Vec<Vector3<f64>> {
     let mut u = uniform(0x2545_F491_4F6C_DD1D);
-    let mut points: Vec<Vector3<f64>> = (0..8)
-        .map(|k| Vector3::new((k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64))
-        .collect();
+    let mut points: Vec<Vector3<f64>> =
+        (0..8).map(|k| Vector3::new((k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64)).collect();
     while points.len() < n {
         points.push(Vector3::new(u(), u(), u()));
     }

@@ -101,7 +101,10 @@ pub fn delaunay(points: &[Vector3<f64>]) -> Result<Vec<[u32; 4]>> {
     }
     for (i, p) in points.iter().enumerate() {
         if !p.iter().all(|c| c.is_finite()) {
-            return Err(invalid(format!("point {i} has a non-finite coordinate: [{}, {}, {}]", p.x, p.y, p.z)));
+            return Err(invalid(format!(
+                "point {i} has a non-finite coordinate: [{}, {}, {}]",
+                p.x, p.y, p.z
+            )));
         }
     }
     let order = insertion_order(points);
@@ -148,7 +151,9 @@ fn insphere(a: &Point, b: &Point, c: &Point, d: &Point, e: &Point) -> f64 {
 /// Exact collinearity of three points: every coordinate-plane projection is collinear.
 fn collinear(a: &Point, b: &Point, c: &Point) -> bool {
     let proj = |p: &Point, i: usize, j: usize| robust::Coord { x: p[i], y: p[j] };
-    [(0, 1), (1, 2), (2, 0)].iter().all(|&(i, j)| robust::orient2d(proj(a, i, j), proj(b, i, j), proj(c, i, j)) == 0.0)
+    [(0, 1), (1, 2), (2, 0)]
+        .iter()
+        .all(|&(i, j)| robust::orient2d(proj(a, i, j), proj(b, i, j), proj(c, i, j)) == 0.0)
 }
 
 /// A xorshift64 generator with a fixed seed: the only randomness here, so results are reproducible.
@@ -251,12 +256,26 @@ fn initial_simplex(pts: &[Point]) -> Result<[u32; 4]> {
         return Err(duplicate(0, 1));
     };
     let Some(i2) = (i1 + 1..n).find(|&i| !collinear(p0, &pts[i1], &pts[i])) else {
-        return Err(invalid(format!("all {n} points are collinear; a tetrahedralisation needs 4 points off one plane")));
+        return Err(invalid(format!(
+            "all {n} points are collinear; a tetrahedralisation needs 4 points off one plane"
+        )));
     };
     let Some(i3) = (i2 + 1..n).find(|&i| orient(p0, &pts[i1], &pts[i2], &pts[i]) != 0.0) else {
-        return Err(invalid(format!("all {n} points are coplanar; a tetrahedralisation needs 4 points off one plane")));
+        return Err(invalid(format!(
+            "all {n} points are coplanar; a tetrahedralisation needs 4 points off one plane"
+        )));
     };
     Ok([0, i1 as u32, i2 as u32, i3 as u32])
+}
+
+/// The face of `tet` opposite `slot`, its vertices sorted.
+fn sorted_face(tet: &[u32; 4], slot: usize) -> [u32; 3] {
+    let mut f = [0u32; 3];
+    for (k, j) in (0..4).filter(|&j| j != slot).enumerate() {
+        f[k] = tet[j];
+    }
+    f.sort_unstable();
+    f
 }
 
 /// A boundary face of the cavity: the new tet built on it (the cavity tet's vertices with the
@@ -359,27 +378,15 @@ impl<'a> Triangulation<'a> {
             verts.push(ghost);
         }
         let mut nbrs = vec![[0u32; 4]; 5];
-        let face = |t: &[u32; 4], s: usize| {
-            let mut f = [0u32; 3];
-            let mut k = 0;
-            for (j, &v) in t.iter().enumerate() {
-                if j != s {
-                    f[k] = v;
-                    k += 1;
-                }
-            }
-            f.sort_unstable();
-            f
-        };
-        for t in 0..5 {
-            for s in 0..4 {
-                let f = face(&verts[t], s);
+        for (t, links) in nbrs.iter_mut().enumerate() {
+            for (s, link) in links.iter_mut().enumerate() {
+                let f = sorted_face(&verts[t], s);
                 let (u, r) = (0..5)
                     .filter(|&u| u != t)
                     .flat_map(|u| (0..4).map(move |r| (u, r)))
-                    .find(|&(u, r)| face(&verts[u], r) == f)
+                    .find(|&(u, r)| sorted_face(&verts[u], r) == f)
                     .expect("the five tets of a simplex and its ghosts are pairwise adjacent");
-                nbrs[t][s] = (u as u32) << 2 | r as u32;
+                *link = (u as u32) << 2 | r as u32;
             }
         }
         let expected = 7 * pts.len();
@@ -499,7 +506,10 @@ impl<'a> Triangulation<'a> {
             }
         }
         (0..self.verts.len())
-            .find(|&t| self.verts[t][0] != DEAD && self.ghost_slot(t).is_some_and(|k| self.orient_with(t, k, p) > 0.0))
+            .find(|&t| {
+                self.verts[t][0] != DEAD
+                    && self.ghost_slot(t).is_some_and(|k| self.orient_with(t, k, p) > 0.0)
+            })
             .ok_or_else(|| Error::Mesh("delaunay: no tet holds a point (a bug in point location)".into()))
     }
 
@@ -572,11 +582,10 @@ impl<'a> Triangulation<'a> {
             self.verts[tu] = face.verts;
             self.nbrs[tu][slot] = face.outer;
             self.nbrs[(face.outer >> 2) as usize][(face.outer & 3) as usize] = t << 2 | slot as u32;
-            for j in 0..4 {
+            for (j, &(a, b)) in OTHER_TWO[slot].iter().enumerate() {
                 if j == slot {
                     continue;
                 }
-                let (a, b) = OTHER_TWO[slot][j];
                 let (a, b) = (face.verts[a], face.verts[b]);
                 let key = u64::from(a.min(b)) << 32 | u64::from(a.max(b));
                 let here = t << 2 | j as u32;
@@ -668,16 +677,7 @@ mod tests {
                 &points[tet[3] as usize],
             );
             for s in 0..4 {
-                let mut f = [0u32; 3];
-                let mut k = 0;
-                for (j, &v) in tet.iter().enumerate() {
-                    if j != s {
-                        f[k] = v;
-                        k += 1;
-                    }
-                }
-                f.sort_unstable();
-                faces.push((f, t, s));
+                faces.push((sorted_face(tet, s), t, s));
             }
         }
         if let Some(v) = used.iter().position(|&u| !u) {
@@ -728,7 +728,10 @@ mod tests {
         for (t, tet) in tets.iter().enumerate() {
             let [a, b, c, d] = corners(points, tet);
             for (i, p) in points.iter().enumerate() {
-                assert!(insphere(&a, &b, &c, &d, &pt(p)) <= 0.0, "point {i} is inside the circumsphere of tet {t} {tet:?}");
+                assert!(
+                    insphere(&a, &b, &c, &d, &pt(p)) <= 0.0,
+                    "point {i} is inside the circumsphere of tet {t} {tet:?}"
+                );
             }
         }
     }
@@ -740,7 +743,10 @@ mod tests {
             let mut q = corners(points, &tets[t]);
             for (i, p) in points.iter().enumerate() {
                 q[s] = pt(p);
-                assert!(orient(&q[0], &q[1], &q[2], &q[3]) >= 0.0, "point {i} is outside boundary face {s} of tet {t}");
+                assert!(
+                    orient(&q[0], &q[1], &q[2], &q[3]) >= 0.0,
+                    "point {i} is outside boundary face {s} of tet {t}"
+                );
             }
         }
     }
@@ -762,7 +768,8 @@ mod tests {
                         .collect();
                     if sides.iter().all(|&o| o > 0.0) || sides.iter().all(|&o| o < 0.0) {
                         facets.push([i as u32, j as u32, k as u32]);
-                        volume += crate::mesh::tet_volume6(&centre, &points[i], &points[j], &points[k]).abs() / 6.0;
+                        volume +=
+                            crate::mesh::tet_volume6(&centre, &points[i], &points[j], &points[k]).abs() / 6.0;
                     }
                 }
             }
@@ -828,7 +835,8 @@ mod tests {
             check_boundary_on_hull(&points, &tets, &boundary);
             // The hull is the cube: boundary faces lie on its faces.
             for &(t, s) in &boundary {
-                let f: Vec<Vector3<f64>> = (0..4).filter(|&j| j != s).map(|j| points[tets[t][j] as usize]).collect();
+                let f: Vec<Vector3<f64>> =
+                    (0..4).filter(|&j| j != s).map(|j| points[tets[t][j] as usize]).collect();
                 assert!(
                     (0..3).any(|ax| f.iter().all(|p| p[ax] == 0.0) || f.iter().all(|p| p[ax] == 1.0)),
                     "boundary face {f:?} is not on the cube"
@@ -851,22 +859,14 @@ mod tests {
         let (volume6, boundary) = check_valid(&points, &tets);
         check_empty_spheres(&points, &tets);
         let (hull, hull_volume) = brute_hull(&points);
-        let mut faces: Vec<[u32; 3]> = boundary
-            .iter()
-            .map(|&(t, s)| {
-                let mut f = [0u32; 3];
-                let mut k = 0;
-                for j in (0..4).filter(|&j| j != s) {
-                    f[k] = tets[t][j];
-                    k += 1;
-                }
-                f.sort_unstable();
-                f
-            })
-            .collect();
+        let mut faces: Vec<[u32; 3]> = boundary.iter().map(|&(t, s)| sorted_face(&tets[t], s)).collect();
         faces.sort_unstable();
         assert_eq!(faces, hull);
-        assert!((volume6 / 6.0 - hull_volume).abs() < 1e-12 * hull_volume, "{} != {hull_volume}", volume6 / 6.0);
+        assert!(
+            (volume6 / 6.0 - hull_volume).abs() < 1e-12 * hull_volume,
+            "{} != {hull_volume}",
+            volume6 / 6.0
+        );
     }
 
     #[test]
@@ -981,13 +981,14 @@ mod tests {
         let mut faces: HashMap<[u32; 3], (usize, usize)> = HashMap::with_capacity(2 * tets.len());
         for (t, tet) in tets.iter().enumerate() {
             for s in 0..4 {
-                let mut f: Vec<u32> = (0..4).filter(|&j| j != s).map(|j| tet[j]).collect();
-                f.sort_unstable();
-                let key = [f[0], f[1], f[2]];
+                let key = sorted_face(tet, s);
                 if let Some(&(u, _)) = faces.get(&key) {
                     let [a, b, c, d] = corners(&points, &tets[u]);
                     let e = pt(&points[tet[s] as usize]);
-                    assert!(insphere(&a, &b, &c, &d, &e) <= 0.0, "faces of tets {u} and {t} are not locally Delaunay");
+                    assert!(
+                        insphere(&a, &b, &c, &d, &e) <= 0.0,
+                        "faces of tets {u} and {t} are not locally Delaunay"
+                    );
                 } else {
                     faces.insert(key, (t, s));
                 }
@@ -1014,7 +1015,10 @@ mod tests {
 
         let mut nan = cube_points(50, 0);
         nan[17].y = f64::NAN;
-        let expected = format!("invalid points: point 17 has a non-finite coordinate: [{}, NaN, {}]", nan[17].x, nan[17].z);
+        let expected = format!(
+            "invalid points: point 17 has a non-finite coordinate: [{}, NaN, {}]",
+            nan[17].x, nan[17].z
+        );
         assert_eq!(message(&nan), expected);
         let mut inf = cube_points(50, 0);
         inf[3].z = f64::INFINITY;
@@ -1026,6 +1030,10 @@ mod tests {
         let mut dup = cube_points(200, 4);
         dup[12] = dup[150];
         assert_eq!(message(&dup), "invalid points: point 150 duplicates point 12");
+        // A duplicate of a hull vertex (a cube corner), found on the hull rather than inside.
+        let mut dup = cube_points(200, 4);
+        dup.insert(30, dup[5]);
+        assert_eq!(message(&dup), "invalid points: point 30 duplicates point 5");
         let same = vec![Vector3::new(1.0, 2.0, 3.0); 5];
         assert_eq!(message(&same), "invalid points: point 1 duplicates point 0");
     }
