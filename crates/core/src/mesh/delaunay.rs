@@ -44,7 +44,7 @@ const DEAD: u32 = u32::MAX - 1;
 const MAX_POINTS: usize = 1 << 26;
 /// Tet indices are stored shifted left by 2 (the low bits name the face) in a `u32`.
 const MAX_TETS: usize = 1 << 30;
-/// Bits per axis of the Hilbert key (3 x 21 = 63 bits).
+/// Most bits per axis of the Hilbert key (3 x 21 = 63 bits).
 const HILBERT_BITS: u32 = 21;
 /// The smallest BRIO round: below it, points go straight into the first round.
 const FIRST_ROUND: usize = 1000;
@@ -175,7 +175,8 @@ impl XorShift {
     }
 }
 
-/// Position along a 3D Hilbert curve of the grid cell `x` (each coordinate below `2^bits`),
+/// Position along a 3D Hilbert curve of the grid cell `x` (each coordinate below `2^bits`,
+/// `bits <= 21`),
 /// by Skilling's transpose method: undo the excess rotations and reflections axis by axis, Gray
 /// encode, then interleave the bits, most significant first.
 fn hilbert_key(mut x: [u32; 3], bits: u32) -> u64 {
@@ -184,13 +185,13 @@ fn hilbert_key(mut x: [u32; 3], bits: u32) -> u64 {
     while q > 1 {
         let low = q - 1;
         for i in 0..3 {
-            if x[i] & q != 0 {
-                x[0] ^= low;
-            } else {
-                let t = (x[0] ^ x[i]) & low;
-                x[0] ^= t;
-                x[i] ^= t;
-            }
+            // Branch-free (the branch is a coin toss): if bit q of x[i] is set, invert the low
+            // bits of x[0], else exchange them with those of x[i].
+            let set = 0u32.wrapping_sub((x[i] >> (q.trailing_zeros())) & 1);
+            x[0] ^= low & set;
+            let t = (x[0] ^ x[i]) & low & !set;
+            x[0] ^= t;
+            x[i] ^= t;
         }
         q >>= 1;
     }
@@ -199,18 +200,21 @@ fn hilbert_key(mut x: [u32; 3], bits: u32) -> u64 {
     let mut t = 0;
     q = top;
     while q > 1 {
-        if x[2] & q != 0 {
-            t ^= q - 1;
-        }
+        t ^= (q - 1) & 0u32.wrapping_sub((x[2] >> q.trailing_zeros()) & 1);
         q >>= 1;
     }
-    let mut key = 0u64;
-    for b in (0..bits).rev() {
-        for xi in &x {
-            key = (key << 1) | u64::from(((xi ^ t) >> b) & 1);
-        }
-    }
-    key
+    (spread3(x[0] ^ t) << 2) | (spread3(x[1] ^ t) << 1) | spread3(x[2] ^ t)
+}
+
+/// The low 21 bits of `x` moved to every third bit (bit `i` to bit `3 i`).
+fn spread3(x: u32) -> u64 {
+    let mut x = u64::from(x) & 0x1f_ffff;
+    x = (x | x << 32) & 0x001f_0000_0000_ffff;
+    x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
 }
 
 /// The order in which to insert the points (indices into `points`): a BRIO whose rounds, each
@@ -224,12 +228,14 @@ fn insertion_order(points: &[Vector3<f64>]) -> Vec<u32> {
         hi = hi.sup(p);
     }
     let extent = (hi - lo).max();
-    let cells = f64::from((1u32 << HILBERT_BITS) - 1);
+    // About 8^3 = 512 cells per point: finer would only order points that are close anyway.
+    let bits = ((usize::BITS - n.leading_zeros()).div_ceil(3) + 3).clamp(2, HILBERT_BITS);
+    let cells = f64::from((1u32 << bits) - 1);
     let scale = if extent > 0.0 { cells / extent } else { 0.0 };
-    let quantise = |c: f64, lo: f64| (((c - lo) * scale) as u32).min((1 << HILBERT_BITS) - 1);
+    let quantise = |c: f64, lo: f64| (((c - lo) * scale) as u32).min((1 << bits) - 1);
     let keys: Vec<u64> = points
         .iter()
-        .map(|p| hilbert_key([quantise(p.x, lo.x), quantise(p.y, lo.y), quantise(p.z, lo.z)], HILBERT_BITS))
+        .map(|p| hilbert_key([quantise(p.x, lo.x), quantise(p.y, lo.y), quantise(p.z, lo.z)], bits))
         .collect();
 
     let mut order: Vec<u32> = (0..n as u32).collect();
@@ -237,13 +243,14 @@ fn insertion_order(points: &[Vector3<f64>]) -> Vec<u32> {
     for i in (1..n).rev() {
         order.swap(i, rng.below(i + 1));
     }
+    let mut keyed: Vec<(u64, u32)> = order.iter().map(|&i| (keys[i as usize], i)).collect();
     let mut end = n;
     while end > 0 {
         let start = if end > 8 * FIRST_ROUND { end / 8 } else { 0 };
-        order[start..end].sort_unstable_by_key(|&i| (keys[i as usize], i));
+        keyed[start..end].sort_unstable();
         end = start;
     }
-    order
+    keyed.iter().map(|&(_, i)| i).collect()
 }
 
 /// The first tet: the first point, the first one distinct from it, the first one off their
@@ -288,13 +295,13 @@ struct BoundaryFace {
 }
 
 /// An open-addressing table from an undirected edge to the new tet face waiting for its partner,
-/// cleared in O(1) by a generation stamp.
+/// cleared in O(1) by a generation stamp; sized to each cavity, so a small one stays in cache.
 #[derive(Default)]
 struct EdgeTable {
-    keys: Vec<u64>,
-    vals: Vec<u32>,
-    stamps: Vec<u32>,
+    /// (edge key, packed face, stamp) per bucket.
+    buckets: Vec<(u64, u32, u32)>,
     stamp: u32,
+    mask: usize,
     shift: u32,
 }
 
@@ -302,34 +309,41 @@ impl EdgeTable {
     /// Empties the table and makes room for the edges of `faces` boundary faces.
     fn reset(&mut self, faces: usize) {
         let need = (4 * faces).next_power_of_two().max(64);
-        if need > self.keys.len() || self.stamp == u32::MAX {
-            self.keys = vec![0; need];
-            self.vals = vec![0; need];
-            self.stamps = vec![0; need];
+        if need > self.buckets.len() || self.stamp == u32::MAX {
+            self.buckets = vec![(0, 0, 0); need.max(self.buckets.len())];
             self.stamp = 0;
-            self.shift = 64 - need.trailing_zeros();
         }
         self.stamp += 1;
+        self.mask = need - 1;
+        self.shift = 64 - need.trailing_zeros();
     }
 
     /// The face stored under `key`, or `None` after storing `val` under it.
     #[inline]
     fn match_or_insert(&mut self, key: u64, val: u32) -> Option<u32> {
-        let mask = self.keys.len() - 1;
         let mut h = (key.wrapping_mul(SEED) >> self.shift) as usize;
         loop {
-            if self.stamps[h] != self.stamp {
-                self.stamps[h] = self.stamp;
-                self.keys[h] = key;
-                self.vals[h] = val;
+            let bucket = &mut self.buckets[h];
+            if bucket.2 != self.stamp {
+                *bucket = (key, val, self.stamp);
                 return None;
             }
-            if self.keys[h] == key {
-                return Some(self.vals[h]);
+            if bucket.0 == key {
+                return Some(bucket.1);
             }
-            h = (h + 1) & mask;
+            h = (h + 1) & self.mask;
         }
     }
+}
+
+/// One tet: four vertex ranks ([`DEAD`] for a free slot) and, across the face opposite each,
+/// the neighbour packed `tet << 2 | slot`, `slot` being the same face's slot in the neighbour.
+/// Vertices and neighbours share a cache line.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct Tet {
+    v: [u32; 4],
+    n: [u32; 4],
 }
 
 /// A tetrahedralisation of the points inserted so far, closed by ghost tets through the vertex at
@@ -340,11 +354,8 @@ struct Triangulation<'a> {
     pts: &'a [Point],
     /// The original index of each rank, for the output and error messages.
     order: &'a [u32],
-    /// Four vertex ranks per tet ([`DEAD`] for a free slot).
-    verts: Vec<[u32; 4]>,
-    /// Per tet, the neighbour across the face opposite each vertex, packed `tet << 2 | slot`
-    /// with `slot` the same face's slot in the neighbour.
-    nbrs: Vec<[u32; 4]>,
+    /// The tets, real, ghost and free.
+    tets: Vec<Tet>,
     /// Per tet, the insertion stamp of its last conflict test (`stamp`: in the cavity,
     /// `stamp + 1`: not).
     marks: Vec<u32>,
@@ -393,8 +404,7 @@ impl<'a> Triangulation<'a> {
         let mut tri = Triangulation {
             pts,
             order,
-            verts,
-            nbrs,
+            tets: verts.iter().zip(&nbrs).map(|(&v, &n)| Tet { v, n }).collect(),
             marks: vec![0; 5],
             stamp: 0,
             free: Vec::new(),
@@ -405,8 +415,7 @@ impl<'a> Triangulation<'a> {
             boundary: Vec::new(),
             edges: EdgeTable::default(),
         };
-        tri.verts.reserve(expected);
-        tri.nbrs.reserve(expected);
+        tri.tets.reserve(expected);
         tri.marks.reserve(expected);
         tri
     }
@@ -419,14 +428,14 @@ impl<'a> Triangulation<'a> {
     /// The slot of the vertex at infinity, for a ghost tet.
     #[inline]
     fn ghost_slot(&self, t: usize) -> Option<usize> {
-        self.verts[t].iter().position(|&v| v == INF)
+        self.tets[t].v.iter().position(|&v| v == INF)
     }
 
     /// [`orient`] of tet `t` with the vertex in `slot` replaced by `p`: `> 0` when `p` is on the
     /// same side of the face opposite `slot` as that vertex. The other three must be real.
     #[inline]
     fn orient_with(&self, t: usize, slot: usize, p: &Point) -> f64 {
-        let v = self.verts[t];
+        let v = self.tets[t].v;
         let q = |k: usize| if k == slot { p } else { self.point(v[k]) };
         orient(q(0), q(1), q(2), q(3))
     }
@@ -434,7 +443,7 @@ impl<'a> Triangulation<'a> {
     /// [`insphere`] of the real tet `t` and `p`.
     #[inline]
     fn insphere_of(&self, t: usize, p: &Point) -> f64 {
-        let v = self.verts[t];
+        let v = self.tets[t].v;
         insphere(self.point(v[0]), self.point(v[1]), self.point(v[2]), self.point(v[3]), p)
     }
 
@@ -450,7 +459,7 @@ impl<'a> Triangulation<'a> {
                 if side != 0.0 {
                     side > 0.0
                 } else {
-                    self.insphere_of((self.nbrs[t][k] >> 2) as usize, p) > 0.0
+                    self.insphere_of((self.tets[t].n[k] >> 2) as usize, p) > 0.0
                 }
             }
         }
@@ -463,10 +472,10 @@ impl<'a> Triangulation<'a> {
         let p = &p;
         let mut t = self.last as usize;
         if let Some(k) = self.ghost_slot(t) {
-            t = (self.nbrs[t][k] >> 2) as usize;
+            t = (self.tets[t].n[k] >> 2) as usize;
         }
         let mut came_from = usize::MAX;
-        let limit = 64 + 2 * self.verts.len();
+        let limit = 64 + 2 * self.tets.len();
         let mut steps = 0;
         'walk: loop {
             steps += 1;
@@ -476,7 +485,7 @@ impl<'a> Triangulation<'a> {
             let first = (self.rng.next() >> 32) as usize;
             for k in 0..4 {
                 let i = (first + k) & 3;
-                let n = (self.nbrs[t][i] >> 2) as usize;
+                let n = (self.tets[t].n[i] >> 2) as usize;
                 // `p` is known to be on the inner side of the face just crossed.
                 if n != came_from && self.orient_with(t, i, p) < 0.0 {
                     came_from = t;
@@ -496,8 +505,8 @@ impl<'a> Triangulation<'a> {
     /// [`Self::locate`] by trying every tet: the backstop of a walk that took too long.
     fn locate_exhaustive(&self, v: u32) -> Result<usize> {
         let p = self.point(v);
-        for t in 0..self.verts.len() {
-            if self.verts[t][0] != DEAD
+        for t in 0..self.tets.len() {
+            if self.tets[t].v[0] != DEAD
                 && self.ghost_slot(t).is_none()
                 && (0..4).all(|i| self.orient_with(t, i, p) >= 0.0)
             {
@@ -505,9 +514,9 @@ impl<'a> Triangulation<'a> {
                 return Ok(t);
             }
         }
-        (0..self.verts.len())
+        (0..self.tets.len())
             .find(|&t| {
-                self.verts[t][0] != DEAD
+                self.tets[t].v[0] != DEAD
                     && self.ghost_slot(t).is_some_and(|k| self.orient_with(t, k, p) > 0.0)
             })
             .ok_or_else(|| Error::Mesh("delaunay: no tet holds a point (a bug in point location)".into()))
@@ -517,7 +526,7 @@ impl<'a> Triangulation<'a> {
     /// with one of the tet's vertices.
     fn check_not_vertex(&self, t: usize, v: u32) -> Result<()> {
         let p = self.point(v);
-        match self.verts[t].iter().find(|&&w| self.point(w) == p) {
+        match self.tets[t].v.iter().find(|&&w| self.point(w) == p) {
             Some(&w) => Err(duplicate(self.order[w as usize], self.order[v as usize])),
             None => Ok(()),
         }
@@ -528,12 +537,11 @@ impl<'a> Triangulation<'a> {
         if let Some(t) = self.free.pop() {
             return Ok(t);
         }
-        let t = self.verts.len();
+        let t = self.tets.len();
         if t >= MAX_TETS {
             return Err(Error::Mesh(format!("delaunay: more than {MAX_TETS} tets")));
         }
-        self.verts.push([DEAD; 4]);
-        self.nbrs.push([0; 4]);
+        self.tets.push(Tet { v: [DEAD; 4], n: [0; 4] });
         self.marks.push(0);
         Ok(t as u32)
     }
@@ -553,7 +561,7 @@ impl<'a> Triangulation<'a> {
             let t = t as usize;
             self.cavity.push(t as u32);
             for i in 0..4 {
-                let outer = self.nbrs[t][i];
+                let outer = self.tets[t].n[i];
                 let n = (outer >> 2) as usize;
                 let mark = self.marks[n];
                 if mark == inside {
@@ -567,7 +575,7 @@ impl<'a> Triangulation<'a> {
                     }
                     self.marks[n] = outside;
                 }
-                let mut verts = self.verts[t];
+                let mut verts = self.tets[t].v;
                 verts[i] = v;
                 self.boundary.push(BoundaryFace { verts, slot: i as u8, outer });
             }
@@ -579,9 +587,9 @@ impl<'a> Triangulation<'a> {
             let t = if k < self.cavity.len() { self.cavity[k] } else { self.new_slot()? };
             let slot = face.slot as usize;
             let tu = t as usize;
-            self.verts[tu] = face.verts;
-            self.nbrs[tu][slot] = face.outer;
-            self.nbrs[(face.outer >> 2) as usize][(face.outer & 3) as usize] = t << 2 | slot as u32;
+            self.tets[tu].v = face.verts;
+            self.tets[tu].n[slot] = face.outer;
+            self.tets[(face.outer >> 2) as usize].n[(face.outer & 3) as usize] = t << 2 | slot as u32;
             for (j, &(a, b)) in OTHER_TWO[slot].iter().enumerate() {
                 if j == slot {
                     continue;
@@ -590,14 +598,14 @@ impl<'a> Triangulation<'a> {
                 let key = u64::from(a.min(b)) << 32 | u64::from(a.max(b));
                 let here = t << 2 | j as u32;
                 if let Some(there) = self.edges.match_or_insert(key, here) {
-                    self.nbrs[tu][j] = there;
-                    self.nbrs[(there >> 2) as usize][(there & 3) as usize] = here;
+                    self.tets[tu].n[j] = there;
+                    self.tets[(there >> 2) as usize].n[(there & 3) as usize] = here;
                 }
             }
         }
         for k in self.boundary.len()..self.cavity.len() {
             let t = self.cavity[k];
-            self.verts[t as usize] = [DEAD; 4];
+            self.tets[t as usize].v = [DEAD; 4];
             self.free.push(t);
         }
         self.last = self.cavity[0];
@@ -606,10 +614,10 @@ impl<'a> Triangulation<'a> {
 
     /// The real tets, as original point indices, in slot order.
     fn real_tets(&self) -> Vec<[u32; 4]> {
-        self.verts
+        self.tets
             .iter()
-            .filter(|t| t[0] != DEAD && !t.contains(&INF))
-            .map(|t| t.map(|v| self.order[v as usize]))
+            .filter(|t| t.v[0] != DEAD && !t.v.contains(&INF))
+            .map(|t| t.v.map(|v| self.order[v as usize]))
             .collect()
     }
 }
@@ -813,6 +821,14 @@ mod tests {
         for w in cells.windows(2) {
             let d: u32 = (0..3).map(|i| w[0][i].abs_diff(w[1][i])).sum();
             assert_eq!(d, 1, "consecutive cells {:?} and {:?} are not face neighbours", w[0], w[1]);
+        }
+    }
+
+    #[test]
+    fn spread3_moves_bit_i_to_bit_3i() {
+        for x in [0u32, 1, 0x1f_ffff, 0x15_5555, 0x0a_aaaa, 123_456, 0x10_0001] {
+            let naive = (0..21).fold(0u64, |acc, i| acc | (u64::from((x >> i) & 1) << (3 * i)));
+            assert_eq!(spread3(x), naive, "{x:#x}");
         }
     }
 
