@@ -16,7 +16,8 @@
 //! - Insertion (`Triangulation::insert`): the cavity is every tet whose open circumball contains
 //!   the new point, grown by a depth-first search from the located tet; it is replaced by the tets
 //!   joining its boundary faces to the point, linked to each other through a small hash table of
-//!   cavity-boundary edges; the cavity's slots are reused, so an insertion allocates nothing.
+//!   cavity-boundary edges (which also checks that the boundary is a closed surface, as exact
+//!   predicates guarantee); the cavity's slots are reused, so an insertion allocates nothing.
 //! - Predicates: [`robust`]'s adaptive exact `orient3d` and `insphere`, signs turned to this
 //!   crate's convention (`orient`, `insphere`).
 //!
@@ -35,6 +36,12 @@ use crate::error::{Error, Result};
 /// A point as three coordinates, the layout the predicates read.
 type Point = [f64; 3];
 
+/// The largest coordinate magnitude accepted: the in-sphere determinant is of degree 5 in
+/// coordinate differences, which must not overflow f64.
+const MAX_COORDINATE: f64 = 1e50;
+/// The smallest extent of the point set accepted (when it is not a single point), so that the
+/// predicates' products of differences do not underflow.
+const MIN_EXTENT: f64 = 1e-50;
 /// The vertex at infinity of the ghost tets.
 const INF: u32 = u32::MAX;
 /// The vertices of a tet slot that is free for reuse.
@@ -42,8 +49,11 @@ const DEAD: u32 = u32::MAX - 1;
 /// The most points accepted: vertex indices stay below [`DEAD`], and the tet count of a
 /// well-spread point set (about 6.5 per point) leaves neighbour links ample room.
 const MAX_POINTS: usize = 1 << 26;
-/// Tet indices are stored shifted left by 2 (the low bits name the face) in a `u32`.
-const MAX_TETS: usize = 1 << 30;
+/// Tet indices are stored shifted left by 2 (the low bits name the face) in a `u32`, and the
+/// largest packed value is kept free for [`TAKEN`].
+const MAX_TETS: usize = (1 << 30) - 1;
+/// An edge-table entry whose two faces are linked already.
+const TAKEN: u32 = u32::MAX;
 /// Most bits per axis of the Hilbert key (3 x 21 = 63 bits).
 const HILBERT_BITS: u32 = 21;
 /// The smallest BRIO round: below it, points go straight into the first round.
@@ -66,12 +76,20 @@ const OTHER_TWO: [[(usize, usize); 4]; 4] = [
 /// give the same tets, in the same order.
 ///
 /// Exact predicates (Shewchuk's adaptive `orient3d` and `insphere`) decide every geometric
-/// question, so the result is valid for any finite input, however close to degenerate.
+/// question, so the result is valid for any accepted input, however close to degenerate.
+///
+/// Cost: about O(n log n) for well-spread points (the tetrahedraliser's jittered lattices,
+/// uniform clouds); 1e5 uniform points take a few tenths of a second on one core. Memory is
+/// about 400 bytes per point, the result included.
 ///
 /// # Errors
 /// [`Error::InvalidParameter`] named `points` when there are fewer than 4 points, when a
-/// coordinate is not finite, when a point duplicates another one, when all points are collinear
-/// or coplanar, or when there are more than 2^26 points.
+/// coordinate is not finite or beyond +-1e50, when the points span less than 1e-50 (both limits
+/// keep the exact predicates clear of f64 overflow and underflow), when a point duplicates
+/// another one (the message names both: "point 12 duplicates point 3"), when all points are
+/// collinear or coplanar, or when there are more than 2^26 points. [`Error::Mesh`] if the
+/// tet count outgrows the 2^30 that neighbour links can address (only adversarial point sets
+/// come near it).
 ///
 /// # Example
 /// ```
@@ -106,6 +124,17 @@ pub fn delaunay(points: &[Vector3<f64>]) -> Result<Vec<[u32; 4]>> {
                 p.x, p.y, p.z
             )));
         }
+        if let Some(c) = p.iter().find(|c| c.abs() > MAX_COORDINATE) {
+            return Err(invalid(format!(
+                "point {i} has a coordinate beyond +-{MAX_COORDINATE:e} ({c:e}), where the exact predicates could overflow"
+            )));
+        }
+    }
+    let extent = points.iter().fold(0.0f64, |e, p| e.max((p - points[0]).amax()));
+    if extent > 0.0 && extent < MIN_EXTENT {
+        return Err(invalid(format!(
+            "the points span only {extent:e}; below {MIN_EXTENT:e} the exact predicates could underflow"
+        )));
     }
     let order = insertion_order(points);
     let pts: Vec<Point> = order.iter().map(|&i| points[i as usize].into()).collect();
@@ -318,7 +347,8 @@ impl EdgeTable {
         self.shift = 64 - need.trailing_zeros();
     }
 
-    /// The face stored under `key`, or `None` after storing `val` under it.
+    /// The face stored under `key` (then [`TAKEN`]: a third face on one edge gets that), or
+    /// `None` after storing `val` under it.
     #[inline]
     fn match_or_insert(&mut self, key: u64, val: u32) -> Option<u32> {
         let mut h = (key.wrapping_mul(SEED) >> self.shift) as usize;
@@ -329,7 +359,7 @@ impl EdgeTable {
                 return None;
             }
             if bucket.0 == key {
-                return Some(bucket.1);
+                return Some(std::mem::replace(&mut bucket.1, TAKEN));
             }
             h = (h + 1) & self.mask;
         }
@@ -582,6 +612,7 @@ impl<'a> Triangulation<'a> {
         }
 
         self.edges.reset(self.boundary.len());
+        let mut linked = 0;
         for k in 0..self.boundary.len() {
             let face = self.boundary[k];
             let t = if k < self.cavity.len() { self.cavity[k] } else { self.new_slot()? };
@@ -598,10 +629,19 @@ impl<'a> Triangulation<'a> {
                 let key = u64::from(a.min(b)) << 32 | u64::from(a.max(b));
                 let here = t << 2 | j as u32;
                 if let Some(there) = self.edges.match_or_insert(key, here) {
+                    if there == TAKEN {
+                        return Err(self.inconsistent(v));
+                    }
                     self.tets[tu].n[j] = there;
                     self.tets[(there >> 2) as usize].n[(there & 3) as usize] = here;
+                    linked += 1;
                 }
             }
+        }
+        // The cavity boundary is a closed surface: each of its edges is in exactly two faces.
+        // Exact predicates guarantee it; f64 overflow or underflow inside them could break it.
+        if 2 * linked != 3 * self.boundary.len() {
+            return Err(self.inconsistent(v));
         }
         for k in self.boundary.len()..self.cavity.len() {
             let t = self.cavity[k];
@@ -610,6 +650,15 @@ impl<'a> Triangulation<'a> {
         }
         self.last = self.cavity[0];
         Ok(())
+    }
+
+    /// The error for a cavity that is not a ball, which only broken predicates can make.
+    fn inconsistent(&self, v: u32) -> Error {
+        Error::Mesh(format!(
+            "delaunay: the geometric predicates failed while inserting point {} (coordinates too \
+             large or too small for exact f64 arithmetic?)",
+            self.order[v as usize]
+        ))
     }
 
     /// The real tets, as original point indices, in slot order.
@@ -1013,6 +1062,18 @@ mod tests {
     }
 
     #[test]
+    fn extreme_scales_work_inside_the_limits() {
+        for scale in [1e-45, 1e45] {
+            let points: Vec<Vector3<f64>> = cube_points(200, 9).iter().map(|p| p * scale).collect();
+            let tets = delaunay(&points).unwrap();
+            let (volume6, boundary) = check_valid(&points, &tets);
+            assert!((volume6 / 6.0 / scale.powi(3) - 1.0).abs() < 1e-12, "scale {scale:e}");
+            check_boundary_on_hull(&points, &tets, &boundary);
+            assert_eq!(tets, delaunay(&cube_points(200, 9)).unwrap(), "the same tets at scale {scale:e}");
+        }
+    }
+
+    #[test]
     fn bad_points_are_rejected_with_a_reason() {
         let message = |points: &[Vector3<f64>]| delaunay(points).unwrap_err().to_string();
         let three = &cube_points(8, 0)[..3];
@@ -1039,6 +1100,18 @@ mod tests {
         let mut inf = cube_points(50, 0);
         inf[3].z = f64::INFINITY;
         assert!(message(&inf).starts_with("invalid points: point 3 has a non-finite coordinate"));
+
+        let mut huge = cube_points(50, 0);
+        huge[8].x = -2e50;
+        assert_eq!(
+            message(&huge),
+            "invalid points: point 8 has a coordinate beyond +-1e50 (-2e50), where the exact predicates could overflow"
+        );
+        let tiny: Vec<Vector3<f64>> = cube_points(50, 0).iter().map(|p| p * 1e-60).collect();
+        assert_eq!(
+            message(&tiny),
+            "invalid points: the points span only 1e-60; below 1e-50 the exact predicates could underflow"
+        );
 
         let mut dup = cube_points(200, 4);
         dup.push(dup[57]);
