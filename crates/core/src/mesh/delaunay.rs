@@ -56,7 +56,8 @@ const MAX_TETS: usize = (1 << 30) - 1;
 const TAKEN: u32 = u32::MAX;
 /// Most bits per axis of the Hilbert key (3 x 21 = 63 bits).
 const HILBERT_BITS: u32 = 21;
-/// The smallest BRIO round: below it, points go straight into the first round.
+/// The first BRIO round holds between this and 8 times this many points (all of them when
+/// there are fewer); each later round is 8 times the one before.
 const FIRST_ROUND: usize = 1000;
 /// Seed of the xorshift generator that draws BRIO rounds and walk directions.
 const SEED: u64 = 0x9E37_79B9_7F4A_7C15;
@@ -205,9 +206,8 @@ impl XorShift {
 }
 
 /// Position along a 3D Hilbert curve of the grid cell `x` (each coordinate below `2^bits`,
-/// `bits <= 21`),
-/// by Skilling's transpose method: undo the excess rotations and reflections axis by axis, Gray
-/// encode, then interleave the bits, most significant first.
+/// `bits <= 21`), by Skilling's transpose method: undo the excess rotations and reflections
+/// axis by axis, Gray encode, then interleave the bits, most significant first.
 fn hilbert_key(mut x: [u32; 3], bits: u32) -> u64 {
     let top = 1u32 << (bits - 1);
     let mut q = top;
