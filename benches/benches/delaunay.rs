@@ -1,6 +1,7 @@
 //! delaunay-N: time to tetrahedralise N uniform random points in the unit cube (its 8 corners
 //! included), and points per second; `lattice-N`: a jittered N-point lattice, the kind of
-//! Steiner points the tetrahedraliser feeds it.
+//! Steiner points the tetrahedraliser feeds it; `grid-N`: an exact integer lattice, where most
+//! in-sphere tests are exact ties and take the predicates' slow exact path.
 //!
 //! `cargo bench -p hooke-benches --bench delaunay`
 
@@ -56,6 +57,13 @@ fn bench_delaunay(c: &mut Criterion) {
     group.throughput(Throughput::Elements(points.len() as u64));
     group.bench_function(format!("lattice-{}", points.len()), |b| {
         b.iter(|| delaunay(&points).expect("valid points"))
+    });
+    let grid: Vec<Vector3<f64>> = (0..30 * 30 * 30)
+        .map(|k| Vector3::new((k % 30) as f64, (k / 30 % 30) as f64, (k / 900) as f64))
+        .collect();
+    group.throughput(Throughput::Elements(grid.len() as u64));
+    group.bench_function(format!("grid-{}", grid.len()), |b| {
+        b.iter(|| delaunay(&grid).expect("valid points"))
     });
     group.finish();
 }
