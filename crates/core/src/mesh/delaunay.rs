@@ -958,6 +958,28 @@ mod tests {
     }
 
     #[test]
+    fn collinear_and_coplanar_runs_on_the_hull_work() {
+        // 50 points on one edge of the hull, then the two that make it 3D.
+        let mut points: Vec<Vector3<f64>> = (0..50).map(|i| Vector3::new(i as f64, 0.0, 0.0)).collect();
+        points.push(Vector3::new(0.0, 1.0, 0.0));
+        points.push(Vector3::new(0.0, 0.0, 1.0));
+        let tets = delaunay(&points).unwrap();
+        let (volume6, boundary) = check_valid(&points, &tets);
+        assert_eq!(volume6, 49.0);
+        check_empty_spheres(&points, &tets);
+        check_boundary_on_hull(&points, &tets, &boundary);
+
+        // A 5 x 4 grid as the base of a pyramid, its apex last.
+        let mut points = grid(5, 4, 1);
+        points.push(Vector3::new(1.5, 1.0, 2.0));
+        let tets = delaunay(&points).unwrap();
+        let (volume6, boundary) = check_valid(&points, &tets);
+        assert_eq!(volume6, 2.0 * 12.0 * 2.0);
+        check_empty_spheres(&points, &tets);
+        check_boundary_on_hull(&points, &tets, &boundary);
+    }
+
+    #[test]
     fn co_spherical_points_work() {
         // The 30 integer points with x^2 + y^2 + z^2 = 9: one common circumsphere.
         let mut points = Vec::new();
@@ -1123,6 +1145,12 @@ mod tests {
         let mut dup = cube_points(200, 4);
         dup.insert(30, dup[5]);
         assert_eq!(message(&dup), "invalid points: point 30 duplicates point 5");
+        // A duplicate next to its original in the insertion order, around the first tet.
+        for k in 0..8 {
+            let mut dup = cube_points(8, 0);
+            dup.push(dup[k]);
+            assert_eq!(message(&dup), format!("invalid points: point 8 duplicates point {k}"));
+        }
         let same = vec![Vector3::new(1.0, 2.0, 3.0); 5];
         assert_eq!(message(&same), "invalid points: point 1 duplicates point 0");
     }
