@@ -1024,6 +1024,58 @@ mod tests {
         }
     }
 
+    /// The internal invariants: links are mutual and join equal faces, live tets link only to
+    /// live tets, a ghost has one vertex at infinity, a real tet is positive, and the two tets on
+    /// a face are on opposite sides of it.
+    fn check_links(tri: &Triangulation) {
+        let live = |t: usize| tri.tets[t].v[0] != DEAD;
+        for t in (0..tri.tets.len()).filter(|&t| live(t)) {
+            let v = tri.tets[t].v;
+            let infinite = v.iter().filter(|&&x| x == INF).count();
+            assert!(infinite <= 1, "tet {t} {v:?}");
+            if infinite == 0 {
+                let [a, b, c, d] = v.map(|x| *tri.point(x));
+                assert!(orient(&a, &b, &c, &d) > 0.0, "tet {t} {v:?} is not positive");
+            }
+            for s in 0..4 {
+                let link = tri.tets[t].n[s];
+                let (u, r) = ((link >> 2) as usize, (link & 3) as usize);
+                assert!(live(u), "tet {t} links to free slot {u}");
+                assert_eq!(
+                    tri.tets[u].n[r],
+                    (t as u32) << 2 | s as u32,
+                    "link {t}.{s} -> {u}.{r} is one-way"
+                );
+                assert_eq!(sorted_face(&v, s), sorted_face(&tri.tets[u].v, r), "{t}.{s} and {u}.{r}");
+                // Opposite sides: the apex of u lies beyond face s of t, if both are real there.
+                let apex = tri.tets[u].v[r];
+                if !v.contains(&INF) && apex != INF {
+                    assert!(tri.orient_with(t, s, tri.point(apex)) < 0.0, "{t} and {u} overlap");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn links_stay_consistent_during_insertion() {
+        for points in [cube_points(400, 6), grid(5, 6, 4)] {
+            let order = insertion_order(&points);
+            let pts: Vec<Point> = order.iter().map(|&i| pt(&points[i as usize])).collect();
+            let simplex = initial_simplex(&pts).unwrap();
+            let mut tri = Triangulation::new(&pts, &order, simplex);
+            check_links(&tri);
+            for v in 0..pts.len() as u32 {
+                if !simplex.contains(&v) {
+                    tri.insert(v).unwrap();
+                    if v % 7 == 0 {
+                        check_links(&tri);
+                    }
+                }
+            }
+            check_links(&tri);
+        }
+    }
+
     #[test]
     fn walk_and_exhaustive_location_agree_on_containment() {
         let points = cube_points(300, 2);
