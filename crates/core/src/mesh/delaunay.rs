@@ -958,6 +958,28 @@ mod tests {
     }
 
     #[test]
+    fn collinear_and_coplanar_runs_on_the_hull_work() {
+        // 50 points on one edge of the hull, then the two that make it 3D.
+        let mut points: Vec<Vector3<f64>> = (0..50).map(|i| Vector3::new(i as f64, 0.0, 0.0)).collect();
+        points.push(Vector3::new(0.0, 1.0, 0.0));
+        points.push(Vector3::new(0.0, 0.0, 1.0));
+        let tets = delaunay(&points).unwrap();
+        let (volume6, boundary) = check_valid(&points, &tets);
+        assert_eq!(volume6, 49.0);
+        check_empty_spheres(&points, &tets);
+        check_boundary_on_hull(&points, &tets, &boundary);
+
+        // A 5 x 4 grid as the base of a pyramid, its apex last.
+        let mut points = grid(5, 4, 1);
+        points.push(Vector3::new(1.5, 1.0, 2.0));
+        let tets = delaunay(&points).unwrap();
+        let (volume6, boundary) = check_valid(&points, &tets);
+        assert_eq!(volume6, 2.0 * 12.0 * 2.0);
+        check_empty_spheres(&points, &tets);
+        check_boundary_on_hull(&points, &tets, &boundary);
+    }
+
+    #[test]
     fn co_spherical_points_work() {
         // The 30 integer points with x^2 + y^2 + z^2 = 9: one common circumsphere.
         let mut points = Vec::new();
@@ -999,6 +1021,58 @@ mod tests {
             let first = delaunay(&points).unwrap();
             let second = delaunay(&points).unwrap();
             assert_eq!(first, second);
+        }
+    }
+
+    /// The internal invariants: links are mutual and join equal faces, live tets link only to
+    /// live tets, a ghost has one vertex at infinity, a real tet is positive, and the two tets on
+    /// a face are on opposite sides of it.
+    fn check_links(tri: &Triangulation) {
+        let live = |t: usize| tri.tets[t].v[0] != DEAD;
+        for t in (0..tri.tets.len()).filter(|&t| live(t)) {
+            let v = tri.tets[t].v;
+            let infinite = v.iter().filter(|&&x| x == INF).count();
+            assert!(infinite <= 1, "tet {t} {v:?}");
+            if infinite == 0 {
+                let [a, b, c, d] = v.map(|x| *tri.point(x));
+                assert!(orient(&a, &b, &c, &d) > 0.0, "tet {t} {v:?} is not positive");
+            }
+            for s in 0..4 {
+                let link = tri.tets[t].n[s];
+                let (u, r) = ((link >> 2) as usize, (link & 3) as usize);
+                assert!(live(u), "tet {t} links to free slot {u}");
+                assert_eq!(
+                    tri.tets[u].n[r],
+                    (t as u32) << 2 | s as u32,
+                    "link {t}.{s} -> {u}.{r} is one-way"
+                );
+                assert_eq!(sorted_face(&v, s), sorted_face(&tri.tets[u].v, r), "{t}.{s} and {u}.{r}");
+                // Opposite sides: the apex of u lies beyond face s of t, if both are real there.
+                let apex = tri.tets[u].v[r];
+                if !v.contains(&INF) && apex != INF {
+                    assert!(tri.orient_with(t, s, tri.point(apex)) < 0.0, "{t} and {u} overlap");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn links_stay_consistent_during_insertion() {
+        for points in [cube_points(400, 6), grid(5, 6, 4)] {
+            let order = insertion_order(&points);
+            let pts: Vec<Point> = order.iter().map(|&i| pt(&points[i as usize])).collect();
+            let simplex = initial_simplex(&pts).unwrap();
+            let mut tri = Triangulation::new(&pts, &order, simplex);
+            check_links(&tri);
+            for v in 0..pts.len() as u32 {
+                if !simplex.contains(&v) {
+                    tri.insert(v).unwrap();
+                    if v % 7 == 0 {
+                        check_links(&tri);
+                    }
+                }
+            }
+            check_links(&tri);
         }
     }
 
@@ -1123,6 +1197,12 @@ mod tests {
         let mut dup = cube_points(200, 4);
         dup.insert(30, dup[5]);
         assert_eq!(message(&dup), "invalid points: point 30 duplicates point 5");
+        // A duplicate next to its original in the insertion order, around the first tet.
+        for k in 0..8 {
+            let mut dup = cube_points(8, 0);
+            dup.push(dup[k]);
+            assert_eq!(message(&dup), format!("invalid points: point 8 duplicates point {k}"));
+        }
         let same = vec![Vector3::new(1.0, 2.0, 3.0); 5];
         assert_eq!(message(&same), "invalid points: point 1 duplicates point 0");
     }
