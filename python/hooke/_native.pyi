@@ -73,6 +73,10 @@ class ModelBuilder:
     def add_rope(
         self, start: _F, end: _F, segments: int = 20, mass: float = 1.0, stiffness: float = 1e3, damping: float = 0.1
     ) -> Body: ...
+    def add_obstacle_mesh(self, vertices: _F, triangles: _F, stiffness: float = 1e4, damping: float = 10.0) -> int: ...
+    def enable_collisions(
+        self, stiffness: float = 1e4, damping: float = 10.0, self_collisions: bool = True, cell_size: Optional[float] = None
+    ) -> None: ...
     def add_soft_body(
         self,
         tetmesh: "TetMesh",

@@ -214,6 +214,44 @@ impl ModelBuilder {
         self.inner.add_sphere(c, radius, stiffness, damping, friction).map(|o| o as usize).py()
     }
 
+    /// Adds a static closed triangle mesh obstacle (`vertices` (V, 3), `triangles` (F, 3),
+    /// outward); particles inside are pushed out along its normal by a penalty force.
+    /// Returns its index among the mesh obstacles.
+    #[pyo3(signature = (vertices, triangles, stiffness = 1e4, damping = 10.0))]
+    fn add_obstacle_mesh(
+        &mut self,
+        vertices: F64Like<'_>,
+        triangles: I64Like<'_>,
+        stiffness: f64,
+        damping: f64,
+    ) -> PyResult<usize> {
+        let v = rows3(&vertices, "vertices")?;
+        let t: Vec<[u32; 3]> = index_rows::<3>(&triangles, "triangles")?
+            .into_iter()
+            .map(|r| r.map(|k| k.min(u32::MAX as usize) as u32))
+            .collect();
+        let surface = core::mesh::TriMesh::try_new(v, t).py()?;
+        self.inner.add_obstacle_mesh(surface, stiffness, damping).py()
+    }
+
+    /// Turns on collisions between soft bodies (and, with `self_collisions`, within one):
+    /// Teschner's spatial hash finds vertices inside other bodies' tets, Heidelberger's
+    /// consistent penetration depth gives each a depth and direction, and a penalty force
+    /// `stiffness * depth` plus `damping` along that direction pushes it out (with the equal
+    /// and opposite reaction on the tet it is in). `cell_size` defaults to the mean tet edge.
+    #[pyo3(signature = (stiffness = 1e4, damping = 10.0, self_collisions = true, cell_size = None))]
+    fn enable_collisions(
+        &mut self,
+        stiffness: f64,
+        damping: f64,
+        self_collisions: bool,
+        cell_size: Option<f64>,
+    ) -> PyResult<()> {
+        self.inner
+            .enable_collisions(core::CollisionSettings { stiffness, damping, self_collisions, cell_size })
+            .py()
+    }
+
     /// Adds a cloth grid in the plane y = origin[1] (rows along z, cols along x, `mass` in
     /// total); returns its `Body`.
     #[pyo3(signature = (rows = 32, cols = 32, size = None, origin = None, mass = 1.0, stiffness = 1e3,
