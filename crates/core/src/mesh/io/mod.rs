@@ -1,31 +1,220 @@
-//! Mesh files. Surfaces: OBJ, STL (ASCII and binary), PLY (ASCII and binary) read; OBJ written.
-//! Tet meshes: Gmsh `.msh` (2.2 and 4.1), TetGen `.node`/`.ele`, VTK `.vtu`, read and written.
-//! The format is chosen by the file's extension. A malformed file gives [`Error::MeshFile`]
-//! naming the file, the line or record, and the problem.
+//! Mesh files. The format is chosen by the file's extension, compared in lower case.
+//!
+//! Map of the module:
+//! - [`obj`]: Wavefront OBJ surfaces, read (polygons fan-triangulated, objects merged) and written.
+//! - [`stl`]: STL surfaces, ASCII and binary, read (coincident corners merged into shared vertices).
+//! - [`ply`]: PLY surfaces, ASCII and binary of either byte order, read; binary little endian written.
+//! - [`msh`]: Gmsh tet meshes, ASCII 2.2 and ASCII or binary 4.1 read; ASCII 4.1 and 2.2 written.
+//! - [`tetgen`]: TetGen `.node` + `.ele` pairs, read and written.
+//! - [`vtu`]: VTK XML unstructured grids, ASCII or base64 (optionally zlib) inline data read; ASCII written.
+//!
+//! A malformed file gives [`Error::MeshFile`] naming the file, the line, record or byte, and the
+//! problem; a file that cannot be opened gives [`Error::Io`] (`not_found` when it does not exist).
+//! Meshes that parse but fail validation ([`TriMesh::try_new`], [`TetMesh::try_new`]) are reported
+//! as [`Error::MeshFile`] too, located at the offending `triangle N` / `tet N` of the result.
+//!
+//! Every writer prints coordinates in the shortest form that reads back to the same `f64`, so a
+//! mesh written and read again is bit-identical.
 
+pub mod msh;
+pub mod obj;
+pub mod ply;
+pub mod stl;
+pub mod tetgen;
+pub mod vtu;
+
+use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::mesh::{TetMesh, TriMesh};
 
+/// Extensions [`load_surface`] accepts.
+pub const SURFACE_READ_EXTENSIONS: &str = ".obj, .stl, .ply";
+/// Extensions [`save_surface`] accepts.
+pub const SURFACE_WRITE_EXTENSIONS: &str = ".obj, .ply";
+/// Extensions [`load_tets`] and [`save_tets`] accept.
+pub const TET_EXTENSIONS: &str = ".msh, .node, .ele, .vtu";
+
 /// Reads a surface (`.obj`, `.stl`, `.ply`).
+///
+/// ```
+/// use hooke_core::mesh::{io, TriMesh};
+/// use nalgebra::Vector3;
+/// let path = std::env::temp_dir().join(format!("hooke-doc-surface-{}.obj", std::process::id()));
+/// let tri = TriMesh::try_new(vec![Vector3::zeros(), Vector3::x(), Vector3::y()], vec![[0, 1, 2]]).unwrap();
+/// io::save_surface(&tri, &path).unwrap();
+/// assert_eq!(io::load_surface(&path).unwrap(), tri);
+/// # std::fs::remove_file(&path).unwrap();
+/// ```
 pub fn load_surface(path: &Path) -> Result<TriMesh> {
-    Err(Error::Unsupported(format!("{}: surface files are not implemented yet", path.display())))
+    match extension(path).as_str() {
+        "obj" => obj::read(path),
+        "stl" => stl::read(path),
+        "ply" => ply::read(path),
+        _ => Err(unknown_extension(path, "surface file extension", SURFACE_READ_EXTENSIONS)),
+    }
 }
 
-/// Writes a surface (`.obj`).
+/// Writes a surface (`.obj` as text, `.ply` as binary little endian with double coordinates).
 pub fn save_surface(mesh: &TriMesh, path: &Path) -> Result<()> {
-    let _ = mesh;
-    Err(Error::Unsupported(format!("{}: surface files are not implemented yet", path.display())))
+    match extension(path).as_str() {
+        "obj" => obj::write(mesh, path),
+        "ply" => ply::write(mesh, path),
+        _ => Err(unknown_extension(path, "surface file extension for writing", SURFACE_WRITE_EXTENSIONS)),
+    }
 }
 
 /// Reads a tet mesh (`.msh`, `.node`/`.ele`, `.vtu`).
+///
+/// ```
+/// use hooke_core::mesh::{io, TetMesh};
+/// use nalgebra::Vector3;
+/// let dir = std::env::temp_dir();
+/// let tets = TetMesh::try_new(
+///     vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::new(0.1, 0.2, 1.0 / 3.0)],
+///     vec![[0, 1, 2, 3]],
+/// )
+/// .unwrap();
+/// for ext in ["msh", "node", "vtu"] {
+///     let path = dir.join(format!("hooke-doc-tets-{}.{ext}", std::process::id()));
+///     io::save_tets(&tets, &path).unwrap();
+///     assert_eq!(io::load_tets(&path).unwrap(), tets);
+/// }
+/// ```
 pub fn load_tets(path: &Path) -> Result<TetMesh> {
-    Err(Error::Unsupported(format!("{}: tet files are not implemented yet", path.display())))
+    match extension(path).as_str() {
+        "msh" => msh::read(path),
+        "node" | "ele" => tetgen::read(path),
+        "vtu" => vtu::read(path),
+        _ => Err(unknown_extension(path, "tet file extension", TET_EXTENSIONS)),
+    }
 }
 
-/// Writes a tet mesh (`.msh` as 4.1, `.node` + `.ele`, `.vtu`).
+/// Writes a tet mesh (`.msh` as Gmsh ASCII 4.1, `.node` or `.ele` as both TetGen files, `.vtu`
+/// as ASCII XML).
 pub fn save_tets(mesh: &TetMesh, path: &Path) -> Result<()> {
-    let _ = mesh;
-    Err(Error::Unsupported(format!("{}: tet files are not implemented yet", path.display())))
+    match extension(path).as_str() {
+        "msh" => msh::write(mesh, path),
+        "node" | "ele" => tetgen::write(mesh, path),
+        "vtu" => vtu::write(mesh, path),
+        _ => Err(unknown_extension(path, "tet file extension", TET_EXTENSIONS)),
+    }
+}
+
+fn extension(path: &Path) -> String {
+    path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default()
+}
+
+fn unknown_extension(path: &Path, what: &'static str, expected: &'static str) -> Error {
+    Error::UnknownName { what, name: path.display().to_string(), expected }
+}
+
+/// The file name as errors print it.
+pub(crate) fn shown(path: &Path) -> String {
+    path.display().to_string()
+}
+
+/// A [`Error::MeshFile`] for `path`.
+pub(crate) fn bad(path: &Path, location: impl Into<String>, reason: impl Into<String>) -> Error {
+    Error::MeshFile { path: shown(path), location: location.into(), reason: reason.into() }
+}
+
+/// An [`Error::Io`] for `path` from an OS error.
+pub(crate) fn io_error(path: &Path, e: &std::io::Error) -> Error {
+    Error::Io { path: shown(path), reason: e.to_string(), not_found: e.kind() == std::io::ErrorKind::NotFound }
+}
+
+/// Reads a whole file.
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| io_error(path, &e))
+}
+
+/// Reads a whole file as UTF-8 text.
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    let bytes = read_bytes(path)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        bad(path, format!("line {line}"), "is not valid UTF-8 text")
+    })
+}
+
+/// Writes a whole file.
+pub(crate) fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).map_err(|e| io_error(path, &e))
+}
+
+/// Appends `x` in the shortest decimal form that parses back to the same `f64`: plain for
+/// moderate magnitudes, with an exponent otherwise (never hundreds of zeros).
+pub(crate) fn push_f64(out: &mut String, x: f64) {
+    let a = x.abs();
+    if a == 0.0 || (1e-5..1e16).contains(&a) {
+        let _ = write!(out, "{x}");
+    } else {
+        let _ = write!(out, "{x:e}");
+    }
+}
+
+/// Wraps a validation error of the mesh built from `path` so that the message names the file.
+pub(crate) fn in_file(path: &Path, e: Error) -> Error {
+    match e {
+        Error::InvalidMesh { what, index, reason } => bad(path, format!("{what} {index}"), reason),
+        Error::Mesh(reason) => bad(path, "mesh", reason),
+        other => other,
+    }
+}
+
+/// Validates a surface read from `path`.
+pub(crate) fn surface(path: &Path, vertices: Vec<nalgebra::Vector3<f64>>, triangles: Vec<[u32; 3]>) -> Result<TriMesh> {
+    TriMesh::try_new(vertices, triangles).map_err(|e| in_file(path, e))
+}
+
+/// Validates a tet mesh read from `path`.
+pub(crate) fn tet_mesh(path: &Path, vertices: Vec<nalgebra::Vector3<f64>>, tets: Vec<[u32; 4]>) -> Result<TetMesh> {
+    TetMesh::try_new(vertices, tets).map_err(|e| in_file(path, e))
+}
+
+/// The non-empty lines of a text file as whitespace-separated tokens, with 1-based line
+/// numbers; `#` starts a comment when `comments` is set.
+pub(crate) struct Tokens<'a> {
+    lines: std::iter::Enumerate<std::str::Lines<'a>>,
+    /// Number of the last line read.
+    pub line: usize,
+    comments: bool,
+}
+
+impl<'a> Tokens<'a> {
+    pub(crate) fn new(text: &'a str, comments: bool) -> Self {
+        Self { lines: text.lines().enumerate(), line: 0, comments }
+    }
+
+    /// The tokens of the next non-empty line, with its number; `None` at the end of the text.
+    pub(crate) fn next_line(&mut self) -> Option<(usize, Vec<&'a str>)> {
+        loop {
+            let (i, l) = self.lines.next()?;
+            self.line = i + 1;
+            let l = if self.comments { l.split('#').next().unwrap_or("") } else { l };
+            let tokens: Vec<&str> = l.split_whitespace().collect();
+            if !tokens.is_empty() {
+                return Some((i + 1, tokens));
+            }
+        }
+    }
+}
+
+/// Parses a token as `T`, describing it as `what` in the error.
+pub(crate) fn parse_num<T: std::str::FromStr>(token: &str, what: &str) -> std::result::Result<T, String> {
+    token.parse::<T>().map_err(|_| format!("{what} must be a {}, got {token:?}", type_word::<T>()))
+}
+
+fn type_word<T>() -> &'static str {
+    let name = std::any::type_name::<T>();
+    if name.starts_with('f') { "number" } else if name.starts_with('u') { "non-negative integer" } else { "integer" }
+}
+
+/// Parses a finite coordinate.
+pub(crate) fn parse_coord(token: &str, what: &str) -> std::result::Result<f64, String> {
+    let x: f64 = parse_num(token, what)?;
+    if x.is_finite() { Ok(x) } else { Err(format!("{what} must be finite, got {token:?}")) }
 }

@@ -1,0 +1,103 @@
+//! STL surfaces, ASCII and binary, parsed by `stl_io`.
+//!
+//! STL stores each triangle's three corners by value. Corners with exactly equal coordinates
+//! (`-0.0` equals `0.0`) are merged into one vertex; vertices are numbered in order of first
+//! appearance, so the result is deterministic. Facet normals are ignored.
+//!
+//! A file is binary when its size is exactly `84 + 50 n` bytes for the triangle count `n` stored
+//! at byte 80, even if its header starts with `solid` (many exporters do that); it is ASCII when
+//! it starts with `solid` otherwise. A binary file whose size does not match its count is
+//! reported as truncated or as having trailing bytes.
+
+use std::collections::HashMap;
+use std::io::Cursor;
+use std::path::Path;
+
+use nalgebra::Vector3;
+
+use super::{bad, read_bytes, surface};
+use crate::error::Result;
+use crate::mesh::TriMesh;
+
+const HEADER: usize = 84;
+const RECORD: usize = 50;
+
+/// Reads an STL surface.
+pub fn read(path: &Path) -> Result<TriMesh> {
+    let bytes = read_bytes(path)?;
+    let declared = (bytes.len() >= HEADER)
+        .then(|| u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize);
+    let binary_fits = declared.is_some_and(|n| n.checked_mul(RECORD).and_then(|b| b.checked_add(HEADER)) == Some(bytes.len()));
+    let ascii = !binary_fits && bytes.starts_with(b"solid") && bytes.get(5).is_none_or(|b| b.is_ascii_whitespace());
+    let mut data = bytes;
+    if binary_fits {
+        // stl_io sniffs "solid " to choose ASCII; the header is free text, so blank it.
+        data[..80].fill(0);
+    } else if ascii {
+        if data.get(5) != Some(&b' ') {
+            // stl_io wants "solid " with a space; "solid\n" is common.
+            data.insert(5, b' ');
+        }
+    } else {
+        return Err(match declared {
+            None => bad(path, "header", format!("file has {} bytes, a binary STL needs at least 84", data.len())),
+            Some(n) => {
+                let expected = HEADER as u128 + RECORD as u128 * n as u128;
+                let got = data.len();
+                if (got as u128) < expected {
+                    let complete = (got - HEADER) / RECORD;
+                    bad(
+                        path,
+                        format!("byte {}", HEADER + complete * RECORD),
+                        format!(
+                            "truncated: the header says {n} triangles ({expected} bytes), the file has {got} bytes \
+                             ({complete} complete triangles)"
+                        ),
+                    )
+                } else {
+                    bad(
+                        path,
+                        format!("byte {expected}"),
+                        format!(
+                            "the header says {n} triangles ({expected} bytes) but the file has {got} bytes; \
+                             not ASCII either (does not start with \"solid\")"
+                        ),
+                    )
+                }
+            }
+        });
+    }
+    let mut cursor = Cursor::new(data);
+    let reader = stl_io::create_stl_reader(&mut cursor).map_err(|e| bad(path, "header", e.to_string()))?;
+    let mut vertices: Vec<Vector3<f64>> = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    let mut index: HashMap<[u32; 3], u32> = HashMap::new();
+    for (t, tri) in reader.enumerate() {
+        let tri = tri.map_err(|e| {
+            let at = if binary_fits { format!("byte {} (triangle {t})", HEADER + t * RECORD) } else { format!("facet {t}") };
+            bad(path, at, e.to_string())
+        })?;
+        let mut ids = [0u32; 3];
+        for (k, corner) in tri.vertices.iter().enumerate() {
+            let c = corner.0;
+            if !c.iter().all(|x| x.is_finite()) {
+                let at = if binary_fits { format!("byte {} (triangle {t})", HEADER + t * RECORD + 12 + 12 * k) } else { format!("facet {t}") };
+                return Err(bad(path, at, format!("corner {k} is not finite: {c:?}")));
+            }
+            // +0.0 turns -0.0 into 0.0 so that both merge.
+            let key = c.map(|x| (x + 0.0).to_bits());
+            let next = vertices.len() as u32;
+            ids[k] = *index.entry(key).or_insert_with(|| {
+                vertices.push(Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64));
+                next
+            });
+        }
+        triangles.push(ids);
+    }
+    surface(path, vertices, triangles).map_err(|e| match e {
+        crate::error::Error::MeshFile { path, location, reason } if location.starts_with("triangle ") => {
+            crate::error::Error::MeshFile { path, location: location.replacen("triangle", "facet", 1), reason }
+        }
+        other => other,
+    })
+}
