@@ -290,6 +290,14 @@ impl Scanner<'_> {
         bad(self.path, format!("line {line}"), reason)
     }
 
+    /// The position of the next value (past whitespace in ASCII).
+    fn mark(&mut self) -> usize {
+        if self.binary.is_none() {
+            self.skip_ws();
+        }
+        self.pos
+    }
+
     fn skip_ws(&mut self) {
         while self.pos < self.b.len() && self.b[self.pos].is_ascii_whitespace() {
             self.pos += 1;
@@ -356,7 +364,7 @@ impl Scanner<'_> {
 
     /// A `size_t` count, checked against the bytes left so that a bogus count cannot allocate.
     fn count(&mut self, what: &str, bytes_each: usize) -> Result<usize> {
-        let at = self.pos;
+        let at = self.mark();
         let n = self.size(what)?;
         let left = (self.b.len() - self.pos) as u64;
         if n.saturating_mul(bytes_each as u64) > left {
@@ -373,7 +381,7 @@ impl Scanner<'_> {
     }
 
     fn float(&mut self, what: &str) -> Result<f64> {
-        let at = self.pos;
+        let at = self.mark();
         let x = match self.binary {
             None => self.ascii::<f64>(what)?,
             Some(_) => f64::from_le_bytes(self.bin::<8>()?),
@@ -415,12 +423,13 @@ fn read_v41(s: &mut Scanner) -> Result<Raw> {
         match name.as_str() {
             "Nodes" => {
                 let blocks = s.count("number of node blocks", min(s, 16))?;
+                let total_at = s.mark();
                 let total = s.size("number of nodes")?;
                 s.size("minimum node tag")?;
                 s.size("maximum node tag")?;
                 let mut seen = 0u64;
                 for _ in 0..blocks {
-                    let block_at = s.pos;
+                    let block_at = s.mark();
                     let dim = s.int("entity dimension")?;
                     s.int("entity tag")?;
                     let parametric = s.int("parametric flag")?;
@@ -431,7 +440,7 @@ fn read_v41(s: &mut Scanner) -> Result<Raw> {
                     let n = s.count("number of nodes in block", min(s, s.size_t + 8 * per_node))?;
                     let first = raw.nodes.len();
                     for _ in 0..n {
-                        let tag_at = s.pos;
+                        let tag_at = s.mark();
                         let tag = s.size("node tag")?;
                         raw.nodes.push((tag, Vector3::zeros(), s.location(tag_at)));
                     }
@@ -448,18 +457,19 @@ fn read_v41(s: &mut Scanner) -> Result<Raw> {
                     seen += n as u64;
                 }
                 if seen != total {
-                    return Err(s.err_at(at, format!("$Nodes declares {total} nodes but its blocks hold {seen}")));
+                    return Err(s.err_at(total_at, format!("$Nodes declares {total} nodes but its blocks hold {seen}")));
                 }
                 raw.saw_nodes = true;
             }
             "Elements" => {
                 let blocks = s.count("number of element blocks", min(s, 16))?;
+                let total_at = s.mark();
                 let total = s.size("number of elements")?;
                 s.size("minimum element tag")?;
                 s.size("maximum element tag")?;
                 let mut seen = 0u64;
                 for _ in 0..blocks {
-                    let block_at = s.pos;
+                    let block_at = s.mark();
                     s.int("entity dimension")?;
                     s.int("entity tag")?;
                     let ty = s.int("element type")?;
@@ -468,7 +478,7 @@ fn read_v41(s: &mut Scanner) -> Result<Raw> {
                     };
                     let n = s.count("number of elements in block", min(s, s.size_t * (1 + per)))?;
                     for _ in 0..n {
-                        let el_at = s.pos;
+                        let el_at = s.mark();
                         let tag = s.size("element tag")?;
                         let mut ids = [0u64; 4];
                         for k in 0..per {
@@ -485,7 +495,7 @@ fn read_v41(s: &mut Scanner) -> Result<Raw> {
                     seen += n as u64;
                 }
                 if seen != total {
-                    return Err(s.err_at(at, format!("$Elements declares {total} elements but its blocks hold {seen}")));
+                    return Err(s.err_at(total_at, format!("$Elements declares {total} elements but its blocks hold {seen}")));
                 }
                 raw.saw_elements = true;
             }
