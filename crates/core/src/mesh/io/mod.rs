@@ -218,3 +218,35 @@ pub(crate) fn parse_coord(token: &str, what: &str) -> std::result::Result<f64, S
     let x: f64 = parse_num(token, what)?;
     if x.is_finite() { Ok(x) } else { Err(format!("{what} must be finite, got {token:?}")) }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::push_f64;
+
+    #[test]
+    fn written_floats_are_short_and_read_back_exactly() {
+        let values = [
+            0.1 + 1.0 / 3.0,
+            -2.0 / 7.0,
+            1e-300,
+            5e-324,
+            f64::MAX,
+            -0.0,
+            1e16,
+            9.999e15,
+            1e-5,
+            0.99e-5,
+            123456.789,
+        ];
+        for x in values {
+            let mut s = String::new();
+            push_f64(&mut s, x);
+            assert!(s.len() <= 24, "{s}");
+            let back: f64 = s.parse().unwrap();
+            assert_eq!(back.to_bits(), x.to_bits(), "{x:e} written as {s}");
+        }
+        let mut s = String::new();
+        push_f64(&mut s, 0.5);
+        assert_eq!(s, "0.5");
+    }
+}

@@ -483,8 +483,8 @@ fn read_v41(s: &mut Scanner) -> Result<Raw> {
                         let mut ids = [0u64; 4];
                         for k in 0..per {
                             let v = s.size("node tag")?;
-                            if k < 4 {
-                                ids[k] = v;
+                            if let Some(slot) = ids.get_mut(k) {
+                                *slot = v;
                             }
                         }
                         let loc = s.location(el_at);

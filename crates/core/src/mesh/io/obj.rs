@@ -25,6 +25,8 @@ use crate::mesh::TriMesh;
 /// Reads an OBJ surface.
 pub fn read(path: &Path) -> Result<TriMesh> {
     let text = read_text(path)?;
+    // Other crates may turn on tobj's optional features, which add fields: keep the default.
+    #[allow(clippy::needless_update)]
     let options = tobj::LoadOptions {
         single_index: false,
         triangulate: false,

@@ -390,3 +390,56 @@ pub fn write(mesh: &TetMesh, path: &Path) -> Result<()> {
     out.push_str("        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
     write_bytes(path, out.as_bytes())
 }
+
+#[cfg(test)]
+mod tests {
+    use std::io::Write as _;
+
+    use base64::Engine as _;
+
+    use super::{Layout, base64_segments, unpack};
+
+    fn b64(bytes: &[u8]) -> String {
+        base64::engine::general_purpose::STANDARD.encode(bytes)
+    }
+
+    #[test]
+    fn zlib_blocks_with_a_big_endian_uint64_header() {
+        let data: Vec<u8> = (0..100u8).collect();
+        let block = 40usize;
+        let compressed: Vec<Vec<u8>> = data
+            .chunks(block)
+            .map(|c| {
+                let mut e = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+                e.write_all(c).unwrap();
+                e.finish().unwrap()
+            })
+            .collect();
+        let mut header = Vec::new();
+        for v in [3u64, block as u64, 20].into_iter().chain(compressed.iter().map(|c| c.len() as u64)) {
+            header.extend_from_slice(&v.to_be_bytes());
+        }
+        let text = format!("\n  {}{}\n", b64(&header), b64(&compressed.concat()));
+        let raw = base64_segments(&text).unwrap();
+        let layout = Layout { big_endian: true, header_u64: true, zlib: true };
+        assert_eq!(unpack(&layout, &raw).unwrap(), data);
+        // A block that holds less than its header says is an error, not a panic.
+        let mut short = raw.clone();
+        short.truncate(raw.len() - 3);
+        assert!(unpack(&layout, &short).is_err());
+    }
+
+    #[test]
+    fn uncompressed_header_and_data_encoded_together_or_apart() {
+        let data = [1u8, 2, 3, 4, 5, 6, 7];
+        let header = (data.len() as u32).to_le_bytes();
+        let layout = Layout { big_endian: false, header_u64: false, zlib: false };
+        let together = b64(&[&header[..], &data[..]].concat());
+        let apart = format!("{}{}", b64(&header), b64(&data));
+        for text in [together, apart] {
+            assert_eq!(unpack(&layout, &base64_segments(&text).unwrap()).unwrap(), data, "{text}");
+        }
+        assert!(base64_segments("AAAA*AAA").is_err());
+        assert!(unpack(&layout, &[9, 0, 0, 0, 1]).is_err());
+    }
+}
