@@ -316,6 +316,13 @@ $Nodes\n2 5 1 50\n2 1 0 3\n1\n2\n3\n0 0 0\n1 0 0\n0 1 0\n3 1 0 2\n4\n50\n0 0 1\n
 $Elements\n2 3 1 3\n2 1 2 1\n1 1 2 3\n3 1 4 2\n2 1 2 3 4\n3 2 50 3 4\n$EndElements\n";
 
 #[test]
+fn msh22_element_in_two_physical_groups_is_one_tet() {
+    let text = MSH22.replace("$Elements\n5\n", "$Elements\n6\n").replace("$EndElements", "6 4 2 9 1 10 20 30 40\n$EndElements");
+    let m = io::load_tets(&write("twice.msh", text)).unwrap();
+    assert_eq!(m.tets.len(), 2);
+}
+
+#[test]
 fn msh41_ascii_with_entities_and_surface_elements() {
     let m = io::load_tets(&write("two41.msh", MSH41)).unwrap();
     assert_eq!(m.vertices, vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 1.0, 1.0)]);
@@ -390,6 +397,62 @@ fn meshio_binary_outputs() {
     }
 }
 
+/// [`meshio_fixture_mesh`] with appended data, as ParaView writes by default (UInt64 headers).
+fn appended_vtu(base64: bool) -> Vec<u8> {
+    use base64::Engine as _;
+    let m = meshio_fixture_mesh();
+    let points: Vec<u8> = m.vertices.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes()).collect::<Vec<_>>()).collect();
+    let conn: Vec<u8> = m.tets.iter().flatten().flat_map(|&k| (k as i64).to_le_bytes()).collect();
+    let offsets: Vec<u8> = [4i64, 8].iter().flat_map(|k| k.to_le_bytes()).collect();
+    let types = vec![10u8, 10];
+    let mut payload = Vec::new();
+    let mut at = Vec::new();
+    for block in [points, conn, offsets, types] {
+        at.push(payload.len());
+        let header = (block.len() as u64).to_le_bytes();
+        if base64 {
+            let e = base64::engine::general_purpose::STANDARD;
+            payload.extend_from_slice(format!("{}{}", e.encode(header), e.encode(&block)).as_bytes());
+        } else {
+            payload.extend_from_slice(&header);
+            payload.extend_from_slice(&block);
+        }
+    }
+    let mut b = format!(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n\
+         <UnstructuredGrid><Piece NumberOfPoints=\"5\" NumberOfCells=\"2\">\n\
+         <Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"appended\" offset=\"{}\"/></Points>\n<Cells>\n\
+         <DataArray type=\"Int64\" Name=\"connectivity\" format=\"appended\" offset=\"{}\"/>\n\
+         <DataArray type=\"Int64\" Name=\"offsets\" format=\"appended\" offset=\"{}\"/>\n\
+         <DataArray type=\"UInt8\" Name=\"types\" format=\"appended\" offset=\"{}\"/>\n\
+         </Cells></Piece></UnstructuredGrid>\n<AppendedData encoding=\"{}\">\n   _",
+        at[0],
+        at[1],
+        at[2],
+        at[3],
+        if base64 { "base64" } else { "raw" }
+    )
+    .into_bytes();
+    b.extend_from_slice(&payload);
+    b.extend_from_slice(b"\n</AppendedData>\n</VTKFile>\n");
+    b
+}
+
+#[test]
+fn vtu_appended_raw_and_base64() {
+    let expected = meshio_fixture_mesh();
+    for base64 in [false, true] {
+        let m = io::load_tets(&write(&format!("appended-{base64}.vtu"), appended_vtu(base64))).unwrap();
+        assert_eq!(m.tets, expected.tets);
+        assert_eq!(bits(&m), bits(&expected));
+    }
+    let mut cut = appended_vtu(false);
+    let k = cut.windows(4).position(|w| w == b"\n</A").unwrap();
+    cut.drain(k - 20..k);
+    let p = write("appended-cut.vtu", cut);
+    assert_mesh_file(io::load_tets(&p), &p, "line 7", "DataArray \"offsets\": the header says 16 bytes");
+}
+
 #[test]
 fn shared_meshes_have_their_true_counts() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes");
@@ -408,6 +471,69 @@ fn shared_meshes_have_their_true_counts() {
 }
 
 // ---------------------------------------------------------------- bad input
+
+/// Every prefix and many one-byte corruptions of a valid file: an error or a mesh, never a panic.
+#[test]
+fn cut_and_corrupted_files_never_panic() {
+    let tets = box_tets(1.0);
+    let tri = box_surface(1.0);
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
+    for ext in ["msh", "vtu", "node"] {
+        let p = tmp(&format!("fuzz-src.{ext}"));
+        io::save_tets(&tets, &p).unwrap();
+        files.push((ext.into(), std::fs::read(&p).unwrap()));
+    }
+    let p = tmp("fuzz-src22.msh");
+    io::msh::write_v22(&tets, &p).unwrap();
+    files.push(("msh".into(), std::fs::read(&p).unwrap()));
+    for ext in ["obj", "ply"] {
+        let p = tmp(&format!("fuzz-src.{ext}"));
+        io::save_surface(&tri, &p).unwrap();
+        files.push((ext.into(), std::fs::read(&p).unwrap()));
+    }
+    files.push(("stl".into(), ascii_stl().into_bytes()));
+    files.push(("stl".into(), binary_stl(b"solid")));
+    files.push(("ply".into(), binary_ply_big_endian(6, 0)));
+    for name in ["meshio-zlib.vtu", "meshio-raw.vtu", "meshio-binary.msh"] {
+        files.push((name.rsplit('.').next().unwrap().into(), std::fs::read(data(name)).unwrap()));
+    }
+    files.push(("vtu".into(), appended_vtu(false)));
+    files.push(("vtu".into(), appended_vtu(true)));
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    for (f, (ext, bytes)) in files.iter().enumerate() {
+        let path = tmp(&format!("fuzz-{f}.{ext}"));
+        let ele = tmp(&format!("fuzz-{f}.ele"));
+        let load = |b: &[u8]| {
+            std::fs::write(&path, b).unwrap();
+            if ext == "node" {
+                // The .ele stays intact: this exercises the .node reader.
+                let _ = io::load_tets(&path);
+                return;
+            }
+            if matches!(ext.as_str(), "obj" | "stl" | "ply") {
+                let _ = io::load_surface(&path);
+            } else {
+                let _ = io::load_tets(&path);
+            }
+        };
+        if ext == "node" {
+            std::fs::write(&ele, std::fs::read(tmp("fuzz-src.ele")).unwrap()).unwrap();
+        }
+        let step = (bytes.len() / 150).max(1);
+        for cut in (0..bytes.len()).step_by(step) {
+            load(&bytes[..cut]);
+        }
+        for _ in 0..300 {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let mut b = bytes.clone();
+            let k = (seed % b.len() as u64) as usize;
+            b[k] = [b'9', b'-', b' ', b'\n', b'$', b'<', 0xff, 0, b'e', b'.'][(seed >> 40) as usize % 10];
+            load(&b);
+        }
+    }
+}
 
 #[test]
 fn missing_files_are_not_found() {

@@ -4,8 +4,9 @@
 //! Reading keeps the 4-node tetrahedra (element type 4). Lower-dimensional elements (points,
 //! lines, triangles, quads of physical curves and surfaces) are skipped; any other volume element
 //! (hexahedron, prism, pyramid, second-order tet, ...) is an error naming it, rather than a mesh
-//! silently missing part of its volume. Only nodes used by a tet are kept, numbered in increasing
-//! node-tag order. `$Entities`, `$PhysicalNames` and all other sections are skipped.
+//! silently missing part of its volume. A tet listed more than once (MSH 2.2 writes an element
+//! once per physical group) is kept once. Only nodes used by a tet are kept, numbered in
+//! increasing node-tag order. `$Entities`, `$PhysicalNames` and all other sections are skipped.
 //!
 //! Errors are located at the line (ASCII) or byte offset (binary) of the value at fault.
 //!
@@ -133,6 +134,14 @@ fn build(path: &Path, raw: Raw) -> Result<TetMesh> {
     if raw.tets.is_empty() {
         return Err(bad(path, "$Elements", "no 4-node tetrahedra (element type 4)"));
     }
+    // MSH 2.2 repeats an element once per physical group it belongs to: keep the first copy.
+    let mut raw = raw;
+    let mut seen = std::collections::HashSet::with_capacity(raw.tets.len());
+    raw.tets.retain(|(t, _, _)| {
+        let mut key = *t;
+        key.sort_unstable();
+        seen.insert(key)
+    });
     let mut nodes = raw.nodes;
     nodes.sort_by_key(|n| n.0);
     if let Some(w) = nodes.windows(2).find(|w| w[0].0 == w[1].0) {
@@ -222,7 +231,7 @@ fn read_v2(path: &Path, text: &str) -> Result<Raw> {
                         let tag: u64 = parse_num(rec[0], "element tag").map_err(|r| err(l, r))?;
                         let ty: i64 = parse_num(rec[1], "element type").map_err(|r| err(l, r))?;
                         let ntags: usize = parse_num(rec[2], "number of tags").map_err(|r| err(l, r))?;
-                        let nodes = rec.get(3 + ntags..).unwrap_or(&[]);
+                        let nodes = rec.get(ntags.saturating_add(3)..).unwrap_or(&[]);
                         if !keep_element(path, &at(l), tag, ty)? {
                             continue;
                         }

@@ -114,7 +114,7 @@ fn locate(path: &Path, text: &str, e: tobj::LoadError) -> crate::error::Error {
                     match v.parse::<i64>() {
                         Err(_) => return bad(path, at, format!("face vertex {w:?} is not an index")),
                         Ok(k) => {
-                            let resolved = if k < 0 { positions as i64 + k } else { k - 1 };
+                            let resolved = if k < 0 { (positions as i64).saturating_add(k) } else { k - 1 };
                             if k == 0 || resolved < 0 || resolved >= positions as i64 {
                                 return bad(
                                     path,

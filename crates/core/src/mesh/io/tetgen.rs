@@ -59,7 +59,7 @@ fn read_node(path: &Path, text: &str) -> Result<(Vec<Vector3<f64>>, usize)> {
     if markers > 1 {
         return Err(bad(path, format!("line {l}"), format!("boundary marker flag must be 0 or 1, got {markers}")));
     }
-    let columns = 4 + attributes + markers;
+    let columns = attributes.saturating_add(4 + markers);
     let mut vertices = Vec::with_capacity(n.min(text.len() / 8));
     let mut first = 0usize;
     for i in 0..n {

@@ -3,7 +3,8 @@
 //! Reading accepts one `Piece` whose `DataArray`s are inline, either `format="ascii"` or
 //! `format="binary"` (base64, as meshio writes by default): uncompressed or compressed with
 //! `vtkZLibDataCompressor`, with a `UInt32` or `UInt64` `header_type`, in either byte order.
-//! Appended data (ParaView's default) is not supported. Tetrahedra (VTK type 10) are kept;
+//! `format="appended"` arrays (ParaView's default) are read from an `<AppendedData>` section with
+//! `encoding="raw"` or `"base64"`, with the same headers and compression. Tetrahedra (VTK type 10) are kept;
 //! cells of lower dimension (vertices, lines, triangles, quads, polygons and their higher-order
 //! variants) are skipped; any other cell (a hexahedron, a wedge, a quadratic tet, ...) is an
 //! error naming the cell and its type. All points are kept, in file order, so point indices
@@ -55,8 +56,40 @@ fn child<'a, 'i>(n: Node<'a, 'i>, name: &str) -> Vec<Node<'a, 'i>> {
     n.children().filter(|c| c.has_tag_name(name)).collect()
 }
 
+/// Cuts the `<AppendedData>` element out of the file (its raw bytes need not be text) and
+/// returns its payload after the `_` marker, and whether it is base64.
+fn split_appended(path: &Path, bytes: &mut Vec<u8>) -> Result<Option<(Vec<u8>, bool)>> {
+    const OPEN: &[u8] = b"<AppendedData";
+    const CLOSE: &[u8] = b"</AppendedData>";
+    let Some(start) = bytes.windows(OPEN.len()).position(|w| w == OPEN) else {
+        return Ok(None);
+    };
+    let line = bytes[..start].iter().filter(|&&b| b == b'\n').count() + 1;
+    let err = |r: &str| bad(path, format!("line {line}"), format!("<AppendedData>: {r}"));
+    let tag_end = bytes[start..].iter().position(|&b| b == b'>').map(|k| start + k).ok_or_else(|| err("unterminated tag"))?;
+    let tag = String::from_utf8_lossy(&bytes[start..tag_end]).into_owned();
+    let base64 = if tag.contains("encoding=\"base64\"") {
+        true
+    } else if tag.contains("encoding=\"raw\"") {
+        false
+    } else {
+        return Err(err("encoding must be \"raw\" or \"base64\""));
+    };
+    let marker = bytes[tag_end..].iter().position(|&b| b == b'_').map(|k| tag_end + k).ok_or_else(|| err("no '_' before the data"))?;
+    let close = bytes
+        .windows(CLOSE.len())
+        .rposition(|w| w == CLOSE)
+        .filter(|&k| k > marker)
+        .ok_or_else(|| err("no </AppendedData>"))?;
+    let payload = bytes[marker + 1..close].to_vec();
+    bytes.drain(start..close + CLOSE.len());
+    Ok(Some((payload, base64)))
+}
+
 /// How binary data is laid out, from the `VTKFile` attributes.
 struct Layout {
+    /// The `<AppendedData>` payload and whether it is base64.
+    appended: Option<(Vec<u8>, bool)>,
     big_endian: bool,
     header_u64: bool,
     zlib: bool,
@@ -64,15 +97,8 @@ struct Layout {
 
 /// Reads a `.vtu` tet mesh.
 pub fn read(path: &Path) -> Result<TetMesh> {
-    let bytes = read_bytes(path)?;
-    if let Some(k) = bytes.windows(13).position(|w| w == b"<AppendedData") {
-        let line = bytes[..k].iter().filter(|&&b| b == b'\n').count() + 1;
-        return Err(bad(
-            path,
-            format!("line {line}"),
-            "appended data (<AppendedData>) is not supported; write the file with inline ascii or binary DataArrays",
-        ));
-    }
+    let mut bytes = read_bytes(path)?;
+    let appended = split_appended(path, &mut bytes)?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let line = e.as_bytes()[..e.utf8_error().valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
         bad(path, format!("line {line}"), "is not valid UTF-8 text")
@@ -93,6 +119,7 @@ pub fn read(path: &Path) -> Result<TetMesh> {
             Some("UInt64") => true,
             Some(other) => return Err(bad(path, line_of(root), format!("header_type {other:?} is not UInt32 or UInt64"))),
         },
+        appended,
         zlib: match root.attribute("compressor") {
             None | Some("") => false,
             Some("vtkZLibDataCompressor") => true,
@@ -123,8 +150,12 @@ pub fn read(path: &Path) -> Result<TetMesh> {
         return Err(bad(path, line_of(piece), "<Piece> has no <Points><DataArray>"));
     };
     let coords = decode(path, &layout, array, &line_of(array))?.floats();
-    if coords.len() != 3 * n_points {
-        return Err(bad(path, line_of(array), format!("Points hold {} values, NumberOfPoints = {n_points} needs {}", coords.len(), 3 * n_points)));
+    if coords.len() % 3 != 0 || coords.len() / 3 != n_points {
+        return Err(bad(
+            path,
+            line_of(array),
+            format!("Points hold {} values, NumberOfPoints = {n_points} needs {}", coords.len(), 3 * n_points as u128),
+        ));
     }
     let mut vertices = Vec::with_capacity(n_points);
     for (i, p) in coords.chunks_exact(3).enumerate() {
@@ -248,44 +279,64 @@ fn decode(path: &Path, layout: &Layout, array: Node, at: &str) -> Result<Values>
         }
         "binary" => {
             let raw = base64_segments(text).map_err(&err)?;
-            let data = unpack(layout, &raw).map_err(&err)?;
-            if data.len() % size != 0 {
-                return Err(err(format!("{} bytes is not a whole number of {ty} values", data.len())));
-            }
-            let word = |c: &[u8]| -> [u8; 8] {
-                let mut b = [0u8; 8];
-                if layout.big_endian {
-                    for (k, &x) in c.iter().rev().enumerate() {
-                        b[k] = x;
-                    }
-                } else {
-                    b[..c.len()].copy_from_slice(c);
-                }
-                b
-            };
-            let chunks = data.chunks_exact(size);
-            Ok(match ty {
-                "Float32" => Values::Floats(chunks.map(|c| f32::from_le_bytes(word(c)[..4].try_into().unwrap_or_default()) as f64).collect()),
-                "Float64" => Values::Floats(chunks.map(|c| f64::from_le_bytes(word(c))).collect()),
-                _ => {
-                    let signed = ty.starts_with("Int");
-                    let mut out = Vec::with_capacity(data.len() / size);
-                    for (i, c) in chunks.enumerate() {
-                        let u = u64::from_le_bytes(word(c));
-                        let v = if signed {
-                            let shift = 64 - 8 * size as u32;
-                            ((u << shift) as i64) >> shift
-                        } else {
-                            i64::try_from(u).map_err(|_| err(format!("value {i} = {u} is too large")))?
-                        };
-                        out.push(v);
-                    }
-                    Values::Ints(out)
-                }
-            })
+            values(layout, &raw, ty, size, float).map_err(err)
         }
-        other => Err(err(format!("format {other:?} is not supported (ascii or binary)"))),
+        "appended" => {
+            let Some((payload, base64)) = &layout.appended else {
+                return Err(err("format=\"appended\" but the file has no <AppendedData>".into()));
+            };
+            let offset = array.attribute("offset").unwrap_or("");
+            let offset: usize = offset.trim().parse().map_err(|_| err(format!("offset {offset:?} is not a non-negative integer")))?;
+            let tail = payload.get(offset..).ok_or_else(|| err(format!("offset {offset} is past the appended data ({} bytes)", payload.len())))?;
+            let raw = if *base64 {
+                base64_segments(&String::from_utf8_lossy(tail)).map_err(&err)?
+            } else {
+                tail.to_vec()
+            };
+            values(layout, &raw, ty, size, float).map_err(err)
+        }
+        other => Err(err(format!("format {other:?} is not supported (ascii, binary or appended)"))),
     }
+}
+
+/// Values of a binary array: `raw` is the VTK header and the (possibly compressed) data.
+fn values(layout: &Layout, raw: &[u8], ty: &str, size: usize, float: bool) -> std::result::Result<Values, String> {
+    let data = unpack(layout, raw)?;
+    if data.len() % size != 0 {
+        return Err(format!("{} bytes is not a whole number of {ty} values", data.len()));
+    }
+    let word = |c: &[u8]| -> [u8; 8] {
+        let mut b = [0u8; 8];
+        if layout.big_endian {
+            for (k, &x) in c.iter().rev().enumerate() {
+                b[k] = x;
+            }
+        } else {
+            b[..c.len()].copy_from_slice(c);
+        }
+        b
+    };
+    let chunks = data.chunks_exact(size);
+    if float {
+        return Ok(Values::Floats(if size == 4 {
+            chunks.map(|c| f32::from_bits(u64::from_le_bytes(word(c)) as u32) as f64).collect()
+        } else {
+            chunks.map(|c| f64::from_le_bytes(word(c))).collect()
+        }));
+    }
+    let signed = ty.starts_with("Int");
+    let mut out = Vec::with_capacity(data.len() / size);
+    for (i, c) in chunks.enumerate() {
+        let u = u64::from_le_bytes(word(c));
+        let v = if signed {
+            let shift = 64 - 8 * size as u32;
+            ((u << shift) as i64) >> shift
+        } else {
+            i64::try_from(u).map_err(|_| format!("value {i} = {u} is too large"))?
+        };
+        out.push(v);
+    }
+    Ok(Values::Ints(out))
 }
 
 /// Decodes base64 text that may be several padded base64 strings one after the other (VTK and
@@ -421,7 +472,7 @@ mod tests {
         }
         let text = format!("\n  {}{}\n", b64(&header), b64(&compressed.concat()));
         let raw = base64_segments(&text).unwrap();
-        let layout = Layout { big_endian: true, header_u64: true, zlib: true };
+        let layout = Layout { appended: None, big_endian: true, header_u64: true, zlib: true };
         assert_eq!(unpack(&layout, &raw).unwrap(), data);
         // A block that holds less than its header says is an error, not a panic.
         let mut short = raw.clone();
@@ -433,7 +484,7 @@ mod tests {
     fn uncompressed_header_and_data_encoded_together_or_apart() {
         let data = [1u8, 2, 3, 4, 5, 6, 7];
         let header = (data.len() as u32).to_le_bytes();
-        let layout = Layout { big_endian: false, header_u64: false, zlib: false };
+        let layout = Layout { appended: None, big_endian: false, header_u64: false, zlib: false };
         let together = b64(&[&header[..], &data[..]].concat());
         let apart = format!("{}{}", b64(&header), b64(&data));
         for text in [together, apart] {
