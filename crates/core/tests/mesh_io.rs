@@ -397,6 +397,29 @@ fn meshio_binary_outputs() {
     }
 }
 
+#[test]
+fn gmsh_written_files() {
+    let ascii = io::load_tets(&data("gmsh-box.msh")).unwrap();
+    assert_eq!((ascii.vertices.len(), ascii.tets.len()), (45, 100));
+    assert!((ascii.volume() - 1.0).abs() < 1e-12, "{}", ascii.volume());
+    let area: f64 = ascii
+        .boundary_faces()
+        .iter()
+        .map(|(f, _)| {
+            let p = f.map(|k| ascii.vertices[k as usize]);
+            0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm()
+        })
+        .sum();
+    assert!((area - 6.0).abs() < 1e-12, "{area}");
+    for name in ["gmsh-box-bin.msh", "gmsh-box-22.msh"] {
+        let other = io::load_tets(&data(name)).unwrap();
+        assert_eq!(other.tets, ascii.tets, "{name}");
+        for (a, b) in other.vertices.iter().zip(&ascii.vertices) {
+            assert!((a - b).norm() <= 1e-15, "{name}: {a} vs {b}");
+        }
+    }
+}
+
 /// [`meshio_fixture_mesh`] with appended data, as ParaView writes by default (UInt64 headers).
 fn appended_vtu(base64: bool) -> Vec<u8> {
     use base64::Engine as _;

@@ -6,7 +6,7 @@
 //! - [`ply`]: PLY surfaces, ASCII and binary of either byte order, read; binary little endian written.
 //! - [`msh`]: Gmsh tet meshes, ASCII 2.2 and ASCII or binary 4.1 read; ASCII 4.1 and 2.2 written.
 //! - [`tetgen`]: TetGen `.node` + `.ele` pairs, read and written.
-//! - [`vtu`]: VTK XML unstructured grids, ASCII or base64 (optionally zlib) inline data read; ASCII written.
+//! - [`vtu`]: VTK XML unstructured grids, ASCII, base64 (optionally zlib) or appended data read; ASCII written.
 //!
 //! A malformed file gives [`Error::MeshFile`] naming the file, the line, record or byte, and the
 //! problem; a file that cannot be opened gives [`Error::Io`] (`not_found` when it does not exist).

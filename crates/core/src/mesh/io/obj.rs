@@ -5,7 +5,8 @@
 //! All objects and groups are merged into one surface. `tobj` renumbers each object's vertices
 //! to the ones it uses, so a vertex shared by two objects comes back once per object; such copies
 //! (the same position bits, in different objects) are merged again, which restores the file's
-//! connectivity. Vertices used by no face are dropped.
+//! connectivity. Vertices used by no face are dropped; the others are numbered in order of first
+//! use by a face, object by object (not in `v` line order).
 //!
 //! `tobj` reports the kind of a syntax error but not its line, so on error the file is scanned
 //! again to find the first line of that kind that is at fault.
