@@ -238,6 +238,14 @@ fn stl_ascii_merges_coincident_corners() {
 }
 
 #[test]
+fn stl_ascii_with_two_solids() {
+    let text = ascii_stl();
+    let (first, rest) = text.split_at(text.find("  facet").unwrap() + text[text.find("  facet").unwrap() + 1..].find("  facet").unwrap() + 1);
+    let two = format!("{first}endsolid a\n\nsolid\n{rest}");
+    check_stl_tet(&io::load_surface(&write("two-solids.stl", two)).unwrap());
+}
+
+#[test]
 fn stl_binary_even_with_a_solid_header() {
     check_stl_tet(&io::load_surface(&write("tet-bin.stl", binary_stl(b"exported"))).unwrap());
     check_stl_tet(&io::load_surface(&write("tet-bin-solid.STL", binary_stl(b"solid lies"))).unwrap());
@@ -613,7 +621,9 @@ fn bad_stl_files() {
     let p = write("long.stl", &long);
     assert_mesh_file(io::load_surface(&p), &p, "byte 284", "the header says 4 triangles");
     let p = write("bad-num.stl", ascii_stl().replacen("vertex 1.0 0.0 0.0", "vertex 1.0 nope 0.0", 1));
-    assert_mesh_file(io::load_surface(&p), &p, "facet 0", "");
+    assert_mesh_file(io::load_surface(&p), &p, "facet 0 (line 2)", "");
+    let p = write("bad-num2.stl", ascii_stl().replacen("vertex -0.0 0.0 0.0", "vertex -0.0 0.0 zero", 1));
+    assert_mesh_file(io::load_surface(&p), &p, "facet 2 (line 16)", "");
     let p = write("cut.stl", ascii_stl().split("endloop").next().unwrap());
     assert_mesh_file(io::load_surface(&p), &p, "facet 0", "EOF");
 }
