@@ -120,7 +120,10 @@ fn tetgen_writes_both_files_numbered_from_one() {
     io::save_tets(&mesh, &path).unwrap();
     let node = std::fs::read_to_string(tmp("pair.node")).unwrap();
     let ele = std::fs::read_to_string(tmp("pair.ele")).unwrap();
-    assert!(node.lines().nth(1) == Some("8 3 0 0") && node.lines().nth(2).unwrap().starts_with("1 "), "{node}");
+    assert!(
+        node.lines().nth(1) == Some("8 3 0 0") && node.lines().nth(2).unwrap().starts_with("1 "),
+        "{node}"
+    );
     assert!(ele.lines().nth(1) == Some("5 4 0") && ele.lines().nth(2).unwrap().starts_with("1 "), "{ele}");
     assert_eq!(io::load_tets(&tmp("pair.node")).unwrap(), mesh);
 }
@@ -130,7 +133,12 @@ fn msh41_output_has_entities_nodes_and_elements() {
     let path = tmp("layout.msh");
     io::save_tets(&box_tets(1.0), &path).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
-    for section in ["$MeshFormat\n4.1 0 8\n$EndMeshFormat", "$Entities\n0 0 0 1\n1 ", "$Nodes\n1 8 1 8\n3 1 0 8\n", "$Elements\n1 5 1 5\n3 1 4 5\n"] {
+    for section in [
+        "$MeshFormat\n4.1 0 8\n$EndMeshFormat",
+        "$Entities\n0 0 0 1\n1 ",
+        "$Nodes\n1 8 1 8\n3 1 0 8\n",
+        "$Elements\n1 5 1 5\n3 1 4 5\n",
+    ] {
         assert!(text.contains(section), "missing {section:?} in\n{text}");
     }
 }
@@ -153,7 +161,9 @@ fn surface_formats_round_trip_bit_exactly() {
 
 #[test]
 fn obj_output_is_one_based_text() {
-    let mesh = TriMesh::try_new(vec![Vector3::zeros(), Vector3::new(0.1, 0.0, 0.0), Vector3::y()], vec![[0, 1, 2]]).unwrap();
+    let mesh =
+        TriMesh::try_new(vec![Vector3::zeros(), Vector3::new(0.1, 0.0, 0.0), Vector3::y()], vec![[0, 1, 2]])
+            .unwrap();
     let path = tmp("plain.obj");
     io::save_surface(&mesh, &path).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
@@ -240,7 +250,11 @@ fn stl_ascii_merges_coincident_corners() {
 #[test]
 fn stl_ascii_with_two_solids() {
     let text = ascii_stl();
-    let (first, rest) = text.split_at(text.find("  facet").unwrap() + text[text.find("  facet").unwrap() + 1..].find("  facet").unwrap() + 1);
+    let (first, rest) = text.split_at(
+        text.find("  facet").unwrap()
+            + text[text.find("  facet").unwrap() + 1..].find("  facet").unwrap()
+            + 1,
+    );
     let two = format!("{first}endsolid a\n\nsolid\n{rest}");
     check_stl_tet(&io::load_surface(&write("two-solids.stl", two)).unwrap());
 }
@@ -251,7 +265,8 @@ fn stl_binary_even_with_a_solid_header() {
     check_stl_tet(&io::load_surface(&write("tet-bin-solid.STL", binary_stl(b"solid lies"))).unwrap());
 }
 
-const CUBE_FACES: [[u32; 4]; 6] = [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [0, 4, 7, 3], [1, 2, 6, 5]];
+const CUBE_FACES: [[u32; 4]; 6] =
+    [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [0, 4, 7, 3], [1, 2, 6, 5]];
 
 #[test]
 fn ply_ascii_quads_extra_properties_and_elements() {
@@ -313,7 +328,10 @@ $Elements\n5\n1 15 2 0 1 10\n2 1 2 0 1 10 99\n3 2 2 1 1 10 20 30\n4 4 2 2 1 10 2
 fn msh22_keeps_tets_and_their_nodes_in_tag_order() {
     let m = io::load_tets(&write("two.msh", MSH22)).unwrap();
     // Node 99 is only used by a line: dropped.
-    assert_eq!(m.vertices, vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 1.0, 1.0)]);
+    assert_eq!(
+        m.vertices,
+        vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 1.0, 1.0)]
+    );
     assert_eq!(m.tets.len(), 2);
     assert!((m.volume() - (1.0 / 6.0 + 1.0 / 3.0)).abs() < 1e-15, "{}", m.volume());
 }
@@ -325,7 +343,9 @@ $Elements\n2 3 1 3\n2 1 2 1\n1 1 2 3\n3 1 4 2\n2 1 2 3 4\n3 2 50 3 4\n$EndElemen
 
 #[test]
 fn msh22_element_in_two_physical_groups_is_one_tet() {
-    let text = MSH22.replace("$Elements\n5\n", "$Elements\n6\n").replace("$EndElements", "6 4 2 9 1 10 20 30 40\n$EndElements");
+    let text = MSH22
+        .replace("$Elements\n5\n", "$Elements\n6\n")
+        .replace("$EndElements", "6 4 2 9 1 10 20 30 40\n$EndElements");
     let m = io::load_tets(&write("twice.msh", text)).unwrap();
     assert_eq!(m.tets.len(), 2);
 }
@@ -333,14 +353,20 @@ fn msh22_element_in_two_physical_groups_is_one_tet() {
 #[test]
 fn msh41_ascii_with_entities_and_surface_elements() {
     let m = io::load_tets(&write("two41.msh", MSH41)).unwrap();
-    assert_eq!(m.vertices, vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 1.0, 1.0)]);
+    assert_eq!(
+        m.vertices,
+        vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 1.0, 1.0)]
+    );
     assert_eq!(m.tets.len(), 2);
     assert!((m.volume() - 0.5).abs() < 1e-15);
 }
 
 #[test]
 fn tetgen_zero_based_with_attributes_markers_and_comments() {
-    write("zero.node", "# points\n5 3 1 1\n0 0 0 0 7.5 1\n1 1 0 0 7.5 1\n2 0 1 0 7.5 0 # inner\n3 0 0 1 7.5 1\n\n4 1 1 1 0 1\n");
+    write(
+        "zero.node",
+        "# points\n5 3 1 1\n0 0 0 0 7.5 1\n1 1 0 0 7.5 1\n2 0 1 0 7.5 0 # inner\n3 0 0 1 7.5 1\n\n4 1 1 1 0 1\n",
+    );
     let path = write("zero.ele", "2 4 1\n0 0 1 2 3 5\n1 1 4 2 3 5\n");
     let m = io::load_tets(&path).unwrap();
     assert_eq!(m.vertices.len(), 5);
@@ -398,7 +424,9 @@ fn meshio_fixture_mesh() -> TetMesh {
 #[test]
 fn meshio_binary_outputs() {
     let expected = meshio_fixture_mesh();
-    for name in ["meshio-zlib.vtu", "meshio-raw.vtu", "meshio-binary.msh", "meshio-ascii.msh", "meshio-22.msh"] {
+    for name in
+        ["meshio-zlib.vtu", "meshio-raw.vtu", "meshio-binary.msh", "meshio-ascii.msh", "meshio-22.msh"]
+    {
         let m = io::load_tets(&data(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(m.tets, expected.tets, "{name}");
         assert_eq!(bits(&m), bits(&expected), "{name}");
@@ -432,7 +460,8 @@ fn gmsh_written_files() {
 fn appended_vtu(base64: bool) -> Vec<u8> {
     use base64::Engine as _;
     let m = meshio_fixture_mesh();
-    let points: Vec<u8> = m.vertices.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes()).collect::<Vec<_>>()).collect();
+    let points: Vec<u8> =
+        m.vertices.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes()).collect::<Vec<_>>()).collect();
     let conn: Vec<u8> = m.tets.iter().flatten().flat_map(|&k| (k as i64).to_le_bytes()).collect();
     let offsets: Vec<u8> = [4i64, 8].iter().flat_map(|k| k.to_le_bytes()).collect();
     let types = vec![10u8, 10];
@@ -668,7 +697,10 @@ fn bad_msh_files() {
     assert_mesh_file(io::load_tets(&p), &p, "line 2", "version \"3.0\"");
     let p = write("size.msh", MSH41.replace("4.1 0 8", "4.1 1 3"));
     assert_mesh_file(io::load_tets(&p), &p, "line 2", "data size must be 4 or 8");
-    let p = write("empty41.msh", "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n0 0 0 0\n$EndNodes\n$Elements\n0 0 0 0\n$EndElements\n");
+    let p = write(
+        "empty41.msh",
+        "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n0 0 0 0\n$EndNodes\n$Elements\n0 0 0 0\n$EndElements\n",
+    );
     assert_mesh_file(io::load_tets(&p), &p, "$Elements", "no 4-node tetrahedra");
     let mut bin = std::fs::read(data("meshio-binary.msh")).unwrap();
     bin.truncate(bin.len() - 40);

@@ -122,7 +122,11 @@ pub(crate) fn bad(path: &Path, location: impl Into<String>, reason: impl Into<St
 
 /// An [`Error::Io`] for `path` from an OS error.
 pub(crate) fn io_error(path: &Path, e: &std::io::Error) -> Error {
-    Error::Io { path: shown(path), reason: e.to_string(), not_found: e.kind() == std::io::ErrorKind::NotFound }
+    Error::Io {
+        path: shown(path),
+        reason: e.to_string(),
+        not_found: e.kind() == std::io::ErrorKind::NotFound,
+    }
 }
 
 /// Reads a whole file.
@@ -166,12 +170,20 @@ pub(crate) fn in_file(path: &Path, e: Error) -> Error {
 }
 
 /// Validates a surface read from `path`.
-pub(crate) fn surface(path: &Path, vertices: Vec<nalgebra::Vector3<f64>>, triangles: Vec<[u32; 3]>) -> Result<TriMesh> {
+pub(crate) fn surface(
+    path: &Path,
+    vertices: Vec<nalgebra::Vector3<f64>>,
+    triangles: Vec<[u32; 3]>,
+) -> Result<TriMesh> {
     TriMesh::try_new(vertices, triangles).map_err(|e| in_file(path, e))
 }
 
 /// Validates a tet mesh read from `path`.
-pub(crate) fn tet_mesh(path: &Path, vertices: Vec<nalgebra::Vector3<f64>>, tets: Vec<[u32; 4]>) -> Result<TetMesh> {
+pub(crate) fn tet_mesh(
+    path: &Path,
+    vertices: Vec<nalgebra::Vector3<f64>>,
+    tets: Vec<[u32; 4]>,
+) -> Result<TetMesh> {
     TetMesh::try_new(vertices, tets).map_err(|e| in_file(path, e))
 }
 
@@ -210,7 +222,13 @@ pub(crate) fn parse_num<T: std::str::FromStr>(token: &str, what: &str) -> std::r
 
 fn type_word<T>() -> &'static str {
     let name = std::any::type_name::<T>();
-    if name.starts_with('f') { "number" } else if name.starts_with('u') { "non-negative integer" } else { "integer" }
+    if name.starts_with('f') {
+        "number"
+    } else if name.starts_with('u') {
+        "non-negative integer"
+    } else {
+        "integer"
+    }
 }
 
 /// Parses a finite coordinate.

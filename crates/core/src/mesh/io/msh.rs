@@ -83,19 +83,25 @@ pub fn read(path: &Path) -> Result<TetMesh> {
     let format_line = s.line_text();
     let words: Vec<&str> = format_line.split_whitespace().collect();
     if words.len() != 3 {
-        return Err(s.err_line_before(format!("expected \"version file-type data-size\", got {:?}", shorten(&format_line))));
+        return Err(s.err_line_before(format!(
+            "expected \"version file-type data-size\", got {:?}",
+            shorten(&format_line)
+        )));
     }
     let version = words[0];
     let file_type = words[1];
     if file_type != "0" && file_type != "1" {
-        return Err(s.err_line_before(format!("file type must be 0 (ASCII) or 1 (binary), got {file_type:?}")));
+        return Err(
+            s.err_line_before(format!("file type must be 0 (ASCII) or 1 (binary), got {file_type:?}"))
+        );
     }
     let binary = file_type == "1";
     let raw = if version.starts_with("2.") {
         if binary {
             return Err(s.err_line_before("binary MSH 2.x is not supported; save as ASCII 2.2 or as MSH 4.1"));
         }
-        let text = std::str::from_utf8(&bytes).map_err(|_| bad(path, "file", "an ASCII MSH file must be UTF-8 text"))?;
+        let text = std::str::from_utf8(&bytes)
+            .map_err(|_| bad(path, "file", "an ASCII MSH file must be UTF-8 text"))?;
         read_v2(path, text)?
     } else if version == "4.1" {
         s.size_t = match words[2] {
@@ -155,8 +161,13 @@ fn build(path: &Path, raw: Raw) -> Result<TetMesh> {
         match nodes.binary_search_by_key(&tag, |n| n.0) {
             Ok(k) => vertices.push(nodes[k].1),
             Err(_) => {
-                let (_, elem, at) = raw.tets.iter().find(|t| t.0.contains(&tag)).expect("tag comes from a tet");
-                return Err(bad(path, at.clone(), format!("element {elem} uses node {tag}, which $Nodes does not define")));
+                let (_, elem, at) =
+                    raw.tets.iter().find(|t| t.0.contains(&tag)).expect("tag comes from a tet");
+                return Err(bad(
+                    path,
+                    at.clone(),
+                    format!("element {elem} uses node {tag}, which $Nodes does not define"),
+                ));
             }
         }
     }
@@ -170,7 +181,11 @@ fn build(path: &Path, raw: Raw) -> Result<TetMesh> {
 
 fn shorten(s: &str) -> String {
     let s = s.trim_end();
-    if s.chars().count() > 60 { format!("{}...", s.chars().take(60).collect::<String>()) } else { s.to_string() }
+    if s.chars().count() > 60 {
+        format!("{}...", s.chars().take(60).collect::<String>())
+    } else {
+        s.to_string()
+    }
 }
 
 /// Checks an element type and dimension; `Ok(true)` for a tet to keep, `Ok(false)` to skip.
@@ -202,31 +217,42 @@ fn read_v2(path: &Path, text: &str) -> Result<Raw> {
         let end = format!("$End{name}");
         match name {
             "Nodes" | "Elements" => {
-                let (l, head) = t.next_line().ok_or_else(|| err(t.line, format!("file ends inside ${name}")))?;
+                let (l, head) =
+                    t.next_line().ok_or_else(|| err(t.line, format!("file ends inside ${name}")))?;
                 if head.len() != 1 {
-                    return Err(err(l, format!("expected the number of {}, got {head:?}", name.to_lowercase())));
+                    return Err(err(
+                        l,
+                        format!("expected the number of {}, got {head:?}", name.to_lowercase()),
+                    ));
                 }
                 let n: usize = parse_num(head[0], "count").map_err(|r| err(l, r))?;
                 for i in 0..n {
-                    let (l, rec) = t
-                        .next_line()
-                        .ok_or_else(|| err(t.line, format!("file ends after {i} of {n} records of ${name}")))?;
+                    let (l, rec) = t.next_line().ok_or_else(|| {
+                        err(t.line, format!("file ends after {i} of {n} records of ${name}"))
+                    })?;
                     if rec[0].starts_with('$') {
                         return Err(err(l, format!("${name} declares {n} records but has {i}")));
                     }
                     if name == "Nodes" {
                         if rec.len() != 4 {
-                            return Err(err(l, format!("a node needs \"tag x y z\", got {} values", rec.len())));
+                            return Err(err(
+                                l,
+                                format!("a node needs \"tag x y z\", got {} values", rec.len()),
+                            ));
                         }
                         let tag: u64 = parse_num(rec[0], "node tag").map_err(|r| err(l, r))?;
                         let mut p = [0.0; 3];
                         for k in 0..3 {
-                            p[k] = parse_coord(rec[k + 1], "coordinate").map_err(|r| err(l, format!("node {tag}: {r}")))?;
+                            p[k] = parse_coord(rec[k + 1], "coordinate")
+                                .map_err(|r| err(l, format!("node {tag}: {r}")))?;
                         }
                         raw.nodes.push((tag, Vector3::new(p[0], p[1], p[2]), at(l)));
                     } else {
                         if rec.len() < 3 {
-                            return Err(err(l, format!("an element needs \"tag type ntags ...\", got {rec:?}")));
+                            return Err(err(
+                                l,
+                                format!("an element needs \"tag type ntags ...\", got {rec:?}"),
+                            ));
                         }
                         let tag: u64 = parse_num(rec[0], "element tag").map_err(|r| err(l, r))?;
                         let ty: i64 = parse_num(rec[1], "element type").map_err(|r| err(l, r))?;
@@ -236,18 +262,29 @@ fn read_v2(path: &Path, text: &str) -> Result<Raw> {
                             continue;
                         }
                         if nodes.len() != 4 {
-                            return Err(err(l, format!("element {tag} (tet) needs 4 nodes after its {ntags} tags, got {}", nodes.len())));
+                            return Err(err(
+                                l,
+                                format!(
+                                    "element {tag} (tet) needs 4 nodes after its {ntags} tags, got {}",
+                                    nodes.len()
+                                ),
+                            ));
                         }
                         let mut ids = [0u64; 4];
                         for k in 0..4 {
-                            ids[k] = parse_num(nodes[k], "node tag").map_err(|r| err(l, format!("element {tag}: {r}")))?;
+                            ids[k] = parse_num(nodes[k], "node tag")
+                                .map_err(|r| err(l, format!("element {tag}: {r}")))?;
                         }
                         raw.tets.push((ids, tag, at(l)));
                     }
                 }
-                let (l, close) = t.next_line().ok_or_else(|| err(t.line, format!("file ends before {end}")))?;
+                let (l, close) =
+                    t.next_line().ok_or_else(|| err(t.line, format!("file ends before {end}")))?;
                 if close[0] != end {
-                    return Err(err(l, format!("${name} declares {n} records; expected {end}, got {:?}", close.join(" "))));
+                    return Err(err(
+                        l,
+                        format!("${name} declares {n} records; expected {end}, got {:?}", close.join(" ")),
+                    ));
                 }
                 if name == "Nodes" {
                     raw.saw_nodes = true;
@@ -256,7 +293,8 @@ fn read_v2(path: &Path, text: &str) -> Result<Raw> {
                 }
             }
             _ => loop {
-                let (_, skip) = t.next_line().ok_or_else(|| err(l, format!("section ${name} has no {end}")))?;
+                let (_, skip) =
+                    t.next_line().ok_or_else(|| err(l, format!("section ${name} has no {end}")))?;
                 if skip[0] == end {
                     break;
                 }
@@ -295,7 +333,9 @@ impl Scanner<'_> {
 
     /// An error on the line just read by [`Self::line_text`].
     fn err_line_before(&self, reason: impl Into<String>) -> Error {
-        let line = self.b[..self.pos.saturating_sub(1).min(self.b.len())].iter().filter(|&&c| c == b'\n').count() + 1;
+        let line =
+            self.b[..self.pos.saturating_sub(1).min(self.b.len())].iter().filter(|&&c| c == b'\n').count()
+                + 1;
         bad(self.path, format!("line {line}"), reason)
     }
 
@@ -444,7 +484,9 @@ fn read_v41(s: &mut Scanner) -> Result<Raw> {
                     let parametric = s.int("parametric flag")?;
                     let per_node = 3 + if parametric == 1 { dim.clamp(0, 3) as usize } else { 0 };
                     if parametric != 0 && parametric != 1 {
-                        return Err(s.err_at(block_at, format!("parametric flag must be 0 or 1, got {parametric}")));
+                        return Err(
+                            s.err_at(block_at, format!("parametric flag must be 0 or 1, got {parametric}"))
+                        );
                     }
                     let n = s.count("number of nodes in block", min(s, s.size_t + 8 * per_node))?;
                     let first = raw.nodes.len();
@@ -466,7 +508,10 @@ fn read_v41(s: &mut Scanner) -> Result<Raw> {
                     seen += n as u64;
                 }
                 if seen != total {
-                    return Err(s.err_at(total_at, format!("$Nodes declares {total} nodes but its blocks hold {seen}")));
+                    return Err(s.err_at(
+                        total_at,
+                        format!("$Nodes declares {total} nodes but its blocks hold {seen}"),
+                    ));
                 }
                 raw.saw_nodes = true;
             }
@@ -504,7 +549,10 @@ fn read_v41(s: &mut Scanner) -> Result<Raw> {
                     seen += n as u64;
                 }
                 if seen != total {
-                    return Err(s.err_at(total_at, format!("$Elements declares {total} elements but its blocks hold {seen}")));
+                    return Err(s.err_at(
+                        total_at,
+                        format!("$Elements declares {total} elements but its blocks hold {seen}"),
+                    ));
                 }
                 raw.saw_elements = true;
             }

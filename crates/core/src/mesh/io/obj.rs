@@ -64,16 +64,27 @@ pub fn read(path: &Path) -> Result<TriMesh> {
             };
             local.push(index);
         }
-        let arities: Vec<u32> =
-            if mesh.face_arities.is_empty() { vec![3; mesh.indices.len() / 3] } else { mesh.face_arities.clone() };
+        let arities: Vec<u32> = if mesh.face_arities.is_empty() {
+            vec![3; mesh.indices.len() / 3]
+        } else {
+            mesh.face_arities.clone()
+        };
         let mut start = 0usize;
         for &n in &arities {
             let Some(face) = mesh.indices.get(start..start + n as usize) else {
-                return Err(bad(path, format!("object {:?}", model.name), "face list shorter than its arities"));
+                return Err(bad(
+                    path,
+                    format!("object {:?}", model.name),
+                    "face list shorter than its arities",
+                ));
             };
             start += n as usize;
             if n < 3 {
-                return Err(bad(path, format!("object {:?}", model.name), format!("a face with {n} vertices")));
+                return Err(bad(
+                    path,
+                    format!("object {:?}", model.name),
+                    format!("a face with {n} vertices"),
+                ));
             }
             let corner = |k: usize| local.get(face[k] as usize).copied().unwrap_or(u32::MAX);
             for k in 1..face.len() - 1 {
@@ -97,16 +108,24 @@ fn locate(path: &Path, text: &str, e: tobj::LoadError) -> crate::error::Error {
             (Some("v"), L::PositionParseError | L::ColorParseError | L::ScalingByZeroError) => {
                 let numbers = words.iter().filter(|w| w.parse::<f64>().is_ok()).count();
                 if numbers != words.len() || !matches!(words.len(), 3 | 4 | 6) {
-                    return bad(path, at, format!("a vertex needs 3 numbers (optionally w or r g b), got {words:?}"));
+                    return bad(
+                        path,
+                        at,
+                        format!("a vertex needs 3 numbers (optionally w or r g b), got {words:?}"),
+                    );
                 }
                 if words.len() == 4 && words[3].parse::<f64>() == Ok(0.0) {
                     return bad(path, at, "vertex weight w is 0");
                 }
             }
-            (Some("vt"), L::TexcoordParseError) if words.iter().take(2).any(|w| w.parse::<f64>().is_err()) || words.len() < 2 => {
+            (Some("vt"), L::TexcoordParseError)
+                if words.iter().take(2).any(|w| w.parse::<f64>().is_err()) || words.len() < 2 =>
+            {
                 return bad(path, at, format!("a texture coordinate needs 2 numbers, got {words:?}"));
             }
-            (Some("vn"), L::NormalParseError) if words.iter().take(3).any(|w| w.parse::<f64>().is_err()) || words.len() < 3 => {
+            (Some("vn"), L::NormalParseError)
+                if words.iter().take(3).any(|w| w.parse::<f64>().is_err()) || words.len() < 3 =>
+            {
                 return bad(path, at, format!("a normal needs 3 numbers, got {words:?}"));
             }
             (Some("f" | "l"), L::FaceParseError | L::FaceVertexOutOfBounds | L::InvalidPolygon) => {
@@ -120,7 +139,9 @@ fn locate(path: &Path, text: &str, e: tobj::LoadError) -> crate::error::Error {
                                 return bad(
                                     path,
                                     at,
-                                    format!("face vertex index {k} is out of range ({positions} vertices so far)"),
+                                    format!(
+                                        "face vertex index {k} is out of range ({positions} vertices so far)"
+                                    ),
                                 );
                             }
                         }

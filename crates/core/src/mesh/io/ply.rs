@@ -42,16 +42,23 @@ pub fn read(path: &Path) -> Result<TriMesh> {
                 for (k, name) in ["x", "y", "z"].iter().enumerate() {
                     p[k] = match element.get(*name).and_then(scalar) {
                         Some(x) if x.is_finite() => x,
-                        Some(x) => return Err(bad(path, at, format!("vertex {i}: {name} = {x} is not finite"))),
+                        Some(x) => {
+                            return Err(bad(path, at, format!("vertex {i}: {name} = {x} is not finite")));
+                        }
                         None => {
-                            return Err(bad(path, "header", format!("element vertex needs a scalar property {name}")));
+                            return Err(bad(
+                                path,
+                                "header",
+                                format!("element vertex needs a scalar property {name}"),
+                            ));
                         }
                     };
                 }
                 vertices.push(Vector3::new(p[0], p[1], p[2]));
             }
             "face" => {
-                let list = element.get("vertex_indices").or_else(|| element.get("vertex_index")).and_then(int_list);
+                let list =
+                    element.get("vertex_indices").or_else(|| element.get("vertex_index")).and_then(int_list);
                 match list {
                     Some(list) => faces.push((list, at)),
                     None => {
@@ -71,8 +78,9 @@ pub fn read(path: &Path) -> Result<TriMesh> {
     match header.encoding {
         Encoding::Ascii => {
             let first_line = bytes[..start].iter().filter(|&&b| b == b'\n').count() + 1;
-            let text = std::str::from_utf8(&bytes[start..])
-                .map_err(|_| bad(path, format!("line {first_line}"), "ASCII PLY data is not valid UTF-8 text"))?;
+            let text = std::str::from_utf8(&bytes[start..]).map_err(|_| {
+                bad(path, format!("line {first_line}"), "ASCII PLY data is not valid UTF-8 text")
+            })?;
             let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
             for def in header.elements.values() {
                 have_vertex |= def.name == "vertex";
@@ -86,9 +94,9 @@ pub fn read(path: &Path) -> Result<TriMesh> {
                         ));
                     };
                     let at = format!("line {}", first_line + l);
-                    let element = parser
-                        .read_ascii_element(line, def)
-                        .map_err(|e| bad(path, at.clone(), format!("{} {i}: {}", def.name, one_line(&e.to_string()))))?;
+                    let element = parser.read_ascii_element(line, def).map_err(|e| {
+                        bad(path, at.clone(), format!("{} {i}: {}", def.name, one_line(&e.to_string())))
+                    })?;
                     handle(def, i, element, at)?;
                 }
             }
@@ -126,10 +134,18 @@ pub fn read(path: &Path) -> Result<TriMesh> {
     let mut triangles = Vec::with_capacity(faces.len());
     for (f, (list, at)) in faces.iter().enumerate() {
         if list.len() < 3 {
-            return Err(bad(path, at.clone(), format!("face {f} has {} vertices, at least 3 are needed", list.len())));
+            return Err(bad(
+                path,
+                at.clone(),
+                format!("face {f} has {} vertices, at least 3 are needed", list.len()),
+            ));
         }
         if let Some(&k) = list.iter().find(|&&k| k < 0 || k >= n) {
-            return Err(bad(path, at.clone(), format!("face {f}: vertex index {k} is out of range (there are {n} vertices)")));
+            return Err(bad(
+                path,
+                at.clone(),
+                format!("face {f}: vertex index {k} is out of range (there are {n} vertices)"),
+            ));
         }
         for k in 1..list.len() - 1 {
             triangles.push([list[0] as u32, list[k] as u32, list[k + 1] as u32]);

@@ -28,11 +28,17 @@ pub fn read(path: &Path) -> Result<TriMesh> {
     let bytes = read_bytes(path)?;
     let declared = (bytes.len() >= HEADER)
         .then(|| u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize);
-    let binary_fits = declared.is_some_and(|n| n.checked_mul(RECORD).and_then(|b| b.checked_add(HEADER)) == Some(bytes.len()));
-    let ascii = !binary_fits && bytes.starts_with(b"solid") && bytes.get(5).is_none_or(|b| b.is_ascii_whitespace());
+    let binary_fits = declared
+        .is_some_and(|n| n.checked_mul(RECORD).and_then(|b| b.checked_add(HEADER)) == Some(bytes.len()));
+    let text_start = bytes.trim_ascii_start();
+    let ascii = !binary_fits
+        && text_start.starts_with(b"solid")
+        && text_start.get(5).is_none_or(|b| b.is_ascii_whitespace());
     if !binary_fits && !ascii {
         return Err(match declared {
-            None => bad(path, "header", format!("file has {} bytes, a binary STL needs at least 84", bytes.len())),
+            None => {
+                bad(path, "header", format!("file has {} bytes, a binary STL needs at least 84", bytes.len()))
+            }
             Some(n) => {
                 let expected = HEADER as u128 + RECORD as u128 * n as u128;
                 let got = bytes.len();
@@ -98,7 +104,8 @@ pub fn read(path: &Path) -> Result<TriMesh> {
         }
         // stl_io skips blank lines; a facet is 7 lines after the solid line.
         let skip = 1 + 7 * local;
-        let line = piece.0.split(|&b| b == b'\n').enumerate().filter(|(_, l)| !l.trim_ascii().is_empty()).nth(skip);
+        let line =
+            piece.0.split(|&b| b == b'\n').enumerate().filter(|(_, l)| !l.trim_ascii().is_empty()).nth(skip);
         match line {
             Some((i, _)) => format!("facet {t} (line {})", piece.1 + i),
             None => format!("facet {t} (end of file)"),
@@ -115,7 +122,11 @@ pub fn read(path: &Path) -> Result<TriMesh> {
             for (k, corner) in tri.vertices.iter().enumerate() {
                 let c = corner.0;
                 if !c.iter().all(|x| x.is_finite()) {
-                    return Err(bad(path, place(piece, local, t), format!("corner {k} is not finite: {c:?}")));
+                    return Err(bad(
+                        path,
+                        place(piece, local, t),
+                        format!("corner {k} is not finite: {c:?}"),
+                    ));
                 }
                 // +0.0 turns -0.0 into 0.0 so that both merge.
                 let key = c.map(|x| (x + 0.0).to_bits());
@@ -130,7 +141,11 @@ pub fn read(path: &Path) -> Result<TriMesh> {
     }
     surface(path, vertices, triangles).map_err(|e| match e {
         crate::error::Error::MeshFile { path, location, reason } if location.starts_with("triangle ") => {
-            crate::error::Error::MeshFile { path, location: location.replacen("triangle", "facet", 1), reason }
+            crate::error::Error::MeshFile {
+                path,
+                location: location.replacen("triangle", "facet", 1),
+                reason,
+            }
         }
         other => other,
     })

@@ -35,9 +35,14 @@ pub fn read(path: &Path) -> Result<TetMesh> {
 }
 
 fn header(path: &Path, t: &mut Tokens, what: &str, min: usize, max: usize) -> Result<(usize, Vec<usize>)> {
-    let (l, words) = t.next_line().ok_or_else(|| bad(path, "line 1", format!("empty file: no {what} header")))?;
+    let (l, words) =
+        t.next_line().ok_or_else(|| bad(path, "line 1", format!("empty file: no {what} header")))?;
     if words.len() < min || words.len() > max {
-        return Err(bad(path, format!("line {l}"), format!("the header needs {min} to {max} numbers, got {words:?}")));
+        return Err(bad(
+            path,
+            format!("line {l}"),
+            format!("the header needs {min} to {max} numbers, got {words:?}"),
+        ));
     }
     let mut v = Vec::with_capacity(words.len());
     for w in &words {
@@ -57,18 +62,29 @@ fn read_node(path: &Path, text: &str) -> Result<(Vec<Vector3<f64>>, usize)> {
         return Err(bad(path, format!("line {l}"), format!("dimension must be 3, got {dim}")));
     }
     if markers > 1 {
-        return Err(bad(path, format!("line {l}"), format!("boundary marker flag must be 0 or 1, got {markers}")));
+        return Err(bad(
+            path,
+            format!("line {l}"),
+            format!("boundary marker flag must be 0 or 1, got {markers}"),
+        ));
     }
     let columns = attributes.saturating_add(4 + markers);
     let mut vertices = Vec::with_capacity(n.min(text.len() / 8));
     let mut first = 0usize;
     for i in 0..n {
-        let (l, words) = t
-            .next_line()
-            .ok_or_else(|| bad(path, format!("line {}", t.line + 1), format!("file ends after {i} of {n} points")))?;
+        let (l, words) = t.next_line().ok_or_else(|| {
+            bad(path, format!("line {}", t.line + 1), format!("file ends after {i} of {n} points"))
+        })?;
         let at = format!("line {l}");
         if words.len() != columns {
-            return Err(bad(path, at, format!("a point needs {columns} values (number x y z, {attributes} attributes, {markers} markers), got {}", words.len())));
+            return Err(bad(
+                path,
+                at,
+                format!(
+                    "a point needs {columns} values (number x y z, {attributes} attributes, {markers} markers), got {}",
+                    words.len()
+                ),
+            ));
         }
         let number: usize = parse_num(words[0], "point number").map_err(|r| bad(path, at.clone(), r))?;
         if i == 0 {
@@ -77,16 +93,25 @@ fn read_node(path: &Path, text: &str) -> Result<(Vec<Vector3<f64>>, usize)> {
             }
             first = number;
         } else if number != first + i {
-            return Err(bad(path, at, format!("points must be numbered consecutively: expected {}, got {number}", first + i)));
+            return Err(bad(
+                path,
+                at,
+                format!("points must be numbered consecutively: expected {}, got {number}", first + i),
+            ));
         }
         let mut p = [0.0; 3];
         for k in 0..3 {
-            p[k] = parse_coord(words[k + 1], "coordinate").map_err(|r| bad(path, at.clone(), format!("point {number}: {r}")))?;
+            p[k] = parse_coord(words[k + 1], "coordinate")
+                .map_err(|r| bad(path, at.clone(), format!("point {number}: {r}")))?;
         }
         vertices.push(Vector3::new(p[0], p[1], p[2]));
     }
     if let Some((l, words)) = t.next_line() {
-        return Err(bad(path, format!("line {l}"), format!("the header declares {n} points but the file goes on: {words:?}")));
+        return Err(bad(
+            path,
+            format!("line {l}"),
+            format!("the header declares {n} points but the file goes on: {words:?}"),
+        ));
     }
     Ok((vertices, first))
 }
@@ -98,18 +123,26 @@ fn read_ele(path: &Path, text: &str, first: usize, n: usize) -> Result<Vec<[u32;
     let per = h.get(1).copied().unwrap_or(4);
     let region = h.get(2).copied().unwrap_or(0);
     if per != 4 {
-        return Err(bad(path, format!("line {l}"), format!("only 4 nodes per tet are supported, the header says {per}")));
+        return Err(bad(
+            path,
+            format!("line {l}"),
+            format!("only 4 nodes per tet are supported, the header says {per}"),
+        ));
     }
     if region > 1 {
-        return Err(bad(path, format!("line {l}"), format!("region attribute flag must be 0 or 1, got {region}")));
+        return Err(bad(
+            path,
+            format!("line {l}"),
+            format!("region attribute flag must be 0 or 1, got {region}"),
+        ));
     }
     let columns = 5 + region;
     let mut tets = Vec::with_capacity(m.min(text.len() / 10));
     let mut first_tet = 0usize;
     for i in 0..m {
-        let (l, words) = t
-            .next_line()
-            .ok_or_else(|| bad(path, format!("line {}", t.line + 1), format!("file ends after {i} of {m} tets")))?;
+        let (l, words) = t.next_line().ok_or_else(|| {
+            bad(path, format!("line {}", t.line + 1), format!("file ends after {i} of {m} tets"))
+        })?;
         let at = format!("line {l}");
         if words.len() != columns {
             return Err(bad(path, at, format!("a tet needs {columns} values, got {}", words.len())));
@@ -121,16 +154,24 @@ fn read_ele(path: &Path, text: &str, first: usize, n: usize) -> Result<Vec<[u32;
             }
             first_tet = number;
         } else if number != first_tet + i {
-            return Err(bad(path, at, format!("tets must be numbered consecutively: expected {}, got {number}", first_tet + i)));
+            return Err(bad(
+                path,
+                at,
+                format!("tets must be numbered consecutively: expected {}, got {number}", first_tet + i),
+            ));
         }
         let mut tet = [0u32; 4];
         for k in 0..4 {
-            let v: usize = parse_num(words[k + 1], "node number").map_err(|r| bad(path, at.clone(), format!("tet {number}: {r}")))?;
+            let v: usize = parse_num(words[k + 1], "node number")
+                .map_err(|r| bad(path, at.clone(), format!("tet {number}: {r}")))?;
             if v < first || v - first >= n {
                 return Err(bad(
                     path,
                     at,
-                    format!("tet {number}: node {v} is out of range (the .node file has {first}..={})", first as i64 + n as i64 - 1),
+                    format!(
+                        "tet {number}: node {v} is out of range (the .node file has {first}..={})",
+                        first as i64 + n as i64 - 1
+                    ),
                 ));
             }
             tet[k] = (v - first) as u32;
@@ -138,7 +179,11 @@ fn read_ele(path: &Path, text: &str, first: usize, n: usize) -> Result<Vec<[u32;
         tets.push(tet);
     }
     if let Some((l, words)) = t.next_line() {
-        return Err(bad(path, format!("line {l}"), format!("the header declares {m} tets but the file goes on: {words:?}")));
+        return Err(bad(
+            path,
+            format!("line {l}"),
+            format!("the header declares {m} tets but the file goes on: {words:?}"),
+        ));
     }
     Ok(tets)
 }

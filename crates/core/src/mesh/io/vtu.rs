@@ -66,7 +66,11 @@ fn split_appended(path: &Path, bytes: &mut Vec<u8>) -> Result<Option<(Vec<u8>, b
     };
     let line = bytes[..start].iter().filter(|&&b| b == b'\n').count() + 1;
     let err = |r: &str| bad(path, format!("line {line}"), format!("<AppendedData>: {r}"));
-    let tag_end = bytes[start..].iter().position(|&b| b == b'>').map(|k| start + k).ok_or_else(|| err("unterminated tag"))?;
+    let tag_end = bytes[start..]
+        .iter()
+        .position(|&b| b == b'>')
+        .map(|k| start + k)
+        .ok_or_else(|| err("unterminated tag"))?;
     let tag = String::from_utf8_lossy(&bytes[start..tag_end]).into_owned();
     let base64 = if tag.contains("encoding=\"base64\"") {
         true
@@ -75,7 +79,11 @@ fn split_appended(path: &Path, bytes: &mut Vec<u8>) -> Result<Option<(Vec<u8>, b
     } else {
         return Err(err("encoding must be \"raw\" or \"base64\""));
     };
-    let marker = bytes[tag_end..].iter().position(|&b| b == b'_').map(|k| tag_end + k).ok_or_else(|| err("no '_' before the data"))?;
+    let marker = bytes[tag_end..]
+        .iter()
+        .position(|&b| b == b'_')
+        .map(|k| tag_end + k)
+        .ok_or_else(|| err("no '_' before the data"))?;
     let close = bytes
         .windows(CLOSE.len())
         .rposition(|w| w == CLOSE)
@@ -117,14 +125,24 @@ pub fn read(path: &Path) -> Result<TetMesh> {
         header_u64: match root.attribute("header_type") {
             None | Some("UInt32") => false,
             Some("UInt64") => true,
-            Some(other) => return Err(bad(path, line_of(root), format!("header_type {other:?} is not UInt32 or UInt64"))),
+            Some(other) => {
+                return Err(bad(
+                    path,
+                    line_of(root),
+                    format!("header_type {other:?} is not UInt32 or UInt64"),
+                ));
+            }
         },
         appended,
         zlib: match root.attribute("compressor") {
             None | Some("") => false,
             Some("vtkZLibDataCompressor") => true,
             Some(other) => {
-                return Err(bad(path, line_of(root), format!("compressor {other:?} is not supported (only vtkZLibDataCompressor)")));
+                return Err(bad(
+                    path,
+                    line_of(root),
+                    format!("compressor {other:?} is not supported (only vtkZLibDataCompressor)"),
+                ));
             }
         },
     };
@@ -138,8 +156,12 @@ pub fn read(path: &Path) -> Result<TetMesh> {
     };
     let piece = *piece;
     let count = |name: &str| -> Result<usize> {
-        let v = piece.attribute(name).ok_or_else(|| bad(path, line_of(piece), format!("<Piece> has no {name}")))?;
-        v.trim().parse().map_err(|_| bad(path, line_of(piece), format!("{name} must be a non-negative integer, got {v:?}")))
+        let v = piece
+            .attribute(name)
+            .ok_or_else(|| bad(path, line_of(piece), format!("<Piece> has no {name}")))?;
+        v.trim().parse().map_err(|_| {
+            bad(path, line_of(piece), format!("{name} must be a non-negative integer, got {v:?}"))
+        })
     };
     let n_points = count("NumberOfPoints")?;
     let n_cells = count("NumberOfCells")?;
@@ -154,7 +176,11 @@ pub fn read(path: &Path) -> Result<TetMesh> {
         return Err(bad(
             path,
             line_of(array),
-            format!("Points hold {} values, NumberOfPoints = {n_points} needs {}", coords.len(), 3 * n_points as u128),
+            format!(
+                "Points hold {} values, NumberOfPoints = {n_points} needs {}",
+                coords.len(),
+                3 * n_points as u128
+            ),
         ));
     }
     let mut vertices = Vec::with_capacity(n_points);
@@ -175,7 +201,9 @@ pub fn read(path: &Path) -> Result<TetMesh> {
             return Err(bad(path, line_of(*cells_el), format!("<Cells> has no DataArray Name=\"{name}\"")));
         };
         let at = line_of(a);
-        let v = decode(path, &layout, a, &at)?.ints().map_err(|r| bad(path, at.clone(), format!("{name}: {r}")))?;
+        let v = decode(path, &layout, a, &at)?
+            .ints()
+            .map_err(|r| bad(path, at.clone(), format!("{name}: {r}")))?;
         Ok((v, at))
     };
     let (connectivity, conn_at) = named("connectivity")?;
@@ -194,24 +222,38 @@ pub fn read(path: &Path) -> Result<TetMesh> {
             return Err(bad(
                 path,
                 off_at,
-                format!("cell {c}: offset {end} is not between {start} and the connectivity length {}", connectivity.len()),
+                format!(
+                    "cell {c}: offset {end} is not between {start} and the connectivity length {}",
+                    connectivity.len()
+                ),
             ));
         }
         let ids = &connectivity[start as usize..end as usize];
         start = end;
         if let Some(&k) = ids.iter().find(|&&k| k < 0 || k as u64 >= n_points as u64) {
-            return Err(bad(path, conn_at, format!("cell {c}: point index {k} is out of range (there are {n_points} points)")));
+            return Err(bad(
+                path,
+                conn_at,
+                format!("cell {c}: point index {k} is out of range (there are {n_points} points)"),
+            ));
         }
         if ty == VTK_TETRA {
             let [a, b, cc, d] = ids else {
-                return Err(bad(path, format!("cell {c}"), format!("a tetrahedron (type 10) needs 4 points, got {}", ids.len())));
+                return Err(bad(
+                    path,
+                    format!("cell {c}"),
+                    format!("a tetrahedron (type 10) needs 4 points, got {}", ids.len()),
+                ));
             };
             tets.push([*a as u32, *b as u32, *cc as u32, *d as u32]);
         } else if !lower_dimensional(ty) {
             return Err(bad(
                 path,
                 format!("cell {c}"),
-                format!("VTK cell type {ty} ({}) is not supported; only tetrahedra (type 10) are read", cell_name(ty)),
+                format!(
+                    "VTK cell type {ty} ({}) is not supported; only tetrahedra (type 10) are read",
+                    cell_name(ty)
+                ),
             ));
         }
     }
@@ -266,13 +308,17 @@ fn decode(path: &Path, layout: &Layout, array: Node, at: &str) -> Result<Values>
             if float {
                 words
                     .enumerate()
-                    .map(|(i, w)| w.parse::<f64>().map_err(|_| err(format!("value {i} is not a number: {w:?}"))))
+                    .map(|(i, w)| {
+                        w.parse::<f64>().map_err(|_| err(format!("value {i} is not a number: {w:?}")))
+                    })
                     .collect::<Result<_>>()
                     .map(Values::Floats)
             } else {
                 words
                     .enumerate()
-                    .map(|(i, w)| w.parse::<i64>().map_err(|_| err(format!("value {i} is not an integer: {w:?}"))))
+                    .map(|(i, w)| {
+                        w.parse::<i64>().map_err(|_| err(format!("value {i} is not an integer: {w:?}")))
+                    })
                     .collect::<Result<_>>()
                     .map(Values::Ints)
             }
@@ -286,8 +332,13 @@ fn decode(path: &Path, layout: &Layout, array: Node, at: &str) -> Result<Values>
                 return Err(err("format=\"appended\" but the file has no <AppendedData>".into()));
             };
             let offset = array.attribute("offset").unwrap_or("");
-            let offset: usize = offset.trim().parse().map_err(|_| err(format!("offset {offset:?} is not a non-negative integer")))?;
-            let tail = payload.get(offset..).ok_or_else(|| err(format!("offset {offset} is past the appended data ({} bytes)", payload.len())))?;
+            let offset: usize = offset
+                .trim()
+                .parse()
+                .map_err(|_| err(format!("offset {offset:?} is not a non-negative integer")))?;
+            let tail = payload.get(offset..).ok_or_else(|| {
+                err(format!("offset {offset} is past the appended data ({} bytes)", payload.len()))
+            })?;
             let raw = if *base64 {
                 base64_segments(&String::from_utf8_lossy(tail)).map_err(&err)?
             } else {
@@ -300,7 +351,13 @@ fn decode(path: &Path, layout: &Layout, array: Node, at: &str) -> Result<Values>
 }
 
 /// Values of a binary array: `raw` is the VTK header and the (possibly compressed) data.
-fn values(layout: &Layout, raw: &[u8], ty: &str, size: usize, float: bool) -> std::result::Result<Values, String> {
+fn values(
+    layout: &Layout,
+    raw: &[u8],
+    ty: &str,
+    size: usize,
+    float: bool,
+) -> std::result::Result<Values, String> {
     let data = unpack(layout, raw)?;
     if data.len() % size != 0 {
         return Err(format!("{} bytes is not a whole number of {ty} values", data.len()));
@@ -394,7 +451,9 @@ fn unpack(layout: &Layout, raw: &[u8]) -> std::result::Result<Vec<u8>, String> {
     let mut out = Vec::new();
     for b in 0..blocks {
         let size = word(3 + b)? as usize;
-        let chunk = raw.get(offset..offset.saturating_add(size)).ok_or(format!("compressed block {b} is truncated"))?;
+        let chunk = raw
+            .get(offset..offset.saturating_add(size))
+            .ok_or(format!("compressed block {b} is truncated"))?;
         offset += size;
         let expected = if b + 1 == blocks && last_size != 0 { last_size } else { block_size };
         let before = out.len();
@@ -403,7 +462,10 @@ fn unpack(layout: &Layout, raw: &[u8]) -> std::result::Result<Vec<u8>, String> {
             .read_to_end(&mut out)
             .map_err(|e| format!("compressed block {b}: {e}"))?;
         if (out.len() - before) as u64 != expected {
-            return Err(format!("compressed block {b} holds {} bytes, the header says {expected}", out.len() - before));
+            return Err(format!(
+                "compressed block {b} holds {} bytes, the header says {expected}",
+                out.len() - before
+            ));
         }
     }
     Ok(out)
@@ -430,11 +492,15 @@ pub fn write(mesh: &TetMesh, path: &Path) -> Result<()> {
     for t in &mesh.tets {
         let _ = writeln!(out, "          {} {} {} {}", t[0], t[1], t[2], t[3]);
     }
-    out.push_str("        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
+    out.push_str(
+        "        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n",
+    );
     for e in 0..m {
         let _ = writeln!(out, "          {}", 4 * (e + 1));
     }
-    out.push_str("        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
+    out.push_str(
+        "        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n",
+    );
     for _ in 0..m {
         out.push_str("          10\n");
     }
