@@ -57,6 +57,8 @@ pub fn load_surface(path: &Path) -> Result<TriMesh> {
 }
 
 /// Writes a surface (`.obj` as text, `.ply` as binary little endian with double coordinates).
+/// STL is not written: it stores `f32`, so coordinates would not read back exactly. See
+/// [`load_surface`] for an example.
 pub fn save_surface(mesh: &TriMesh, path: &Path) -> Result<()> {
     match extension(path).as_str() {
         "obj" => obj::write(mesh, path),
@@ -92,7 +94,7 @@ pub fn load_tets(path: &Path) -> Result<TetMesh> {
 }
 
 /// Writes a tet mesh (`.msh` as Gmsh ASCII 4.1, `.node` or `.ele` as both TetGen files, `.vtu`
-/// as ASCII XML).
+/// as ASCII XML). See [`load_tets`] for an example.
 pub fn save_tets(mesh: &TetMesh, path: &Path) -> Result<()> {
     match extension(path).as_str() {
         "msh" => msh::write(mesh, path),

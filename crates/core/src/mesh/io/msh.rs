@@ -1,4 +1,4 @@
-//! Gmsh `.msh` tet meshes: ASCII 2.2, ASCII 4.1 and binary 4.1 read; ASCII 4.1 ([`write`]) and
+//! Gmsh `.msh` tet meshes: ASCII 2.2, ASCII 4.1 and binary 4.1 read; ASCII 4.1 ([`write()`]) and
 //! ASCII 2.2 ([`write_v22`]) written.
 //!
 //! Reading keeps the 4-node tetrahedra (element type 4). Lower-dimensional elements (points,
@@ -621,6 +621,17 @@ pub fn write(mesh: &TetMesh, path: &Path) -> Result<()> {
 }
 
 /// Writes Gmsh ASCII 2.2: node tags `1..=n`, tets with two tags (physical 1, elementary 1).
+///
+/// ```
+/// use hooke_core::mesh::{io, TetMesh};
+/// use nalgebra::Vector3;
+/// let tets = TetMesh::try_new(vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z()], vec![[0, 1, 2, 3]])
+///     .unwrap();
+/// let path = std::env::temp_dir().join(format!("hooke-doc-v22-{}.msh", std::process::id()));
+/// io::msh::write_v22(&tets, &path).unwrap();
+/// assert!(std::fs::read_to_string(&path).unwrap().starts_with("$MeshFormat\n2.2 0 8\n"));
+/// assert_eq!(io::load_tets(&path).unwrap(), tets);
+/// ```
 pub fn write_v22(mesh: &TetMesh, path: &Path) -> Result<()> {
     let mut out = String::with_capacity(64 * mesh.vertices.len() + 48 * mesh.tets.len() + 128);
     let _ = write!(out, "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n{}\n", mesh.vertices.len());

@@ -19,6 +19,13 @@ use crate::error::Result;
 use crate::mesh::TetMesh;
 
 /// The `.node` and `.ele` paths of the pair that `path` names.
+///
+/// ```
+/// use std::path::Path;
+/// use hooke_core::mesh::io::tetgen::pair;
+/// let (node, ele) = pair(Path::new("out/bunny.1.ele"));
+/// assert_eq!((node.to_str(), ele.to_str()), (Some("out/bunny.1.node"), Some("out/bunny.1.ele")));
+/// ```
 pub fn pair(path: &Path) -> (PathBuf, PathBuf) {
     (path.with_extension("node"), path.with_extension("ele"))
 }
