@@ -697,6 +697,8 @@ fn bad_msh_files() {
     assert_mesh_file(io::load_tets(&p), &p, "line 2", "version \"3.0\"");
     let p = write("size.msh", MSH41.replace("4.1 0 8", "4.1 1 3"));
     assert_mesh_file(io::load_tets(&p), &p, "line 2", "data size must be 4 or 8");
+    let p = write("binary22.msh", MSH22.replace("2.2 0 8", "2.2 1 8"));
+    assert_mesh_file(io::load_tets(&p), &p, "line 2", "binary MSH 2.x is not supported");
     let p = write(
         "empty41.msh",
         "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n0 0 0 0\n$EndNodes\n$Elements\n0 0 0 0\n$EndElements\n",
@@ -722,6 +724,11 @@ fn bad_tetgen_files() {
     assert_mesh_file(io::load_tets(&p), &p, "line 4", "a point needs 4 values");
     let p = write("bad.node", node.replace("3 0 1 0", "4 0 1 0"));
     assert_mesh_file(io::load_tets(&p), &p, "line 4", "consecutively");
+    write("bad.node", node);
+    let p = write("bad.ele", "1 10 0\n1 1 2 3 4 5 1 2 3 4 5\n");
+    assert_mesh_file(io::load_tets(&p), &p, "line 1", "only 4 nodes per tet");
+    let p = write("bad.node", node.replace("5 3 0 0", "5 2 0 0"));
+    assert_mesh_file(io::load_tets(&p), &p, "line 1", "dimension must be 3");
     let p = write("bad.node", node.replace("5 3 0 0", "4 3 0 0"));
     assert_mesh_file(io::load_tets(&p), &p, "line 6", "declares 4 points but the file goes on");
 }
@@ -738,6 +745,14 @@ fn bad_vtu_files() {
     assert_mesh_file(io::load_tets(&p), &p, "line 7", "NumberOfPoints = 6 needs 18");
     let p = write("cut.vtu", &VTU_ASCII[..300]);
     assert_mesh_file(io::load_tets(&p), &p, "line", "malformed XML");
+    let p = write(
+        "pieces.vtu",
+        VTU_ASCII.replace(
+            "</UnstructuredGrid>",
+            "<Piece NumberOfPoints=\"0\" NumberOfCells=\"0\"/></UnstructuredGrid>",
+        ),
+    );
+    assert_mesh_file(io::load_tets(&p), &p, "line 3", "expected one <Piece>, found 2");
     let p = write("offsets.vtu", VTU_ASCII.replace("3 7 11", "3 7 12"));
     assert_mesh_file(io::load_tets(&p), &p, "line 11", "offset 12");
 }
