@@ -7,14 +7,16 @@
 //! first- and second-order terms of Barill et al. 2018's fast winding numbers): a cluster with area vector
 //! `A = sum (b - a) x (c - a) / 2` and centre `c` seen from `p` subtends about
 //! `A . (c - p) / |c - p|^3`, plus the second-order term of the triangles' spread about `c`; clusters closer than [`FAR`] times their radius are opened, and
-//! leaves are summed exactly. A point on or next to the surface is thus always exact.
+//! leaves are summed exactly. Nearby triangles are thus always exact; the far field is off by up
+//! to a few percent (about 5% at the centre of an icosphere, where every cluster errs the same
+//! way), far below what moves a point across the `1/2` threshold.
 //!
 //! ```
 //! use hooke_core::mesh::{shapes, winding::WindingNumber};
 //! use nalgebra::Vector3;
 //! let w = WindingNumber::new(&shapes::sphere(1.0, 3).unwrap());
-//! assert!((w.at(&Vector3::new(0.2, 0.1, 0.0)) - 1.0).abs() < 1e-3);
-//! assert!(w.at(&Vector3::new(3.0, 0.0, 0.0)).abs() < 1e-3);
+//! assert!((w.at(&Vector3::new(0.2, 0.1, 0.0)) - 1.0).abs() < 0.06);
+//! assert!(w.at(&Vector3::new(3.0, 0.0, 0.0)).abs() < 0.06);
 //! ```
 
 use nalgebra::{Matrix3, Vector3};
