@@ -17,6 +17,7 @@ from ._errors import DivergenceError, InvalidIndexError, SolverError
 from ._native import Body, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, Verlet
 from .recording import Recorder, Recording, read_recording
 from .simulation import Simulation
+from .sweep import grid, sweep  # the function shadows the module: from hooke.sweep import ... still works
 
 __version__: str = _native.__version__
 
@@ -39,5 +40,7 @@ __all__ = [
     "StepStats",
     "Verlet",
     "__version__",
+    "grid",
     "read_recording",
+    "sweep",
 ]
