@@ -1,4 +1,4 @@
-"""The ``hooke`` command line: ``demo``, ``run``, ``info``, ``render``, ``bench``."""
+"""The ``hooke`` command line: ``demo``, ``run``, ``sweep``, ``info``, ``render``, ``bench``."""
 
 from __future__ import annotations
 
@@ -72,6 +72,43 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import INSTALL_HINT, load_sweep, sweep
+
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        print(f"hooke sweep: error: {INSTALL_HINT}", file=sys.stderr)
+        return 1
+    spec = load_sweep(args.file)
+    out = args.out or spec["out"] or "runs"
+    retries = spec["retries"] if spec["retries"] is not None else 1
+    where = args.scheduler or (f"a local cluster of {args.workers} workers" if args.workers
+                               else "a local cluster (a worker per core)")
+    print(f"hooke sweep: {len(spec['params'])} runs of {os.path.relpath(spec['scene'])} on {where}, into {out}")
+    results = sweep(spec["scene"], spec["params"], out_dir=out, client=args.scheduler, n_workers=args.workers,
+                    record_every=spec["record_every"], retries=retries, rerun_failed=args.rerun_failed,
+                    progress=not args.quiet)
+    keys = list(dict.fromkeys(k for r in results for k in r["params"]))
+    width = {k: max(len(k), *(len(f"{r['params'].get(k, '')}") for r in results)) for k in keys}
+    print("run id        status   " + "  ".join(k.rjust(width[k]) for k in keys)
+          + "    steps  final energy [J]  max speed [m/s]  wall [s]")
+    for r in results:
+        s = r["summary"] or {}
+        energy = (s.get("final_energy") or {}).get("total")
+        cells = [f"{r['run_id']:<12}  {r['status']:<7}", *(f"{r['params'].get(k, '')}".rjust(width[k]) for k in keys),
+                 f"{s.get('steps', ''):>7}", f"{energy:>16.6g}" if energy is not None else " " * 16,
+                 f"{s['max_speed']:>15.4g}" if s.get("max_speed") is not None else " " * 15,
+                 f"{s['wall_time']:>8.2f}" if s.get("wall_time") is not None else " " * 8]
+        print("  ".join(cells))
+        if r["error"]:
+            print(f"              {r['outcome']}: {r['error']}")
+    counts = {k: sum(r["status"] == k for r in results) for k in ("ok", "failed", "skipped")}
+    print(f"{len(results)} runs: {counts['ok']} ok, {counts['failed']} failed, {counts['skipped']} skipped "
+          f"(already complete); recordings and .json summaries in {out}")
+    return 0
+
+
 def _info(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -122,6 +159,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     run.add_argument("-o", "--output", required=True, help="recording to write (.mcap)")
     run.add_argument("--seconds", type=float, default=None, help="override the scene's simulated time")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    sw = sub.add_parser("sweep", help="a parameter sweep of a scene on Dask: one run (recording + .json "
+                        "summary) per parameter set of a sweep file (format: hooke.sweep.load_sweep)")
+    sw.add_argument("file", help="the sweep file (TOML): base scene, [grid] axes and/or [[runs]]")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="a Dask scheduler (tcp://host:8786); default: a local cluster for this sweep")
+    sw.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the file's 'out', or runs)")
+    sw.add_argument("--workers", type=int, default=None, help="local cluster: worker processes (default: one per core)")
+    sw.add_argument("--rerun-failed", action="store_true", help="rerun runs recorded as failed instead of skipping them")
+    sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     info = sub.add_parser("info", help="what a recording holds")
     info.add_argument("file")
     rend = sub.add_parser("render", help="a picture (.png) or an animation (.gif) of a recording")
@@ -141,7 +187,7 @@ def main(argv: Optional[List[str]] = None) -> int:
 
         print(f"hooke {__version__}")
         return 0
-    commands = {"demo": _demo, "run": _run, "info": _info, "render": _render}
+    commands = {"demo": _demo, "run": _run, "sweep": _sweep, "info": _info, "render": _render}
     if args.command in commands:
         try:
             return commands[args.command](args)
