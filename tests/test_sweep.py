@@ -475,3 +475,15 @@ def test_the_example_runs_on_a_given_scheduler(client, tmp_path):
     assert len(lines) == 6 and sum(" ok " in line for line in lines) == 4
     assert sum("failed" in line and "DivergenceError" in line for line in lines) == 2
     assert (tmp_path / "sweep_stiffness.png").stat().st_size > 1000
+
+
+@needs_dask
+def test_the_readme_sweep_runs_as_a_script(tmp_path):
+    import re
+
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.S)
+    block = next(b for b in blocks if "hooke.sweep(" in b)
+    (tmp_path / "readme_sweep.py").write_text(block)
+    res = subprocess.run([sys.executable, "readme_sweep.py"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.count("'ok'") == 6 and len(list((tmp_path / "runs").glob("*.json"))) == 6
