@@ -170,7 +170,7 @@ def test_sweep_without_dask_says_how_to_install(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "distributed", None)  # makes `import distributed` fail
     with pytest.raises(ImportError, match=r"pip install hooke\[dask\]"):
         hooke.sweep(chain, [{"k": 1.0}], out_dir=tmp_path)
-    assert main(["sweep", str(ROOT / "scenes" / "sweep.toml"), "--out", str(tmp_path)]) == 1
+    assert main(["sweep", str(ROOT / "scenes" / "sweeps" / "rope.toml"), "--out", str(tmp_path)]) == 1
     assert not any(tmp_path.iterdir())
 
 
@@ -400,7 +400,7 @@ def test_a_sweep_on_a_separately_started_scheduler_and_worker(external_cluster, 
 
 
 def test_the_shipped_sweep_file_loads_and_fits_its_scene():
-    spec = load_sweep(ROOT / "scenes" / "sweep.toml")
+    spec = load_sweep(ROOT / "scenes" / "sweeps" / "rope.toml")
     assert spec["scene"] == str(ROOT / "scenes" / "pendulum.toml") and spec["record_every"] == 50
     assert spec["params"] == grid({"rope.stiffness": [1e3, 5e3, 2e4], "rope.damping": [0.01, 0.1]}, seconds=[2.0])
     base = sweep_module._read(spec["scene"])
@@ -429,7 +429,7 @@ def test_sweep_files_flatten_dotted_keys_and_reject_unknown_ones(tmp_path):
 @needs_dask
 def test_cli_sweep_end_to_end(client, tmp_path, capsys):
     out = tmp_path / "runs"
-    args = ["sweep", str(ROOT / "scenes" / "sweep.toml"), "--scheduler", client.scheduler.address, "--out", str(out), "-q"]
+    args = ["sweep", str(ROOT / "scenes" / "sweeps" / "rope.toml"), "--scheduler", client.scheduler.address, "--out", str(out), "-q"]
     assert main(args) == 0
     text = capsys.readouterr().out
     # the stiffest rope diverges at the scene's dt: reported, and the others complete

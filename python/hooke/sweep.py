@@ -633,6 +633,6 @@ def load_sweep(path: PathLike) -> Dict[str, Any]:
     for key in ("record_every", "retries"):
         if key in data and (not isinstance(data[key], int) or isinstance(data[key], bool)):
             raise ValueError(f"{name}: {key} must be an integer, got {data[key]!r}")
-    scene = os.path.join(os.path.dirname(os.path.abspath(name)), data["scene"])
+    scene = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(name)), data["scene"]))
     return {"scene": scene, "params": params, "out": data.get("out"), "record_every": data.get("record_every"),
             "retries": data.get("retries")}
