@@ -487,3 +487,13 @@ def test_the_readme_sweep_runs_as_a_script(tmp_path):
     res = subprocess.run([sys.executable, "readme_sweep.py"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.count("'ok'") == 6 and len(list((tmp_path / "runs").glob("*.json"))) == 6
+
+
+@needs_dask
+def test_cli_sweep_interrupted_says_how_to_resume(monkeypatch, tmp_path, capsys):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep_module, "sweep", interrupted)
+    assert main(["sweep", str(ROOT / "scenes" / "sweeps" / "rope.toml"), "--out", str(tmp_path), "-q"]) == 130
+    assert "interrupted; the same command resumes it" in capsys.readouterr().err

@@ -86,9 +86,14 @@ def _sweep(args: argparse.Namespace) -> int:
     where = args.scheduler or (f"a local cluster of {args.workers} workers" if args.workers
                                else "a local cluster (a worker per core)")
     print(f"hooke sweep: {len(spec['params'])} runs of {os.path.relpath(spec['scene'])} on {where}, into {out}")
-    results = sweep(spec["scene"], spec["params"], out_dir=out, client=args.scheduler, n_workers=args.workers,
-                    record_every=spec["record_every"], retries=retries, rerun_failed=args.rerun_failed,
-                    progress=not args.quiet)
+    try:
+        results = sweep(spec["scene"], spec["params"], out_dir=out, client=args.scheduler, n_workers=args.workers,
+                        record_every=spec["record_every"], retries=retries, rerun_failed=args.rerun_failed,
+                        progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"hooke sweep: interrupted; the same command resumes it (finished runs in {out} are skipped)",
+              file=sys.stderr)
+        return 130
     keys = list(dict.fromkeys(k for r in results for k in r["params"]))
     width = {k: max(len(k), *(len(f"{r['params'].get(k, '')}") for r in results)) for k in keys}
     print("run id        status   " + "  ".join(k.rjust(width[k]) for k in keys)

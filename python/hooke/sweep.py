@@ -330,6 +330,8 @@ def _execute(job: Mapping[str, Any]) -> Dict[str, Any]:
     }
     status, error, error_type, recording = "ok", None, None, None
     sim = None
+    # (catch_warnings changes process-wide state: with several threads per worker, a run may
+    # also see another's warnings; the local cluster runs one thread per worker)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
