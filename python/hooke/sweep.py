@@ -10,7 +10,8 @@ one Dask task that builds the model, simulates it and writes two files to ``out_
   ``recording`` and ``summary`` (see below).
 
 The run id is a hash of the canonical JSON of the run's params (:func:`run_id`), so it does
-not depend on the order of ``params``. A run whose ``.json`` exists, matches its params and
+not depend on the order of ``params``; the scene is not part of it, so give each scene (or each
+version of a scene) its own ``out_dir``. A run whose ``.json`` exists, matches its params and
 whose recording has the size the record says is *complete*: a later sweep into the same
 ``out_dir`` skips it (status ``"skipped"``), so an interrupted sweep resumes where it stopped.
 A run that raises (``DivergenceError``, a bad parameter value, an error in the scene
