@@ -441,7 +441,8 @@ def _jobs(scene: Scene, params: Sequence[Mapping[str, Any]], out_dir: PathLike, 
         raise TypeError(f"scene must be a TOML scene file, its dict, or a function params -> (Model, options); "
                         f"got {type(scene).__name__}")
     out = os.path.abspath(os.fspath(out_dir))
-    jobs, seen = [], {}
+    jobs: List[Dict[str, Any]] = []
+    seen: Dict[str, int] = {}
     for i, p in enumerate(params):
         if not isinstance(p, Mapping):
             raise TypeError(f"params[{i}] must be a dict, got {type(p).__name__}")
@@ -551,7 +552,8 @@ def sweep(scene: Scene, params: Sequence[Mapping[str, Any]], out_dir: PathLike =
                 raise
             finally:
                 bar.close()
-    return to_frame(results) if as_frame else results
+    done_results = [r for r in results if r is not None]  # every entry is set by now
+    return to_frame(done_results) if as_frame else done_results
 
 
 def to_frame(results: Sequence[Mapping[str, Any]]) -> Any:
