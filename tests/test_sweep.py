@@ -497,3 +497,21 @@ def test_cli_sweep_interrupted_says_how_to_resume(monkeypatch, tmp_path, capsys)
     monkeypatch.setattr(sweep_module, "sweep", interrupted)
     assert main(["sweep", str(ROOT / "scenes" / "sweeps" / "rope.toml"), "--out", str(tmp_path), "-q"]) == 130
     assert "interrupted; the same command resumes it" in capsys.readouterr().err
+
+
+@needs_dask
+def test_a_scene_function_the_workers_cannot_load_is_a_clear_failure(client, tmp_path, monkeypatch):
+    import threading
+
+    (tmp_path / "only_here.py").write_text("def scene(params):\n    raise AssertionError('never runs')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))  # importable here, not on the workers
+    only_here = importlib.import_module("only_here")
+    results = hooke.sweep(only_here.scene, [{"k": 1.0}], out_dir=tmp_path / "runs", client=client, retries=0,
+                          progress=False)
+    assert results[0]["status"] == "failed" and results[0]["error_type"] == "ImportError"
+    assert "the scene function could not be loaded on this worker" in results[0]["error"]
+    assert "No module named 'only_here'" in results[0]["error"]
+    assert not list((tmp_path / "runs").glob("*.json"))  # not the run's fault: tried again next time
+    lock = threading.Lock()
+    with pytest.raises(TypeError, match="the scene function cannot be pickled"):
+        hooke.sweep(lambda p: lock, [{"k": 1.0}], out_dir=tmp_path / "runs", client=client)
