@@ -17,6 +17,7 @@ from ._errors import DivergenceError, InvalidIndexError, SolverError
 from ._native import Body, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, TetMesh, TriMesh, Verlet
 from .recording import Recorder, Recording, read_recording
 from .simulation import Simulation
+from .sweep import grid, sweep  # the function shadows the module: from hooke.sweep import ... still works
 
 __version__: str = _native.__version__
 
@@ -42,6 +43,8 @@ __all__ = [
     "TriMesh",
     "Verlet",
     "__version__",
+    "grid",
     "mesh",
     "read_recording",
+    "sweep",
 ]
