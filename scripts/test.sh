@@ -15,7 +15,7 @@ fi
 py="$venv/bin/python"
 echo "== installing the test tools into $venv"
 "$py" -m pip install --quiet --disable-pip-version-check "maturin>=1.9,<2" "pytest>=7" "mypy>=1.10" "numpy>=1.21" "scipy>=1.8" "matplotlib>=3.5" \
-  "mcap>=1.1" "mcap-protobuf-support>=0.5" "foxglove-schemas-protobuf>=0.3" "dask[distributed]>=2024.1" "pandas"
+  "mcap>=1.1" "mcap-protobuf-support>=0.5" "foxglove-schemas-protobuf>=0.3" "dask[distributed]>=2024.1" "pandas" "meshio>=5.3"
 
 echo "== Rust tests (release)"
 cargo test --release --all-targets

@@ -187,9 +187,12 @@ fn obj_quads_second_object_normals_and_uvs() {
     assert_eq!(m.triangles.len(), 12);
     assert_eq!(m.boundary_edge_count(), 0);
     assert!((m.signed_volume() - 1.0).abs() < 1e-15);
-    // The lid comes first: its quad 5 6 7 8 is the fan (5 6 7) (5 7 8).
-    assert_eq!(m.vertices[0], Vector3::new(0.0, 0.0, 1.0));
-    assert_eq!(&m.triangles[..2], &[[0, 1, 2], [0, 2, 3]]);
+    // Vertices keep the file's order; the lid's quad 5 6 7 8 is the fan (5 6 7) (5 7 8).
+    assert_eq!(m.vertices[0], Vector3::new(0.0, 0.0, 0.0));
+    assert_eq!(m.vertices[4], Vector3::new(0.0, 0.0, 1.0));
+    assert_eq!(&m.triangles[..2], &[[4, 5, 6], [4, 6, 7]]);
+    // the relative face -7 -6 -2 -3 is 2 3 7 6
+    assert_eq!(&m.triangles[10..], &[[1, 2, 6], [1, 6, 5]]);
 }
 
 #[test]
@@ -524,9 +527,11 @@ fn shared_meshes_have_their_true_counts() {
     let spot = io::load_surface(&dir.join("spot.obj")).unwrap();
     assert_eq!((spot.vertices.len(), spot.triangles.len()), (2930, 5856));
     assert_eq!(spot.boundary_edge_count(), 0);
-    // The scan has 35947 `v` lines of which 34834 are used by faces; unused ones are dropped.
+    // The scan has 35947 `v` lines, of which 34834 are used by faces; all are kept, in order.
     let bunny = io::load_surface(&dir.join("stanford-bunny.obj")).unwrap();
-    assert_eq!((bunny.vertices.len(), bunny.triangles.len()), (34834, 69451));
+    assert_eq!((bunny.vertices.len(), bunny.triangles.len()), (35947, 69451));
+    let used: std::collections::BTreeSet<u32> = bunny.triangles.iter().flatten().copied().collect();
+    assert_eq!(used.len(), 34834);
     assert!(bunny.boundary_edge_count() > 0);
 }
 
@@ -629,11 +634,17 @@ fn unknown_extensions_name_the_supported_ones() {
 #[test]
 fn bad_obj_files() {
     let p = write("bad-num.obj", "v 0 0 0\nv 1 0 zero\nv 0 1 0\nf 1 2 3\n");
-    assert_mesh_file(io::load_surface(&p), &p, "line 2", "3 numbers");
+    assert_mesh_file(io::load_surface(&p), &p, "line 2", "z must be a number");
     let p = write("bad-index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 3\nf 1 2 4\n");
     assert_mesh_file(io::load_surface(&p), &p, "line 6", "index 4 is out of range");
     let p = write("bad-face.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n");
-    assert_mesh_file(io::load_surface(&p), &p, "line 4", "not an index");
+    assert_mesh_file(io::load_surface(&p), &p, "line 4", "vertex index must be a");
+    let p = write("zero-index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n");
+    assert_mesh_file(io::load_surface(&p), &p, "line 4", "start at 1");
+    let p = write("short-face.obj", "v 0 0 0\nv 1 0 0\nf 1 2\n");
+    assert_mesh_file(io::load_surface(&p), &p, "line 3", "at least 3");
+    let p = write("short-v.obj", "v 0 0\n");
+    assert_mesh_file(io::load_surface(&p), &p, "line 1", "x y z");
     let p = write("degenerate.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 4\nf 1 2 3\n");
     assert_mesh_file(io::load_surface(&p), &p, "triangle 1", "degenerate");
 }

@@ -79,7 +79,16 @@ pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Res
             reason: format!("must be finite and > 0, got {h}"),
         });
     }
-    let Some((lo, hi)) = surface.bounds().filter(|_| !surface.triangles.is_empty()) else {
+    // vertices no triangle uses (strays in scans) neither bound the lattice nor need a tet
+    let mut used = vec![false; surface.vertices.len()];
+    for t in &surface.triangles {
+        for &k in t {
+            used[k as usize] = true;
+        }
+    }
+    let points: Vec<Vector3<f64>> =
+        surface.vertices.iter().zip(&used).filter(|&(_, &u)| u).map(|(p, _)| *p).collect();
+    let Some((lo, hi)) = crate::mesh::bounds(&points).filter(|_| !surface.triangles.is_empty()) else {
         return Err(Error::Mesh("cannot tetrahedralise a surface without triangles".into()));
     };
     let size = hi - lo;
@@ -98,8 +107,8 @@ pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Res
     }
     let winding = WindingNumber::new(surface);
     let mut mesh = match options.method {
-        Method::Bcc => bcc(surface, &winding, lo, hi, h)?,
-        Method::Delaunay => jittered_delaunay(surface, &winding, lo, hi, h, options.seed)?,
+        Method::Bcc => bcc(surface, &points, &winding, lo, hi, h)?,
+        Method::Delaunay => jittered_delaunay(surface, &points, &winding, lo, hi, h, options.seed)?,
     };
     if mesh.tets.is_empty() {
         return Err(Error::Mesh("tetrahedralisation produced no tets".into()));
@@ -258,6 +267,7 @@ fn check_encloses(inside: &[bool], ambiguous: usize, max: f64, h: f64) -> Result
 /// BCC lattice: corners `(i, j, k)`, `0 <= i <= n`, then centres `(i, j, k)`, `0 <= i < n`.
 fn bcc(
     surface: &TriMesh,
+    surface_points: &[Vector3<f64>],
     winding: &WindingNumber,
     lo: Vector3<f64>,
     hi: Vector3<f64>,
@@ -327,7 +337,7 @@ fn bcc(
     }
     // Every surface vertex in a kept tet: its cube is covered by the 24 tets around its centre
     // (the 6 faces' 4 tets each, on either side).
-    for (s, p) in surface.vertices.iter().enumerate() {
+    for (s, p) in surface_points.iter().enumerate() {
         let c = ((p - origin) / h).map(|x| x.floor() as usize);
         let mut best: Option<(f64, usize)> = None;
         for a in 0..3 {
@@ -388,6 +398,7 @@ fn mix(mut z: u64) -> u64 {
 
 fn jittered_delaunay(
     surface: &TriMesh,
+    surface_points: &[Vector3<f64>],
     winding: &WindingNumber,
     lo: Vector3<f64>,
     hi: Vector3<f64>,
@@ -446,7 +457,7 @@ fn jittered_delaunay(
         .collect();
     let full = TetMesh::from_parts_unchecked(points, sound);
     let mut keep: Vec<bool> = full.tets.iter().map(|t| t.iter().any(|&v| point_inside[v as usize])).collect();
-    let located = embed(&surface.vertices, &full)?;
+    let located = embed(surface_points, &full)?;
     if let Some(&s) = located.outside.first() {
         return Err(Error::Mesh(format!(
             "surface vertex {s} lies outside the Delaunay triangulation of the Steiner points (a bug)"
