@@ -1,0 +1,2 @@
+//! collide benchmarks (placeholder)
+fn main() {}

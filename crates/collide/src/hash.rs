@@ -1,0 +1,444 @@
+//! Spatial hashing of vertices against tets (Teschner et al. 2003, "Optimized Spatial Hashing
+//! for Collision Detection of Deformable Objects").
+//!
+//! Space is cut into cubic cells of edge `h`; cell `(i, j, k) = floor(x / h)` goes to bucket
+//! [`cell_hash`] of a table of `n` buckets (a prime). Buckets carry a timestamp instead of
+//! being cleared: a bucket whose stamp is not the current frame's is empty, so a frame costs
+//! nothing for the buckets it does not touch.
+//! - Pass 1 ([`SpatialHash::detect`]): every vertex of a body goes into the bucket of its
+//!   cell (a linked list through the vertices), and every tet's bounding box is computed.
+//! - Pass 2: every tet visits the cells its box covers and tests the vertices listed there.
+//!   A vertex is skipped when it is a vertex of the tet, when it belongs to the tet's body
+//!   (unless [`Config::self_collisions`]), when its own cell is not the visited cell (this
+//!   filters hash collisions, and visits each vertex at most once per tet), and when it lies
+//!   outside the box. The rest get barycentric coordinates; inside means all four
+//!   `>= -eps` ([`Config::eps`]).
+//!
+//! A point on a face shared by two tets of a body is inside both; each (vertex, body) is
+//! reported once, in the tet where its smallest barycentric weight is largest (ties: the
+//! lower tet index). Pass 2 runs in parallel over fixed chunks of tets, concatenated in chunk
+//! order and sorted: the output is the same for any number of threads.
+
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+
+use crate::{Bodies, Config, NO_BODY, Result};
+
+/// A vertex found inside a tet of another body (or of its own body, with self-collisions).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointHit {
+    /// The penetrating vertex.
+    pub vertex: u32,
+    /// The tet that contains it.
+    pub tet: u32,
+    /// Its barycentric coordinates in that tet (sum 1, each `>= -eps`).
+    pub weights: [f64; 4],
+}
+
+/// Tets per task of the parallel pass 2 (fixed, so the work split never depends on the
+/// thread count).
+const CHUNK: usize = 256;
+/// Marks the end of a bucket's list.
+const NONE: u32 = u32::MAX;
+
+/// Teschner's hash of cell `(i, j, k)` into a table of `n` buckets:
+/// `(i * 73856093 ^ j * 19349663 ^ k * 83492791) mod n`, the products wrapping in `i64`, the
+/// xor read as `u64` (two's complement), so negative cells hash as well as positive ones.
+///
+/// ```
+/// assert_eq!(hooke_collide::hash::cell_hash([1, 0, 0], 101), 73856093 % 101);
+/// ```
+#[inline]
+pub fn cell_hash(c: [i64; 3], n: usize) -> usize {
+    let h = c[0].wrapping_mul(73_856_093) ^ c[1].wrapping_mul(19_349_663) ^ c[2].wrapping_mul(83_492_791);
+    ((h as u64) % n as u64) as usize
+}
+
+/// The cell of a point: `floor(x / h)` per axis (saturating at the `i64` range).
+#[inline]
+pub fn cell_of(x: &Vector3<f64>, h: f64) -> [i64; 3] {
+    [(x.x / h).floor() as i64, (x.y / h).floor() as i64, (x.z / h).floor() as i64]
+}
+
+/// The smallest prime `>= n` (and `>= 2`).
+pub fn next_prime(n: usize) -> usize {
+    let is_prime = |m: usize| m >= 2 && (2..).take_while(|d| d * d <= m).all(|d| m % d != 0);
+    (n.max(2)..).find(|&m| is_prime(m)).expect("primes are unbounded")
+}
+
+/// The average length of the six edges of every tet (an edge shared by several tets counts
+/// once per tet) [m]; 1 when there are no tets. Summed in fixed chunks, in order.
+pub fn average_edge_length(positions: &[Vector3<f64>], tets: &[[u32; 4]]) -> f64 {
+    if tets.is_empty() {
+        return 1.0;
+    }
+    let sums: Vec<f64> = tets
+        .par_chunks(4096)
+        .map(|c| {
+            c.iter()
+                .map(|t| {
+                    let x = t.map(|v| positions[v as usize]);
+                    (x[0] - x[1]).norm()
+                        + (x[0] - x[2]).norm()
+                        + (x[0] - x[3]).norm()
+                        + (x[1] - x[2]).norm()
+                        + (x[1] - x[3]).norm()
+                        + (x[2] - x[3]).norm()
+                })
+                .sum::<f64>()
+        })
+        .collect();
+    sums.iter().sum::<f64>() / (6 * tets.len()) as f64
+}
+
+/// What the inside test of one tet needs: its first vertex and the inverse of its edge
+/// matrix `[b - a, c - a, d - a]`. `None` for a degenerate (flat) tet, which contains nothing.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TetFrame {
+    a: Vector3<f64>,
+    inv: Matrix3<f64>,
+}
+
+impl TetFrame {
+    #[inline]
+    pub(crate) fn new(x: [Vector3<f64>; 4]) -> Option<Self> {
+        let m = Matrix3::from_columns(&[x[1] - x[0], x[2] - x[0], x[3] - x[0]]);
+        let det = m.determinant();
+        if !(det.is_finite() && det != 0.0) {
+            return None;
+        }
+        m.try_inverse().map(|inv| Self { a: x[0], inv })
+    }
+    /// Barycentric weights of `p` (sum 1 up to rounding).
+    #[inline]
+    pub(crate) fn weights(&self, p: &Vector3<f64>) -> [f64; 4] {
+        let l = self.inv * (p - self.a);
+        [1.0 - l.x - l.y - l.z, l.x, l.y, l.z]
+    }
+}
+
+/// The smallest of four weights.
+#[inline]
+pub(crate) fn min4(w: &[f64; 4]) -> f64 {
+    w[0].min(w[1]).min(w[2]).min(w[3])
+}
+
+/// The bounding box of a tet, grown by `4 eps` times its extent so that every point the
+/// barycentric test (`weights >= -eps`) accepts lies in it.
+#[inline]
+pub(crate) fn tet_aabb(x: &[Vector3<f64>; 4], eps: f64) -> [Vector3<f64>; 2] {
+    let lo = x[0].inf(&x[1]).inf(&x[2].inf(&x[3]));
+    let hi = x[0].sup(&x[1]).sup(&x[2].sup(&x[3]));
+    let grow = (hi - lo) * (4.0 * eps);
+    [lo - grow, hi + grow]
+}
+
+#[inline]
+fn in_box(p: &Vector3<f64>, b: &[Vector3<f64>; 2]) -> bool {
+    p.x >= b[0].x && p.y >= b[0].y && p.z >= b[0].z && p.x <= b[1].x && p.y <= b[1].y && p.z <= b[1].z
+}
+
+/// The spatial hash table, kept between frames (its buckets are reused, never cleared).
+#[derive(Debug, Clone, Default)]
+pub struct SpatialHash {
+    stamp: u32,
+    bucket_stamp: Vec<u32>,
+    head: Vec<u32>,
+    next: Vec<u32>,
+    vertex_cell: Vec<[i64; 3]>,
+    aabbs: Vec<[Vector3<f64>; 2]>,
+    cell: f64,
+    /// `(vertex count, prime)` of the last default table size.
+    prime_for: (usize, usize),
+}
+
+impl SpatialHash {
+    /// An empty table; it takes its size at the first detection.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The cell size of the last detection [m].
+    pub fn cell_size(&self) -> f64 {
+        self.cell
+    }
+
+    /// The number of buckets of the last detection.
+    pub fn table_size(&self) -> usize {
+        self.head.len()
+    }
+
+    /// The tets' bounding boxes of the last detection (`[min, max]`, grown by `4 eps` times
+    /// their extent).
+    pub fn tet_aabbs(&self) -> &[[Vector3<f64>; 2]] {
+        &self.aabbs
+    }
+
+    /// Pass 1: the table of all body vertices at `bodies.positions`, and the tets' boxes.
+    /// Returns the cell size used.
+    fn pass1(&mut self, bodies: &Bodies, config: &Config) -> f64 {
+        let h = config.cell_size.unwrap_or_else(|| average_edge_length(bodies.positions, bodies.tets));
+        let h = if h.is_finite() && h > 0.0 { h } else { 1.0 };
+        self.cell = h;
+        let nv = bodies.positions.len();
+        let n = match config.table_size {
+            Some(n) => n,
+            None => {
+                if self.prime_for.0 != nv || self.prime_for.1 == 0 {
+                    self.prime_for = (nv, next_prime(2 * nv));
+                }
+                self.prime_for.1
+            }
+        };
+        if self.head.len() != n {
+            self.head = vec![NONE; n];
+            self.bucket_stamp = vec![0; n];
+            self.stamp = 0;
+        }
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.bucket_stamp.fill(0);
+            self.stamp = 1;
+        }
+        self.next.resize(nv, NONE);
+        self.vertex_cell.resize(nv, [0; 3]);
+        let stamp = self.stamp;
+        for (v, x) in bodies.positions.iter().enumerate() {
+            if bodies.vertex_body[v] == NO_BODY {
+                continue;
+            }
+            let c = cell_of(x, h);
+            self.vertex_cell[v] = c;
+            let b = cell_hash(c, n);
+            if self.bucket_stamp[b] != stamp {
+                self.bucket_stamp[b] = stamp;
+                self.head[b] = NONE;
+            }
+            self.next[v] = self.head[b];
+            self.head[b] = v as u32;
+        }
+        let eps = config.eps;
+        self.aabbs.resize(bodies.tets.len(), [Vector3::zeros(); 2]);
+        self.aabbs
+            .par_iter_mut()
+            .zip(bodies.tets.par_iter())
+            .with_min_len(1024)
+            .for_each(|(b, t)| *b = tet_aabb(&t.map(|v| bodies.positions[v as usize]), eps));
+        h
+    }
+
+    /// Visits the vertices listed in the cells that `aabb` covers (each at most once), calling
+    /// `f(vertex)` for those inside the box.
+    #[inline]
+    fn for_each_vertex_in(&self, positions: &[Vector3<f64>], aabb: &[Vector3<f64>; 2], mut f: impl FnMut(u32)) {
+        let (h, n, stamp) = (self.cell, self.head.len(), self.stamp);
+        let lo = cell_of(&aabb[0], h);
+        let hi = cell_of(&aabb[1], h);
+        for i in lo[0]..=hi[0] {
+            for j in lo[1]..=hi[1] {
+                for k in lo[2]..=hi[2] {
+                    let c = [i, j, k];
+                    let b = cell_hash(c, n);
+                    if self.bucket_stamp[b] != stamp {
+                        continue;
+                    }
+                    let mut v = self.head[b];
+                    while v != NONE {
+                        let vi = v as usize;
+                        if self.vertex_cell[vi] == c && in_box(&positions[vi], aabb) {
+                            f(v);
+                        }
+                        v = self.next[vi];
+                    }
+                }
+            }
+        }
+    }
+
+    /// Both passes: every vertex of a body that lies in a tet of another body (or, with
+    /// [`Config::self_collisions`], in a tet of its own body that does not contain it as a
+    /// vertex), once per (vertex, body), sorted by `(vertex, tet)`.
+    ///
+    /// ```
+    /// use hooke_collide::{scenes::SceneBuilder, Config, SpatialHash};
+    /// use nalgebra::Vector3;
+    /// let mut s = SceneBuilder::new();
+    /// s.add_cube_grid([1, 1, 1], Vector3::zeros(), 1.0);
+    /// s.add_cube_grid([1, 1, 1], Vector3::new(0.5, 0.5, 0.5), 1.0);
+    /// let mut hash = SpatialHash::new();
+    /// let hits = hash.detect(&s.bodies(), &Config::default()).unwrap();
+    /// // the corner (0.5, 0.5, 0.5) of the second cube (its vertex 8) is inside the first
+    /// // cube, and the corner (1, 1, 1) of the first (vertex 7) inside the second
+    /// assert_eq!(hits.iter().map(|h| h.vertex).collect::<Vec<_>>(), vec![7, 8]);
+    /// ```
+    pub fn detect(&mut self, bodies: &Bodies, config: &Config) -> Result<Vec<PointHit>> {
+        bodies.validate()?;
+        config.validate()?;
+        Ok(self.detect_unchecked(bodies, config))
+    }
+
+    /// [`SpatialHash::detect`] on bodies already validated.
+    pub(crate) fn detect_unchecked(&mut self, bodies: &Bodies, config: &Config) -> Vec<PointHit> {
+        if bodies.tets.is_empty() {
+            self.cell = 1.0;
+            return Vec::new();
+        }
+        self.pass1(bodies, config);
+        let this = &*self;
+        let (x, eps, selfc) = (bodies.positions, config.eps, config.self_collisions);
+        let chunks: Vec<Vec<PointHit>> = bodies
+            .tets
+            .par_chunks(CHUNK)
+            .enumerate()
+            .map(|(c, tets)| {
+                let mut out = Vec::new();
+                for (k, tet) in tets.iter().enumerate() {
+                    let t = c * CHUNK + k;
+                    let body = bodies.tet_body[t];
+                    let Some(frame) = TetFrame::new(tet.map(|v| x[v as usize])) else { continue };
+                    this.for_each_vertex_in(x, &this.aabbs[t], |v| {
+                        if tet.contains(&v) || (!selfc && bodies.vertex_body[v as usize] == body) {
+                            return;
+                        }
+                        let w = frame.weights(&x[v as usize]);
+                        if min4(&w) >= -eps {
+                            out.push(PointHit { vertex: v, tet: t as u32, weights: w });
+                        }
+                    });
+                }
+                out
+            })
+            .collect();
+        finish(chunks.concat(), bodies.tet_body)
+    }
+}
+
+/// Keeps one hit per (vertex, body): the largest smallest weight, then the lowest tet; sorts
+/// the result by `(vertex, tet)`.
+pub(crate) fn finish(mut hits: Vec<PointHit>, tet_body: &[u32]) -> Vec<PointHit> {
+    hits.sort_unstable_by(|a, b| {
+        (a.vertex, tet_body[a.tet as usize])
+            .cmp(&(b.vertex, tet_body[b.tet as usize]))
+            .then(min4(&b.weights).total_cmp(&min4(&a.weights)))
+            .then(a.tet.cmp(&b.tet))
+    });
+    hits.dedup_by(|later, first| {
+        later.vertex == first.vertex && tet_body[later.tet as usize] == tet_body[first.tet as usize]
+    });
+    hits.sort_unstable_by_key(|h| (h.vertex, h.tet));
+    hits
+}
+
+/// One-shot detection with a fresh [`SpatialHash`]; see [`SpatialHash::detect`].
+///
+/// ```
+/// use hooke_collide::{colliding_points, scenes::SceneBuilder, Config};
+/// let mut s = SceneBuilder::new();
+/// s.add_cube_grid([1, 1, 1], nalgebra::Vector3::zeros(), 1.0);
+/// assert!(colliding_points(&s.bodies(), &Config::default()).unwrap().is_empty());
+/// ```
+pub fn colliding_points(bodies: &Bodies, config: &Config) -> Result<Vec<PointHit>> {
+    SpatialHash::new().detect(bodies, config)
+}
+
+/// The reference of [`colliding_points`]: every body vertex against every tet, no hash, no
+/// boxes, the same inside test and the same one-hit-per-(vertex, body) rule. `O(V T)`.
+pub fn colliding_points_brute_force(bodies: &Bodies, config: &Config) -> Result<Vec<PointHit>> {
+    bodies.validate()?;
+    config.validate()?;
+    let x = bodies.positions;
+    let mut hits = Vec::new();
+    for (t, tet) in bodies.tets.iter().enumerate() {
+        let Some(frame) = TetFrame::new(tet.map(|v| x[v as usize])) else { continue };
+        for (v, p) in x.iter().enumerate() {
+            let vb = bodies.vertex_body[v];
+            if vb == NO_BODY || tet.contains(&(v as u32)) || (!config.self_collisions && vb == bodies.tet_body[t]) {
+                continue;
+            }
+            let w = frame.weights(p);
+            if min4(&w) >= -config.eps {
+                hits.push(PointHit { vertex: v as u32, tet: t as u32, weights: w });
+            }
+        }
+    }
+    Ok(finish(hits, bodies.tet_body))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenes::{Lcg, SceneBuilder, overlapping_grids};
+
+    #[test]
+    fn hash_matches_the_formula_and_handles_negative_cells() {
+        assert_eq!(cell_hash([0, 0, 0], 7), 0);
+        let h = (-1i64).wrapping_mul(73_856_093) ^ 2i64 * 19_349_663 ^ (-3i64).wrapping_mul(83_492_791);
+        assert_eq!(cell_hash([-1, 2, -3], 1009), ((h as u64) % 1009) as usize);
+        assert_eq!(next_prime(20), 23);
+        assert_eq!(next_prime(0), 2);
+        assert_eq!(next_prime(97), 97);
+    }
+
+    #[test]
+    fn barycentric_weights_reconstruct_the_point() {
+        let mut rng = Lcg::new(3);
+        for _ in 0..100 {
+            let x = [rng.vec3(1.0), rng.vec3(1.0), rng.vec3(1.0), rng.vec3(1.0)];
+            let f = TetFrame::new(x).unwrap();
+            let p = rng.vec3(1.0);
+            let w = f.weights(&p);
+            let q: Vector3<f64> = (0..4).map(|i| x[i] * w[i]).sum();
+            assert!((p - q).norm() < 1e-9, "{p} {q}");
+            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn hash_equals_brute_force_on_random_scenes() {
+        for seed in 0..4 {
+            let s = overlapping_grids(5, 3, 0.2, seed);
+            let cfg = Config::default();
+            let got = colliding_points(&s.bodies(), &cfg).unwrap();
+            let want = colliding_points_brute_force(&s.bodies(), &cfg).unwrap();
+            assert!(got.len() > 10, "{}", got.len());
+            assert_eq!(got, want);
+            // tiny table (many hash collisions) and odd cell sizes change nothing
+            for (h, n) in [(Some(0.05), Some(7)), (Some(0.9), Some(3)), (None, Some(1))] {
+                let c = Config { cell_size: h, table_size: n, ..cfg };
+                assert_eq!(colliding_points(&s.bodies(), &c).unwrap(), want);
+            }
+        }
+    }
+
+    #[test]
+    fn points_on_shared_internal_faces_count_once_per_body() {
+        // Q = 2x2x2 grid on [0,1]^3; P's vertices placed exactly on Q's internal faces and
+        // edges (x = 0.5 planes, face diagonals)
+        let mut s = SceneBuilder::new();
+        s.add_cube_grid([2, 2, 2], Vector3::zeros(), 0.5);
+        let (_, base) = s.add_cube_grid([1, 1, 1], Vector3::new(0.5, 0.25, 0.25), 0.75);
+        let cfg = Config::default();
+        let got = colliding_points(&s.bodies(), &cfg).unwrap();
+        let want = colliding_points_brute_force(&s.bodies(), &cfg).unwrap();
+        assert_eq!(got, want);
+        // every P vertex with x <= 1 is inside Q (those at x = 0.5 lie on internal faces)
+        let inside: Vec<u32> =
+            (base..base + 8).filter(|&v| s.positions[v as usize].iter().all(|&c| c <= 1.0)).collect();
+        let found: Vec<u32> = got.iter().filter(|h| h.vertex >= base).map(|h| h.vertex).collect();
+        assert_eq!(found, inside);
+        for h in &got {
+            assert!(min4(&h.weights) >= -cfg.eps);
+        }
+    }
+
+    #[test]
+    fn loose_vertices_and_own_tets_are_skipped() {
+        let mut s = SceneBuilder::new();
+        s.add_cube_grid([2, 1, 1], Vector3::zeros(), 1.0);
+        s.add_loose_vertex(Vector3::new(0.5, 0.5, 0.5));
+        let with = Config { self_collisions: true, ..Default::default() };
+        assert!(colliding_points(&s.bodies(), &Config::default()).unwrap().is_empty());
+        assert!(colliding_points(&s.bodies(), &with).unwrap().is_empty());
+        assert_eq!(colliding_points_brute_force(&s.bodies(), &with).unwrap(), vec![]);
+    }
+}
