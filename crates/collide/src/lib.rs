@@ -35,6 +35,7 @@ pub mod scenes;
 pub mod tet_tet;
 
 
+pub use depth::{Contacts, Penetration, penetration};
 pub use hash::{PointHit, SpatialHash, colliding_points};
 
 
