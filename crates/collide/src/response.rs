@@ -1,1 +1,235 @@
-//! response
+//! Penalty response between deformable bodies: [`ContactForces`], a
+//! [`hooke_core::ExternalForce`].
+//!
+//! At the start of every step, [`ContactForces::begin_step`] runs the spatial hash and the
+//! consistent penetration depth at the step's start positions `x0`. Each contact (point `p`
+//! in tet `(j0..j3)` of another body, barycentric weights `w`, depth `d0`, direction `r`)
+//! is then evaluated at any state `(x, v)` of the step with its depth linearised about `x0`:
+//!
+//! ```text
+//! s(x) = x_p - sum_j w_j x_j              (the point relative to where it sits in the tet)
+//! d    = d0 - (s(x) - s(x0)) . r
+//! F    = k_c max(d, 0) r - c_c ((v_p - sum_j w_j v_j) . r) r    (damping only while d > 0)
+//! f_p += F,   f_j -= w_j F
+//! ```
+//!
+//! The reaction spread over the tet by the same weights makes the forces sum to
+//! `F (1 - sum_j w_j) = 0` (to rounding): momentum is conserved. The energy is
+//! `sum 0.5 k_c max(d, 0)^2`, whose negative gradient is the elastic part of `F`. The
+//! diagonal Jacobian blocks (while `d > 0`) are `-k_c r r^T` at `p` and `-k_c w_j^2 r r^T` at
+//! `j` (and the same with `c_c` for the velocity Jacobian): negative semidefinite, as
+//! implicit Euler needs.
+//!
+//! Forces are added on fixed particles too (reactions included); hooke-core never moves a
+//! fixed particle, so they have no effect there. Unresolved points
+//! ([`Contacts::unresolved`]) get no force. Accumulation is sequential in contact order: the
+//! same bits for any thread count.
+
+use std::time::Instant;
+
+use hooke_core::{ExternalForce, ExternalStats, Model};
+use nalgebra::{Matrix3, Vector3};
+
+use crate::depth::{Contacts, Penetration};
+use crate::hash::SpatialHash;
+use crate::{Bodies, Config, Error, Result};
+
+/// Parameters of [`ContactForces`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactParams {
+    /// Contact stiffness `k_c` [N/m].
+    pub stiffness: f64,
+    /// Contact damping `c_c` along the direction [N s/m].
+    pub damping: f64,
+    /// Detection options (cell size, table size, self-collisions, tolerance).
+    pub config: Config,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        Self { stiffness: 1e4, damping: 10.0, config: Config::default() }
+    }
+}
+
+/// One contact, frozen at the step's start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Contact {
+    p: u32,
+    tet: [u32; 4],
+    w: [f64; 4],
+    d0: f64,
+    r: Vector3<f64>,
+    /// `x_p - sum w_j x_j` at the start of the step.
+    s0: Vector3<f64>,
+}
+
+impl Contact {
+    #[inline]
+    fn rel(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
+        let mut s = x[self.p as usize];
+        for k in 0..4 {
+            s -= x[self.tet[k] as usize] * self.w[k];
+        }
+        s
+    }
+    #[inline]
+    fn depth(&self, x: &[Vector3<f64>]) -> f64 {
+        self.d0 - (self.rel(x) - self.s0).dot(&self.r)
+    }
+}
+
+/// Contact forces between deformable tet-mesh bodies: Teschner hashing, Heidelberger depth,
+/// linearised penalty (see the [module docs](self)).
+#[derive(Debug, Clone)]
+pub struct ContactForces {
+    tets: Vec<[u32; 4]>,
+    tet_body: Vec<u32>,
+    vertex_body: Vec<u32>,
+    params: ContactParams,
+    hash: SpatialHash,
+    depth: Penetration,
+    contacts: Vec<Contact>,
+    last: Contacts,
+    stats: ExternalStats,
+}
+
+impl ContactForces {
+    /// Contact forces between the bodies of `tets` (vertex indices are particle indices),
+    /// `tet_body` (one per tet) and `vertex_body` (one per particle, [`crate::NO_BODY`] for
+    /// particles in no body). Checks the topology as [`Bodies::validate`] does and that
+    /// stiffness and damping are finite and `>= 0`.
+    ///
+    /// ```
+    /// use hooke_collide::{ContactForces, ContactParams, scenes::SceneBuilder};
+    /// let mut s = SceneBuilder::new();
+    /// s.add_cube_grid([1, 1, 1], nalgebra::Vector3::zeros(), 1.0);
+    /// let f = ContactForces::try_new(s.tets.clone(), s.tet_body.clone(), s.vertex_body.clone(),
+    ///     ContactParams::default()).unwrap();
+    /// assert_eq!(f.contacts().len(), 0);
+    /// ```
+    pub fn try_new(
+        tets: Vec<[u32; 4]>,
+        tet_body: Vec<u32>,
+        vertex_body: Vec<u32>,
+        params: ContactParams,
+    ) -> Result<Self> {
+        for (name, value) in [("contact stiffness", params.stiffness), ("contact damping", params.damping)] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(Error::InvalidParameter { name, reason: format!("must be finite and >= 0, got {value}") });
+            }
+        }
+        params.config.validate()?;
+        let depth = Penetration::try_new(&tets, &tet_body, &vertex_body)?;
+        Ok(Self {
+            tets,
+            tet_body,
+            vertex_body,
+            params,
+            hash: SpatialHash::new(),
+            depth,
+            contacts: Vec::new(),
+            last: Contacts::default(),
+            stats: ExternalStats::default(),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &ContactParams {
+        &self.params
+    }
+
+    /// The contacts found by the last [`ContactForces::detect`] (or `begin_step`).
+    pub fn contacts(&self) -> &Contacts {
+        &self.last
+    }
+
+    /// Runs detection and penetration depth at positions `x` (one per particle) and freezes
+    /// the contacts about them.
+    pub fn detect(&mut self, x: &[Vector3<f64>]) -> Result<()> {
+        let start = Instant::now();
+        let bodies = Bodies { positions: x, tets: &self.tets, tet_body: &self.tet_body, vertex_body: &self.vertex_body };
+        if x.len() != self.vertex_body.len() {
+            return Err(Error::ShapeMismatch { what: "positions", expected: self.vertex_body.len(), got: x.len() });
+        }
+        if let Some(v) = x.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(Error::InvalidParameter { name: "positions", reason: format!("vertex {v} is not finite") });
+        }
+        let hits = self.hash.detect_unchecked(&bodies, &self.params.config);
+        let c = self.depth.compute(&bodies, &hits)?;
+        self.contacts = (0..c.len())
+            .map(|i| {
+                let tet = self.tets[c.tets[i] as usize];
+                let mut k = Contact { p: c.particles[i], tet, w: c.weights[i], d0: c.depths[i], r: c.directions[i], s0: Vector3::zeros() };
+                k.s0 = k.rel(x);
+                k
+            })
+            .collect();
+        self.last = c;
+        self.stats = ExternalStats { contacts: self.contacts.len() as u32, seconds: start.elapsed().as_secs_f64() };
+        Ok(())
+    }
+}
+
+impl ExternalForce for ContactForces {
+    fn begin_step(&mut self, model: &Model, x: &[Vector3<f64>], _v: &[Vector3<f64>]) -> hooke_core::Result<()> {
+        if model.particle_count() != self.vertex_body.len() {
+            return Err(hooke_core::Error::ShapeMismatch {
+                what: "contact bodies' vertex_body (one per particle of the model)",
+                expected: model.particle_count(),
+                got: self.vertex_body.len(),
+            });
+        }
+        Ok(self.detect(x)?)
+    }
+
+    fn add_forces(&self, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]) {
+        let (kc, cc) = (self.params.stiffness, self.params.damping);
+        for c in &self.contacts {
+            let d = c.depth(x);
+            if d <= 0.0 {
+                continue;
+            }
+            let mut vrel = v[c.p as usize];
+            for k in 0..4 {
+                vrel -= v[c.tet[k] as usize] * c.w[k];
+            }
+            let force = c.r * (kc * d - cc * vrel.dot(&c.r));
+            f[c.p as usize] += force;
+            for k in 0..4 {
+                f[c.tet[k] as usize] -= force * c.w[k];
+            }
+        }
+    }
+
+    fn add_jacobian_diagonals(
+        &self,
+        x: &[Vector3<f64>],
+        _v: &[Vector3<f64>],
+        k: &mut [Matrix3<f64>],
+        d: &mut [Matrix3<f64>],
+    ) {
+        let (kc, cc) = (self.params.stiffness, self.params.damping);
+        for c in &self.contacts {
+            if c.depth(x) <= 0.0 {
+                continue;
+            }
+            let rr = c.r * c.r.transpose();
+            k[c.p as usize] -= rr * kc;
+            d[c.p as usize] -= rr * cc;
+            for j in 0..4 {
+                let w2 = c.w[j] * c.w[j];
+                k[c.tet[j] as usize] -= rr * (kc * w2);
+                d[c.tet[j] as usize] -= rr * (cc * w2);
+            }
+        }
+    }
+
+    fn energy(&self, x: &[Vector3<f64>]) -> f64 {
+        let kc = self.params.stiffness;
+        self.contacts.iter().map(|c| 0.5 * kc * c.depth(x).max(0.0).powi(2)).sum()
+    }
+
+    fn stats(&self) -> ExternalStats {
+        self.stats
+    }
+}

@@ -1,0 +1,134 @@
+//! ContactForces: momentum conservation, Jacobian blocks against finite differences, energy
+//! gradient, and the model check of begin_step.
+
+use hooke_collide::scenes::{Lcg, SceneBuilder, overlapping_grids};
+use hooke_collide::{ContactForces, ContactParams};
+use hooke_core::{ExternalForce, ModelBuilder};
+use nalgebra::{Matrix3, Vector3};
+
+fn forces_for(s: &SceneBuilder, k: f64, c: f64) -> ContactForces {
+    let params = ContactParams { stiffness: k, damping: c, ..Default::default() };
+    ContactForces::try_new(s.tets.clone(), s.tet_body.clone(), s.vertex_body.clone(), params).unwrap()
+}
+
+fn total_force(f: &ContactForces, x: &[Vector3<f64>], v: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    let mut out = vec![Vector3::zeros(); x.len()];
+    f.add_forces(x, v, &mut out);
+    out
+}
+
+#[test]
+fn contact_forces_conserve_momentum() {
+    for seed in 0..3 {
+        let s = overlapping_grids(4, 3, 0.2, seed);
+        let mut f = forces_for(&s, 1e3, 5.0);
+        f.detect(&s.positions).unwrap();
+        assert!(f.stats().contacts > 10, "{}", f.stats().contacts);
+        let mut rng = Lcg::new(seed + 10);
+        let x: Vec<_> = s.positions.iter().map(|p| p + rng.vec3(0.01)).collect();
+        let v: Vec<_> = s.positions.iter().map(|_| rng.vec3(1.0)).collect();
+        let out = total_force(&f, &x, &v);
+        let sum: Vector3<f64> = out.iter().sum();
+        let scale: f64 = out.iter().map(|g| g.norm()).sum();
+        assert!(scale > 0.0);
+        assert!(sum.norm() <= 1e-12 * scale, "{sum} vs {scale}");
+    }
+}
+
+#[test]
+fn jacobian_diagonal_blocks_match_finite_differences() {
+    let s = overlapping_grids(3, 3, 0.2, 7);
+    let (kc, cc) = (2e3, 7.0);
+    let mut f = forces_for(&s, kc, cc);
+    f.detect(&s.positions).unwrap();
+    let c = f.contacts();
+    // vertices touched only by contacts well inside (d > 1e-4), so a 1e-7 step keeps every d > 0
+    let n = s.positions.len();
+    let mut shallow = vec![false; n];
+    let mut touched = vec![false; n];
+    for i in 0..c.len() {
+        let mut vs = s.tets[c.tets[i] as usize].to_vec();
+        vs.push(c.particles[i]);
+        for v in vs {
+            touched[v as usize] = true;
+            shallow[v as usize] |= c.depths[i] < 1e-4;
+        }
+    }
+    let x = s.positions.clone();
+    let mut rng = Lcg::new(1);
+    let v: Vec<_> = x.iter().map(|_| rng.vec3(0.5)).collect();
+    let mut kd = vec![Matrix3::zeros(); n];
+    let mut dd = vec![Matrix3::zeros(); n];
+    f.add_jacobian_diagonals(&x, &v, &mut kd, &mut dd);
+    let h = 1e-7;
+    let mut checked = 0;
+    for p in (0..n).filter(|&p| touched[p] && !shallow[p]) {
+        for a in 0..3 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[p][a] += h;
+            xm[p][a] -= h;
+            let col = (total_force(&f, &xp, &v)[p] - total_force(&f, &xm, &v)[p]) / (2.0 * h);
+            let (mut vp, mut vm) = (v.clone(), v.clone());
+            vp[p][a] += h;
+            vm[p][a] -= h;
+            let dcol = (total_force(&f, &x, &vp)[p] - total_force(&f, &x, &vm)[p]) / (2.0 * h);
+            for b in 0..3 {
+                assert!((kd[p][(b, a)] - col[b]).abs() < 1e-6 * kc, "K {p} ({b},{a}): {} vs {}", kd[p][(b, a)], col[b]);
+                assert!((dd[p][(b, a)] - dcol[b]).abs() < 1e-4, "D {p} ({b},{a}): {} vs {}", dd[p][(b, a)], dcol[b]);
+            }
+        }
+        // -K and -D are positive semidefinite
+        assert!(kd[p].symmetric_eigenvalues().iter().all(|&e| e <= 1e-9));
+        checked += 1;
+    }
+    assert!(checked > 10, "{checked}");
+}
+
+#[test]
+fn elastic_force_is_minus_the_energy_gradient() {
+    let s = overlapping_grids(3, 3, 0.2, 3);
+    let mut f = forces_for(&s, 1e3, 0.0);
+    f.detect(&s.positions).unwrap();
+    let x = s.positions.clone();
+    let v = vec![Vector3::zeros(); x.len()];
+    let out = total_force(&f, &x, &v);
+    assert!(f.energy(&x) > 0.0);
+    let h = 1e-7;
+    let mut checked = 0;
+    for p in (0..x.len()).filter(|&p| out[p].norm() > 1e-3).take(20) {
+        for a in 0..3 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[p][a] += h;
+            xm[p][a] -= h;
+            let g = (f.energy(&xp) - f.energy(&xm)) / (2.0 * h);
+            assert!((out[p][a] + g).abs() < 1e-5 * (1.0 + out[p].norm()), "{p} {a}: {} vs {}", out[p][a], -g);
+        }
+        checked += 1;
+    }
+    assert!(checked > 5);
+}
+
+#[test]
+fn begin_step_checks_the_model_and_reports_stats() {
+    let mut s = SceneBuilder::new();
+    s.add_cube_grid([2, 2, 2], Vector3::zeros(), 0.5);
+    s.add_cube_grid([1, 1, 1], Vector3::new(0.3, 0.8, 0.3), 0.4);
+    let mut f = forces_for(&s, 1e3, 1.0);
+    let mut b = ModelBuilder::new();
+    for p in &s.positions {
+        b.add_particle([p.x, p.y, p.z], 1.0, [0.0; 3]).unwrap();
+    }
+    let model = b.build().unwrap();
+    let v = vec![Vector3::zeros(); s.positions.len()];
+    f.begin_step(&model, &s.positions, &v).unwrap();
+    assert_eq!(f.stats().contacts as usize, f.contacts().len());
+    assert!(f.stats().contacts > 0 && f.stats().seconds > 0.0);
+    // a model with another particle count is refused with the counts in the message
+    b.add_particle([9.0, 9.0, 9.0], 1.0, [0.0; 3]).unwrap();
+    let bigger = b.build().unwrap();
+    let e = f.begin_step(&bigger, &s.positions, &v).unwrap_err();
+    assert!(e.to_string().contains("expected 36 rows, got 35"), "{e}");
+    let bad = ContactParams { stiffness: -1.0, ..Default::default() };
+    let e = ContactForces::try_new(s.tets.clone(), s.tet_body.clone(), s.vertex_body.clone(), bad).unwrap_err();
+    assert_eq!(e.to_string(), "invalid contact stiffness: must be finite and >= 0, got -1");
+}
