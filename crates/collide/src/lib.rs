@@ -37,6 +37,7 @@ pub mod tet_tet;
 
 pub use depth::{Contacts, Penetration, penetration};
 pub use hash::{PointHit, SpatialHash, colliding_points};
+pub use obstacle::{Obstacle, StaticObstacles};
 pub use response::{ContactForces, ContactParams};
 pub use tet_tet::{sat_overlap, tet_pairs, tets_intersect};
 

@@ -1,1 +1,339 @@
-//! obstacle
+//! Static obstacles: a plane, a sphere, a box (with a pose) and a closed triangle mesh, as
+//! penalty forces ([`StaticObstacles`], a [`hooke_core::ExternalForce`]) and as projections
+//! for position Verlet ([`Obstacle::project`]).
+//!
+//! Every obstacle gives a signed distance `sd(x)` (negative inside) and the outward unit
+//! normal `n` of the nearest surface point ([`Obstacle::signed_distance`]). Boxes and meshes
+//! are parry shapes (`Cuboid`, and `TriMesh` with `TriMeshFlags::ORIENTED`, without which
+//! parry cannot tell inside from outside); plane and sphere are closed-form.
+//!
+//! The penalty on a particle inside (`sd < 0`) is `f = k (-sd) n - c (v . n) n`, with energy
+//! `0.5 k sd^2` and diagonal Jacobian blocks `-k n n^T` and `-c n n^T`. The latter are exact
+//! for the plane and for a point nearest a face of a box or mesh; near curved parts they
+//! leave out the curvature term, which would make `-K` indefinite.
+//!
+//! Mesh obstacles are checked to be closed and consistently oriented: every directed edge
+//! `(a, b)` of a triangle appears exactly once, and its reverse `(b, a)` exactly once; and the
+//! enclosed signed volume must be positive (outward normals, counter-clockwise seen from
+//! outside).
+
+use std::collections::HashMap;
+
+use hooke_core::{ExternalForce, ExternalStats, Model};
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use parry3d_f64::math::Vector;
+use parry3d_f64::query::PointQuery;
+use parry3d_f64::shape::{Cuboid, TriMesh, TriMeshFlags};
+use rayon::prelude::*;
+
+use crate::{Error, Result};
+
+#[inline]
+fn to_glam(v: &Vector3<f64>) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+#[inline]
+fn to_na(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+/// A static obstacle.
+#[derive(Debug, Clone)]
+pub enum Obstacle {
+    /// The half space below a plane: `n . (x - point) < 0` is inside.
+    Plane {
+        /// A point on the plane [m].
+        point: Vector3<f64>,
+        /// Unit outward normal.
+        normal: Vector3<f64>,
+    },
+    /// A solid ball.
+    Sphere {
+        /// Centre [m].
+        centre: Vector3<f64>,
+        /// Radius [m].
+        radius: f64,
+    },
+    /// A solid box with a pose.
+    Cuboid {
+        /// Centre [m].
+        centre: Vector3<f64>,
+        /// Rotation from the box's frame to the world.
+        rotation: Rotation3<f64>,
+        /// The parry box (its half extents).
+        shape: Cuboid,
+    },
+    /// A solid bounded by a closed, outward-oriented triangle mesh.
+    Mesh(Box<TriMesh>),
+}
+
+impl Obstacle {
+    /// A plane through `point` with outward normal `normal` (normalised here).
+    pub fn plane(point: Vector3<f64>, normal: Vector3<f64>) -> Result<Self> {
+        finite(&point, "plane point")?;
+        let n = normal.try_normalize(1e-300).filter(|n| n.iter().all(|c| c.is_finite())).ok_or_else(|| {
+            Error::InvalidParameter { name: "plane normal", reason: format!("must be finite and non-zero, got {normal:?}") }
+        })?;
+        Ok(Self::Plane { point, normal: n })
+    }
+
+    /// A ball of radius `radius > 0` around `centre`.
+    pub fn sphere(centre: Vector3<f64>, radius: f64) -> Result<Self> {
+        finite(&centre, "sphere centre")?;
+        positive(radius, "sphere radius")?;
+        Ok(Self::Sphere { centre, radius })
+    }
+
+    /// A box with the given centre, half extents (each `> 0`) and rotation.
+    ///
+    /// ```
+    /// use hooke_collide::Obstacle;
+    /// use nalgebra::{Rotation3, Vector3};
+    /// let b = Obstacle::cuboid(Vector3::zeros(), Vector3::new(1.0, 2.0, 3.0), Rotation3::identity()).unwrap();
+    /// let (sd, n) = b.signed_distance(&Vector3::new(0.0, 2.5, 0.0));
+    /// assert!((sd - 0.5).abs() < 1e-15 && n == Vector3::y());
+    /// ```
+    pub fn cuboid(centre: Vector3<f64>, half_extents: Vector3<f64>, rotation: Rotation3<f64>) -> Result<Self> {
+        finite(&centre, "box centre")?;
+        for k in 0..3 {
+            positive(half_extents[k], "box half extent")?;
+        }
+        Ok(Self::Cuboid { centre, rotation, shape: Cuboid::new(to_glam(&half_extents)) })
+    }
+
+    /// A closed triangle mesh, counter-clockwise seen from outside (checked: see the module
+    /// docs).
+    pub fn mesh(vertices: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Result<Self> {
+        let bad = |reason: String| Error::InvalidMesh { reason };
+        if triangles.is_empty() {
+            return Err(bad("has no triangles".into()));
+        }
+        if let Some(v) = vertices.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(bad(format!("vertex {v} is not finite")));
+        }
+        let mut directed: HashMap<(u32, u32), usize> = HashMap::with_capacity(3 * triangles.len());
+        let mut volume = 0.0;
+        for (t, tri) in triangles.iter().enumerate() {
+            for &v in tri {
+                if v as usize >= vertices.len() {
+                    return Err(bad(format!("triangle {t}: vertex {v} is out of range (there are {})", vertices.len())));
+                }
+            }
+            if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
+                return Err(bad(format!("triangle {t} repeats a vertex: {tri:?}")));
+            }
+            let [a, b, c] = tri.map(|v| vertices[v as usize]);
+            volume += a.dot(&b.cross(&c)) / 6.0;
+            for k in 0..3 {
+                let e = (tri[k], tri[(k + 1) % 3]);
+                if let Some(other) = directed.insert(e, t) {
+                    return Err(bad(format!(
+                        "edge ({}, {}) has the same direction in triangles {other} and {t}: the orientation is inconsistent or the surface is not manifold",
+                        e.0, e.1
+                    )));
+                }
+            }
+        }
+        let mut open: Vec<(u32, u32)> = directed.keys().filter(|&&(a, b)| !directed.contains_key(&(b, a))).copied().collect();
+        if !open.is_empty() {
+            open.sort_unstable();
+            let (a, b) = open[0];
+            return Err(bad(format!(
+                "edge ({a}, {b}) of triangle {} has no opposite edge ({b}, {a}): the surface is not closed ({} such edges)",
+                directed[&(a, b)],
+                open.len()
+            )));
+        }
+        if !(volume > 0.0) {
+            return Err(bad(format!(
+                "encloses a signed volume of {volume:e}: the triangles must be counter-clockwise seen from outside"
+            )));
+        }
+        let mesh = TriMesh::with_flags(vertices.iter().map(to_glam).collect(), triangles.to_vec(), TriMeshFlags::ORIENTED)
+            .map_err(|e| bad(format!("parry refused it: {e:?}")))?;
+        Ok(Self::Mesh(Box::new(mesh)))
+    }
+
+    /// Signed distance [m] of `x` to the surface (negative inside) and the outward unit
+    /// normal at the nearest surface point.
+    ///
+    /// ```
+    /// use hooke_collide::Obstacle;
+    /// use nalgebra::Vector3;
+    /// let s = Obstacle::sphere(Vector3::zeros(), 2.0).unwrap();
+    /// let (sd, n) = s.signed_distance(&Vector3::new(0.0, 0.0, 1.5));
+    /// assert_eq!((sd, n), (-0.5, Vector3::z()));
+    /// ```
+    pub fn signed_distance(&self, x: &Vector3<f64>) -> (f64, Vector3<f64>) {
+        match self {
+            Self::Plane { point, normal } => (normal.dot(&(x - point)), *normal),
+            Self::Sphere { centre, radius } => {
+                let d = x - centre;
+                let len = d.norm();
+                let n = if len > 0.0 { d / len } else { Vector3::y() };
+                (len - radius, n)
+            }
+            Self::Cuboid { centre, rotation, shape } => {
+                let local = rotation.inverse() * (x - centre);
+                let proj = shape.project_local_point(to_glam(&local), false);
+                let diff = local - to_na(proj.point);
+                let dist = diff.norm();
+                let n = if dist > 1e-12 * shape.half_extents.max_element() {
+                    if proj.is_inside { -diff / dist } else { diff / dist }
+                } else {
+                    // on the surface: the face the point is closest to
+                    let h = to_na(shape.half_extents);
+                    let k = (0..3).max_by(|&a, &b| (local[a].abs() / h[a]).total_cmp(&(local[b].abs() / h[b]))).unwrap_or(0);
+                    let mut n = Vector3::zeros();
+                    n[k] = local[k].signum();
+                    n
+                };
+                (if proj.is_inside { -dist } else { dist }, rotation * n)
+            }
+            Self::Mesh(mesh) => {
+                let proj = mesh.project_local_point(to_glam(x), false);
+                let diff = x - to_na(proj.point);
+                let dist = diff.norm();
+                let n = if dist > 1e-12 * (1.0 + x.norm()) {
+                    if proj.is_inside { -diff / dist } else { diff / dist }
+                } else {
+                    let tri = mesh.triangle(proj.subshape);
+                    to_na((tri.b - tri.a).cross(tri.c - tri.a)).normalize()
+                };
+                (if proj.is_inside { -dist } else { dist }, n)
+            }
+        }
+    }
+
+    /// `x` moved onto the surface along the normal if it is inside; `x` otherwise.
+    pub fn project(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        let (sd, n) = self.signed_distance(x);
+        if sd < 0.0 { x - n * sd } else { *x }
+    }
+}
+
+fn finite(v: &Vector3<f64>, name: &'static str) -> Result<()> {
+    if v.iter().all(|c| c.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter { name, reason: format!("must be finite, got {v:?}") })
+    }
+}
+
+fn positive(v: f64, name: &'static str) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter { name, reason: format!("must be finite and > 0, got {v}") })
+    }
+}
+
+/// The penalty force of one obstacle on a particle at `x` moving at `v` [N]:
+/// `k (-sd) n - c (v . n) n` while inside, zero outside.
+#[inline]
+pub fn obstacle_force(o: &Obstacle, k: f64, c: f64, x: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    let (sd, n) = o.signed_distance(x);
+    if sd < 0.0 { n * (-k * sd - c * v.dot(&n)) } else { Vector3::zeros() }
+}
+
+/// Static obstacles sharing one penalty stiffness and damping, as an external force.
+#[derive(Debug, Clone)]
+pub struct StaticObstacles {
+    /// The obstacles.
+    pub obstacles: Vec<Obstacle>,
+    stiffness: f64,
+    damping: f64,
+    stats: ExternalStats,
+}
+
+impl StaticObstacles {
+    /// Obstacles with penalty stiffness `k` [N/m] and damping `c` [N s/m] (finite, `>= 0`).
+    ///
+    /// ```
+    /// use hooke_collide::{Obstacle, StaticObstacles};
+    /// use nalgebra::Vector3;
+    /// let floor = Obstacle::plane(Vector3::zeros(), Vector3::y()).unwrap();
+    /// let mut o = StaticObstacles::try_new(vec![floor], 1e3, 0.0).unwrap();
+    /// let mut x = [Vector3::new(0.3, -0.01, 0.0)];
+    /// o.project(&mut x);
+    /// assert_eq!(x[0], Vector3::new(0.3, 0.0, 0.0));
+    /// ```
+    pub fn try_new(obstacles: Vec<Obstacle>, k: f64, c: f64) -> Result<Self> {
+        for (name, v) in [("obstacle stiffness", k), ("obstacle damping", c)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::InvalidParameter { name, reason: format!("must be finite and >= 0, got {v}") });
+            }
+        }
+        Ok(Self { obstacles, stiffness: k, damping: c, stats: ExternalStats::default() })
+    }
+
+    /// Moves every particle inside an obstacle onto its surface (obstacles in order).
+    pub fn project(&self, x: &mut [Vector3<f64>]) {
+        x.par_iter_mut().with_min_len(1024).for_each(|p| {
+            for o in &self.obstacles {
+                *p = o.project(p);
+            }
+        });
+    }
+}
+
+impl ExternalForce for StaticObstacles {
+    fn begin_step(&mut self, _model: &Model, x: &[Vector3<f64>], _v: &[Vector3<f64>]) -> hooke_core::Result<()> {
+        let start = std::time::Instant::now();
+        let contacts = x
+            .par_iter()
+            .with_min_len(1024)
+            .map(|p| self.obstacles.iter().filter(|o| o.signed_distance(p).0 < 0.0).count() as u32)
+            .sum();
+        self.stats = ExternalStats { contacts, seconds: start.elapsed().as_secs_f64() };
+        Ok(())
+    }
+
+    fn add_forces(&self, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]) {
+        let (k, c) = (self.stiffness, self.damping);
+        f.par_iter_mut().zip(x.par_iter().zip(v.par_iter())).with_min_len(1024).for_each(|(f, (x, v))| {
+            for o in &self.obstacles {
+                *f += obstacle_force(o, k, c, x, v);
+            }
+        });
+    }
+
+    fn add_jacobian_diagonals(
+        &self,
+        x: &[Vector3<f64>],
+        _v: &[Vector3<f64>],
+        kd: &mut [Matrix3<f64>],
+        dd: &mut [Matrix3<f64>],
+    ) {
+        let (k, c) = (self.stiffness, self.damping);
+        kd.par_iter_mut().zip(dd.par_iter_mut()).zip(x.par_iter()).with_min_len(1024).for_each(|((kb, db), x)| {
+            for o in &self.obstacles {
+                let (sd, n) = o.signed_distance(x);
+                if sd < 0.0 {
+                    let nn = n * n.transpose();
+                    *kb -= nn * k;
+                    *db -= nn * c;
+                }
+            }
+        });
+    }
+
+    fn energy(&self, x: &[Vector3<f64>]) -> f64 {
+        let k = self.stiffness;
+        // fixed blocks summed in order: the same bits on any thread count
+        let parts: Vec<f64> = x
+            .par_chunks(4096)
+            .map(|c| {
+                c.iter()
+                    .map(|p| self.obstacles.iter().map(|o| 0.5 * k * o.signed_distance(p).0.min(0.0).powi(2)).sum::<f64>())
+                    .sum()
+            })
+            .collect();
+        parts.iter().sum()
+    }
+
+    fn stats(&self) -> ExternalStats {
+        self.stats
+    }
+}
