@@ -139,8 +139,10 @@ impl Topology {
         }
         let boundary_vertices = (0..bodies)
             .map(|b| {
-                let mut v: Vec<u32> =
-                    faces[face_start[b] as usize..face_start[b + 1] as usize].iter().flat_map(|f| f.v).collect();
+                let mut v: Vec<u32> = faces[face_start[b] as usize..face_start[b + 1] as usize]
+                    .iter()
+                    .flat_map(|f| f.v)
+                    .collect();
                 v.sort_unstable();
                 v.dedup();
                 v
@@ -320,12 +322,16 @@ fn for_cells(dims: [usize; 3], lo: [usize; 3], hi: [usize; 3], mut f: impl FnMut
 /// Möller-Trumbore intersection of segment `p -> q` with triangle `tri`, accepting crossings
 /// within [`SEGMENT_TOL`] of the triangle's edges and the segment's ends: `(t, u, v)` with
 /// the point `p + t (q - p) = (1 - u - v) a + u b + v c`.
-pub(crate) fn segment_triangle(p: Vector3<f64>, q: Vector3<f64>, tri: [Vector3<f64>; 3]) -> Option<(f64, f64, f64)> {
+pub(crate) fn segment_triangle(
+    p: Vector3<f64>,
+    q: Vector3<f64>,
+    tri: [Vector3<f64>; 3],
+) -> Option<(f64, f64, f64)> {
     let [a, b, c] = tri;
     let (e1, e2, d) = (b - a, c - a, q - p);
     let pv = d.cross(&e2);
     let det = e1.dot(&pv);
-    if !(det.abs() > 1e-300) {
+    if det.is_nan() || det.abs() <= 1e-300 {
         return None;
     }
     let inv = 1.0 / det;
@@ -387,20 +393,30 @@ impl Penetration {
     pub fn compute(&mut self, bodies: &Bodies, hits: &[PointHit]) -> Result<Contacts> {
         let (nv, nt) = (self.topo.vertex_count, self.topo.tet_count);
         if bodies.positions.len() != nv {
-            return Err(Error::ShapeMismatch { what: "positions", expected: nv, got: bodies.positions.len() });
+            return Err(Error::ShapeMismatch {
+                what: "positions",
+                expected: nv,
+                got: bodies.positions.len(),
+            });
         }
         if bodies.tets.len() != nt {
             return Err(Error::ShapeMismatch { what: "tets", expected: nt, got: bodies.tets.len() });
         }
         if let Some(h) = hits.iter().find(|h| h.vertex as usize >= nv || h.tet as usize >= nt) {
-            return Err(Error::IndexOutOfRange { what: "hit (vertex or tet)".into(), index: h.vertex as usize, len: nv });
+            return Err(Error::IndexOutOfRange {
+                what: "hit (vertex or tet)".into(),
+                index: h.vertex as usize,
+                len: nv,
+            });
         }
         let x = bodies.positions;
         // (P, Q, vertex, hit)
         let mut rows: Vec<(u32, u32, u32, u32)> = hits
             .iter()
             .enumerate()
-            .map(|(i, h)| (bodies.vertex_body[h.vertex as usize], bodies.tet_body[h.tet as usize], h.vertex, i as u32))
+            .map(|(i, h)| {
+                (bodies.vertex_body[h.vertex as usize], bodies.tet_body[h.tet as usize], h.vertex, i as u32)
+            })
             .collect();
         rows.sort_unstable();
         let mut surfaces: HashMap<u32, Surface> = HashMap::new();
@@ -413,9 +429,11 @@ impl Penetration {
                 j += 1;
             }
             let q = rows[i].1;
-            let surface = surfaces.entry(q).or_insert_with(|| Surface::build(&self.topo, q, x, &mut self.normals));
+            let surface =
+                surfaces.entry(q).or_insert_with(|| Surface::build(&self.topo, q, x, &mut self.normals));
             let pts: Vec<u32> = rows[i..j].iter().map(|r| r.2).collect();
-            let res = pair_depths(&self.topo, &mut self.slots, &mut self.stamp, surface, &self.normals, x, &pts);
+            let res =
+                pair_depths(&self.topo, &mut self.slots, &mut self.stamp, surface, &self.normals, x, &pts);
             for (k, r) in res.into_iter().enumerate() {
                 match r {
                     Some((d, dir)) => out.push((pts[k], q, d, dir, rows[i + k].3)),
@@ -581,7 +599,8 @@ mod tests {
     #[test]
     fn segment_triangle_finds_the_crossing() {
         let tri = [Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0)];
-        let (t, u, v) = segment_triangle(Vector3::new(0.2, 0.3, -1.0), Vector3::new(0.2, 0.3, 3.0), tri).unwrap();
+        let (t, u, v) =
+            segment_triangle(Vector3::new(0.2, 0.3, -1.0), Vector3::new(0.2, 0.3, 3.0), tri).unwrap();
         assert!((t - 0.25).abs() < 1e-15 && (u - 0.2).abs() < 1e-15 && (v - 0.3).abs() < 1e-15);
         assert!(segment_triangle(Vector3::new(0.8, 0.8, -1.0), Vector3::new(0.8, 0.8, 1.0), tri).is_none());
         assert!(segment_triangle(Vector3::new(0.2, 0.2, 1.0), Vector3::new(0.2, 0.2, 2.0), tri).is_none());

@@ -62,7 +62,7 @@ pub fn cell_of(x: &Vector3<f64>, h: f64) -> [i64; 3] {
 
 /// The smallest prime `>= n` (and `>= 2`).
 pub fn next_prime(n: usize) -> usize {
-    let is_prime = |m: usize| m >= 2 && (2..).take_while(|d| d * d <= m).all(|d| m % d != 0);
+    let is_prime = |m: usize| m >= 2 && (2..).take_while(|d| d * d <= m).all(|d| !m.is_multiple_of(d));
     (n.max(2)..).find(|&m| is_prime(m)).expect("primes are unbounded")
 }
 
@@ -230,7 +230,12 @@ impl SpatialHash {
     /// Visits the vertices listed in the cells that `aabb` covers (each at most once), calling
     /// `f(vertex)` for those inside the box.
     #[inline]
-    fn for_each_vertex_in(&self, positions: &[Vector3<f64>], aabb: &[Vector3<f64>; 2], mut f: impl FnMut(u32)) {
+    fn for_each_vertex_in(
+        &self,
+        positions: &[Vector3<f64>],
+        aabb: &[Vector3<f64>; 2],
+        mut f: impl FnMut(u32),
+    ) {
         let (h, n, stamp) = (self.cell, self.head.len(), self.stamp);
         let lo = cell_of(&aabb[0], h);
         let hi = cell_of(&aabb[1], h);
@@ -352,7 +357,10 @@ pub fn colliding_points_brute_force(bodies: &Bodies, config: &Config) -> Result<
         let Some(frame) = TetFrame::new(tet.map(|v| x[v as usize])) else { continue };
         for (v, p) in x.iter().enumerate() {
             let vb = bodies.vertex_body[v];
-            if vb == NO_BODY || tet.contains(&(v as u32)) || (!config.self_collisions && vb == bodies.tet_body[t]) {
+            if vb == NO_BODY
+                || tet.contains(&(v as u32))
+                || (!config.self_collisions && vb == bodies.tet_body[t])
+            {
                 continue;
             }
             let w = frame.weights(p);
@@ -372,7 +380,7 @@ mod tests {
     #[test]
     fn hash_matches_the_formula_and_handles_negative_cells() {
         assert_eq!(cell_hash([0, 0, 0], 7), 0);
-        let h = (-1i64).wrapping_mul(73_856_093) ^ 2i64 * 19_349_663 ^ (-3i64).wrapping_mul(83_492_791);
+        let h = (-1i64).wrapping_mul(73_856_093) ^ (2i64 * 19_349_663) ^ (-3i64).wrapping_mul(83_492_791);
         assert_eq!(cell_hash([-1, 2, -3], 1009), ((h as u64) % 1009) as usize);
         assert_eq!(next_prime(20), 23);
         assert_eq!(next_prime(0), 2);

@@ -34,15 +34,11 @@ pub mod response;
 pub mod scenes;
 pub mod tet_tet;
 
-
 pub use depth::{Contacts, Penetration, penetration};
 pub use hash::{PointHit, SpatialHash, colliding_points};
 pub use obstacle::{Obstacle, StaticObstacles};
 pub use response::{ContactForces, ContactParams};
 pub use tet_tet::{sat_overlap, tet_pairs, tets_intersect};
-
-
-
 
 use nalgebra::Vector3;
 use thiserror::Error as ThisError;
@@ -157,16 +153,27 @@ impl Bodies<'_> {
 /// The topology checks of [`Bodies::validate`], without positions.
 pub(crate) fn validate_topology(tets: &[[u32; 4]], tet_body: &[u32], vertex_body: &[u32]) -> Result<()> {
     if tets.len() != tet_body.len() {
-        return Err(Error::ShapeMismatch { what: "tet_body (one per tet)", expected: tets.len(), got: tet_body.len() });
+        return Err(Error::ShapeMismatch {
+            what: "tet_body (one per tet)",
+            expected: tets.len(),
+            got: tet_body.len(),
+        });
     }
     let n = vertex_body.len();
     for (t, (tet, &b)) in tets.iter().zip(tet_body).enumerate() {
         if b == NO_BODY {
-            return Err(Error::InvalidTet { tet: t, reason: "belongs to no body (tet_body is u32::MAX)".into() });
+            return Err(Error::InvalidTet {
+                tet: t,
+                reason: "belongs to no body (tet_body is u32::MAX)".into(),
+            });
         }
         for (k, &v) in tet.iter().enumerate() {
             if v as usize >= n {
-                return Err(Error::IndexOutOfRange { what: format!("vertex of tet {t}"), index: v as usize, len: n });
+                return Err(Error::IndexOutOfRange {
+                    what: format!("vertex of tet {t}"),
+                    index: v as usize,
+                    len: n,
+                });
             }
             if tet[..k].contains(&v) {
                 return Err(Error::InvalidTet { tet: t, reason: format!("vertex {v} appears twice") });
@@ -218,13 +225,19 @@ impl Config {
         if let Some(h) = self.cell_size
             && !(h.is_finite() && h > 0.0)
         {
-            return Err(Error::InvalidParameter { name: "cell_size", reason: format!("must be finite and > 0, got {h}") });
+            return Err(Error::InvalidParameter {
+                name: "cell_size",
+                reason: format!("must be finite and > 0, got {h}"),
+            });
         }
         if self.table_size == Some(0) {
             return Err(Error::InvalidParameter { name: "table_size", reason: "must be > 0, got 0".into() });
         }
         if !(self.eps.is_finite() && self.eps >= 0.0) {
-            return Err(Error::InvalidParameter { name: "eps", reason: format!("must be finite and >= 0, got {}", self.eps) });
+            return Err(Error::InvalidParameter {
+                name: "eps",
+                reason: format!("must be finite and >= 0, got {}", self.eps),
+            });
         }
         Ok(())
     }
@@ -242,12 +255,18 @@ mod tests {
         let e = bodies.validate().unwrap_err();
         assert_eq!(e.to_string(), "tet 0: belongs to body 0 but its vertex 4 belongs to body 1");
         let bodies = Bodies { positions: &p, tets: &[[0, 1, 2, 9]], tet_body: &[0], vertex_body: &vb };
-        assert_eq!(bodies.validate().unwrap_err().to_string(), "vertex of tet 0 index 9 is out of range (there are 5)");
+        assert_eq!(
+            bodies.validate().unwrap_err().to_string(),
+            "vertex of tet 0 index 9 is out of range (there are 5)"
+        );
         let bodies = Bodies { positions: &p, tets: &[[0, 1, 1, 2]], tet_body: &[0], vertex_body: &vb };
         assert_eq!(bodies.validate().unwrap_err().to_string(), "tet 0: vertex 1 appears twice");
         let bodies = Bodies { positions: &p[..4], tets: &[[0, 1, 2, 3]], tet_body: &[0], vertex_body: &vb };
         assert!(matches!(bodies.validate().unwrap_err(), Error::ShapeMismatch { expected: 5, got: 4, .. }));
         let c = Config { cell_size: Some(-1.0), ..Default::default() };
-        assert_eq!(c.validate().unwrap_err().to_string(), "invalid cell_size: must be finite and > 0, got -1");
+        assert_eq!(
+            c.validate().unwrap_err().to_string(),
+            "invalid cell_size: must be finite and > 0, got -1"
+        );
     }
 }

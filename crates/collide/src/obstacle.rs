@@ -72,9 +72,13 @@ impl Obstacle {
     /// A plane through `point` with outward normal `normal` (normalised here).
     pub fn plane(point: Vector3<f64>, normal: Vector3<f64>) -> Result<Self> {
         finite(&point, "plane point")?;
-        let n = normal.try_normalize(1e-300).filter(|n| n.iter().all(|c| c.is_finite())).ok_or_else(|| {
-            Error::InvalidParameter { name: "plane normal", reason: format!("must be finite and non-zero, got {normal:?}") }
-        })?;
+        let n =
+            normal.try_normalize(1e-300).filter(|n| n.iter().all(|c| c.is_finite())).ok_or_else(|| {
+                Error::InvalidParameter {
+                    name: "plane normal",
+                    reason: format!("must be finite and non-zero, got {normal:?}"),
+                }
+            })?;
         Ok(Self::Plane { point, normal: n })
     }
 
@@ -94,7 +98,11 @@ impl Obstacle {
     /// let (sd, n) = b.signed_distance(&Vector3::new(0.0, 2.5, 0.0));
     /// assert!((sd - 0.5).abs() < 1e-15 && n == Vector3::y());
     /// ```
-    pub fn cuboid(centre: Vector3<f64>, half_extents: Vector3<f64>, rotation: Rotation3<f64>) -> Result<Self> {
+    pub fn cuboid(
+        centre: Vector3<f64>,
+        half_extents: Vector3<f64>,
+        rotation: Rotation3<f64>,
+    ) -> Result<Self> {
         finite(&centre, "box centre")?;
         for k in 0..3 {
             positive(half_extents[k], "box half extent")?;
@@ -117,7 +125,10 @@ impl Obstacle {
         for (t, tri) in triangles.iter().enumerate() {
             for &v in tri {
                 if v as usize >= vertices.len() {
-                    return Err(bad(format!("triangle {t}: vertex {v} is out of range (there are {})", vertices.len())));
+                    return Err(bad(format!(
+                        "triangle {t}: vertex {v} is out of range (there are {})",
+                        vertices.len()
+                    )));
                 }
             }
             if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
@@ -135,7 +146,8 @@ impl Obstacle {
                 }
             }
         }
-        let mut open: Vec<(u32, u32)> = directed.keys().filter(|&&(a, b)| !directed.contains_key(&(b, a))).copied().collect();
+        let mut open: Vec<(u32, u32)> =
+            directed.keys().filter(|&&(a, b)| !directed.contains_key(&(b, a))).copied().collect();
         if !open.is_empty() {
             open.sort_unstable();
             let (a, b) = open[0];
@@ -145,13 +157,17 @@ impl Obstacle {
                 open.len()
             )));
         }
-        if !(volume > 0.0) {
+        if volume.is_nan() || volume <= 0.0 {
             return Err(bad(format!(
                 "encloses a signed volume of {volume:e}: the triangles must be counter-clockwise seen from outside"
             )));
         }
-        let mesh = TriMesh::with_flags(vertices.iter().map(to_glam).collect(), triangles.to_vec(), TriMeshFlags::ORIENTED)
-            .map_err(|e| bad(format!("parry refused it: {e:?}")))?;
+        let mesh = TriMesh::with_flags(
+            vertices.iter().map(to_glam).collect(),
+            triangles.to_vec(),
+            TriMeshFlags::ORIENTED,
+        )
+        .map_err(|e| bad(format!("parry refused it: {e:?}")))?;
         Ok(Self::Mesh(Box::new(mesh)))
     }
 
@@ -184,7 +200,9 @@ impl Obstacle {
                 } else {
                     // on the surface: the face the point is closest to
                     let h = to_na(shape.half_extents);
-                    let k = (0..3).max_by(|&a, &b| (local[a].abs() / h[a]).total_cmp(&(local[b].abs() / h[b]))).unwrap_or(0);
+                    let k = (0..3)
+                        .max_by(|&a, &b| (local[a].abs() / h[a]).total_cmp(&(local[b].abs() / h[b])))
+                        .unwrap_or(0);
                     let mut n = Vector3::zeros();
                     n[k] = local[k].signum();
                     n
@@ -262,7 +280,10 @@ impl StaticObstacles {
     pub fn try_new(obstacles: Vec<Obstacle>, k: f64, c: f64) -> Result<Self> {
         for (name, v) in [("obstacle stiffness", k), ("obstacle damping", c)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::InvalidParameter { name, reason: format!("must be finite and >= 0, got {v}") });
+                return Err(Error::InvalidParameter {
+                    name,
+                    reason: format!("must be finite and >= 0, got {v}"),
+                });
             }
         }
         Ok(Self { obstacles, stiffness: k, damping: c, stats: ExternalStats::default() })
@@ -279,7 +300,12 @@ impl StaticObstacles {
 }
 
 impl ExternalForce for StaticObstacles {
-    fn begin_step(&mut self, _model: &Model, x: &[Vector3<f64>], _v: &[Vector3<f64>]) -> hooke_core::Result<()> {
+    fn begin_step(
+        &mut self,
+        _model: &Model,
+        x: &[Vector3<f64>],
+        _v: &[Vector3<f64>],
+    ) -> hooke_core::Result<()> {
         let start = std::time::Instant::now();
         let contacts = x
             .par_iter()
@@ -307,16 +333,18 @@ impl ExternalForce for StaticObstacles {
         dd: &mut [Matrix3<f64>],
     ) {
         let (k, c) = (self.stiffness, self.damping);
-        kd.par_iter_mut().zip(dd.par_iter_mut()).zip(x.par_iter()).with_min_len(1024).for_each(|((kb, db), x)| {
-            for o in &self.obstacles {
-                let (sd, n) = o.signed_distance(x);
-                if sd < 0.0 {
-                    let nn = n * n.transpose();
-                    *kb -= nn * k;
-                    *db -= nn * c;
+        kd.par_iter_mut().zip(dd.par_iter_mut()).zip(x.par_iter()).with_min_len(1024).for_each(
+            |((kb, db), x)| {
+                for o in &self.obstacles {
+                    let (sd, n) = o.signed_distance(x);
+                    if sd < 0.0 {
+                        let nn = n * n.transpose();
+                        *kb -= nn * k;
+                        *db -= nn * c;
+                    }
                 }
-            }
-        });
+            },
+        );
     }
 
     fn energy(&self, x: &[Vector3<f64>]) -> f64 {
@@ -326,7 +354,12 @@ impl ExternalForce for StaticObstacles {
             .par_chunks(4096)
             .map(|c| {
                 c.iter()
-                    .map(|p| self.obstacles.iter().map(|o| 0.5 * k * o.signed_distance(p).0.min(0.0).powi(2)).sum::<f64>())
+                    .map(|p| {
+                        self.obstacles
+                            .iter()
+                            .map(|o| 0.5 * k * o.signed_distance(p).0.min(0.0).powi(2))
+                            .sum::<f64>()
+                    })
                     .sum()
             })
             .collect();

@@ -115,7 +115,10 @@ impl ContactForces {
     ) -> Result<Self> {
         for (name, value) in [("contact stiffness", params.stiffness), ("contact damping", params.damping)] {
             if !(value.is_finite() && value >= 0.0) {
-                return Err(Error::InvalidParameter { name, reason: format!("must be finite and >= 0, got {value}") });
+                return Err(Error::InvalidParameter {
+                    name,
+                    reason: format!("must be finite and >= 0, got {value}"),
+                });
             }
         }
         params.config.validate()?;
@@ -147,31 +150,56 @@ impl ContactForces {
     /// the contacts about them.
     pub fn detect(&mut self, x: &[Vector3<f64>]) -> Result<()> {
         let start = Instant::now();
-        let bodies = Bodies { positions: x, tets: &self.tets, tet_body: &self.tet_body, vertex_body: &self.vertex_body };
+        let bodies = Bodies {
+            positions: x,
+            tets: &self.tets,
+            tet_body: &self.tet_body,
+            vertex_body: &self.vertex_body,
+        };
         if x.len() != self.vertex_body.len() {
-            return Err(Error::ShapeMismatch { what: "positions", expected: self.vertex_body.len(), got: x.len() });
+            return Err(Error::ShapeMismatch {
+                what: "positions",
+                expected: self.vertex_body.len(),
+                got: x.len(),
+            });
         }
         if let Some(v) = x.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-            return Err(Error::InvalidParameter { name: "positions", reason: format!("vertex {v} is not finite") });
+            return Err(Error::InvalidParameter {
+                name: "positions",
+                reason: format!("vertex {v} is not finite"),
+            });
         }
         let hits = self.hash.detect_unchecked(&bodies, &self.params.config);
         let c = self.depth.compute(&bodies, &hits)?;
         self.contacts = (0..c.len())
             .map(|i| {
                 let tet = self.tets[c.tets[i] as usize];
-                let mut k = Contact { p: c.particles[i], tet, w: c.weights[i], d0: c.depths[i], r: c.directions[i], s0: Vector3::zeros() };
+                let mut k = Contact {
+                    p: c.particles[i],
+                    tet,
+                    w: c.weights[i],
+                    d0: c.depths[i],
+                    r: c.directions[i],
+                    s0: Vector3::zeros(),
+                };
                 k.s0 = k.rel(x);
                 k
             })
             .collect();
         self.last = c;
-        self.stats = ExternalStats { contacts: self.contacts.len() as u32, seconds: start.elapsed().as_secs_f64() };
+        self.stats =
+            ExternalStats { contacts: self.contacts.len() as u32, seconds: start.elapsed().as_secs_f64() };
         Ok(())
     }
 }
 
 impl ExternalForce for ContactForces {
-    fn begin_step(&mut self, model: &Model, x: &[Vector3<f64>], _v: &[Vector3<f64>]) -> hooke_core::Result<()> {
+    fn begin_step(
+        &mut self,
+        model: &Model,
+        x: &[Vector3<f64>],
+        _v: &[Vector3<f64>],
+    ) -> hooke_core::Result<()> {
         if model.particle_count() != self.vertex_body.len() {
             return Err(hooke_core::Error::ShapeMismatch {
                 what: "contact bodies' vertex_body (one per particle of the model)",

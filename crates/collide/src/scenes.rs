@@ -123,7 +123,12 @@ impl SceneBuilder {
     }
     /// The scene as [`Bodies`].
     pub fn bodies(&self) -> Bodies<'_> {
-        Bodies { positions: &self.positions, tets: &self.tets, tet_body: &self.tet_body, vertex_body: &self.vertex_body }
+        Bodies {
+            positions: &self.positions,
+            tets: &self.tets,
+            tet_body: &self.tet_body,
+            vertex_body: &self.vertex_body,
+        }
     }
 }
 

@@ -42,7 +42,7 @@ fn project(t: &[Vector3<f64>; 4], n: &Vector3<f64>) -> (f64, f64) {
 #[inline]
 fn axis_overlap(a: &[Vector3<f64>; 4], b: &[Vector3<f64>; 4], n: &Vector3<f64>, tiny: f64) -> Option<f64> {
     let len2 = n.norm_squared();
-    if !(len2 > tiny) {
+    if len2.is_nan() || len2 <= tiny {
         return None;
     }
     let (amin, amax) = project(a, n);
@@ -285,14 +285,37 @@ mod tests {
         assert!(tets_intersect(&t, &m));
         assert!(sat_overlap(&t, &m).abs() < 1e-15);
         // edge-edge crossing that no vertex-in-tet test sees
-        let a = [Vector3::new(-1.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, -0.1, 1.0), Vector3::new(0.0, 0.1, 1.0)];
-        let b = [Vector3::new(0.0, -1.0, 0.5), Vector3::new(0.0, 1.0, 0.5), Vector3::new(-0.1, 0.0, -0.5), Vector3::new(0.1, 0.0, -0.5)];
+        let a = [
+            Vector3::new(-1.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.0, -0.1, 1.0),
+            Vector3::new(0.0, 0.1, 1.0),
+        ];
+        let b = [
+            Vector3::new(0.0, -1.0, 0.5),
+            Vector3::new(0.0, 1.0, 0.5),
+            Vector3::new(-0.1, 0.0, -0.5),
+            Vector3::new(0.1, 0.0, -0.5),
+        ];
         assert!(tets_intersect(&a, &b));
         // separated by the edge-edge axis only: two skew edges 0.01 apart, turned so that no
         // coordinate axis separates them either
-        let c = [Vector3::new(-1.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, -0.1, -1.0), Vector3::new(0.0, 0.1, -1.0)];
-        let d = [Vector3::new(0.0, -1.0, 0.01), Vector3::new(0.0, 1.0, 0.01), Vector3::new(-0.1, 0.0, 1.0), Vector3::new(0.1, 0.0, 1.0)];
-        let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, 3.0)), 0.7);
+        let c = [
+            Vector3::new(-1.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.0, -0.1, -1.0),
+            Vector3::new(0.0, 0.1, -1.0),
+        ];
+        let d = [
+            Vector3::new(0.0, -1.0, 0.01),
+            Vector3::new(0.0, 1.0, 0.01),
+            Vector3::new(-0.1, 0.0, 1.0),
+            Vector3::new(0.1, 0.0, 1.0),
+        ];
+        let rot = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, 3.0)),
+            0.7,
+        );
         let (c, d) = (c.map(|p| rot * p), d.map(|p| rot * p));
         assert!(!tets_intersect(&c, &d));
         assert!((sat_overlap(&c, &d) + 0.01).abs() < 1e-12);

@@ -28,7 +28,11 @@ fn box_pushed_into_a_box_gets_the_distance_to_the_face_plane() {
             let p = s.positions[c.particles[i] as usize];
             assert_eq!(s.vertex_body[c.particles[i] as usize], 1);
             let want = 1.0 - p.y;
-            assert!((c.depths[i] - want).abs() < 1e-9, "delta {delta}: depth {} want {want} at {p}", c.depths[i]);
+            assert!(
+                (c.depths[i] - want).abs() < 1e-9,
+                "delta {delta}: depth {} want {want} at {p}",
+                c.depths[i]
+            );
             assert!((c.directions[i] - Vector3::y()).norm() < 1e-9, "{}", c.directions[i]);
             // the recorded tet of Q contains the point with the recorded weights
             let t = s.tets[c.tets[i] as usize];

@@ -63,7 +63,10 @@ fn results_are_identical_on_any_thread_count() {
         };
         assert_eq!(bits(&h), bits(&h1));
         assert_eq!(p, p1);
-        assert_eq!(c.depths.iter().map(|d| d.to_bits()).collect::<Vec<_>>(), c1.depths.iter().map(|d| d.to_bits()).collect::<Vec<_>>());
+        assert_eq!(
+            c.depths.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+            c1.depths.iter().map(|d| d.to_bits()).collect::<Vec<_>>()
+        );
         assert_eq!(c, c1);
     }
 }

@@ -15,7 +15,13 @@ fn box_sd(p: &Vector3<f64>, h: &Vector3<f64>) -> f64 {
 /// The 12 outward triangles of the box of half extents `h` (vertex `bx + 2 by + 4 bz`).
 fn box_mesh(h: &Vector3<f64>) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
     let x: Vec<_> = (0..8)
-        .map(|i| Vector3::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z }))
+        .map(|i| {
+            Vector3::new(
+                if i & 1 == 0 { -h.x } else { h.x },
+                if i & 2 == 0 { -h.y } else { h.y },
+                if i & 4 == 0 { -h.z } else { h.z },
+            )
+        })
         .collect();
     let mut tris = Vec::new();
     for k in 0..3 {
@@ -67,7 +73,11 @@ fn box_and_box_mesh_distances_are_analytic() {
     for _ in 0..2000 {
         let local = rng.vec3(1.25);
         let want = box_sd(&local, &h);
-        if want < 0.0 { inside += 1 } else { outside += 1 }
+        if want < 0.0 {
+            inside += 1
+        } else {
+            outside += 1
+        }
         let (sd, n) = mesh.signed_distance(&local);
         assert!((sd - want).abs() < 1e-12, "mesh at {local}: {sd} vs {want}");
         assert!((box_sd(&(local - n * sd), &h)).abs() < 1e-12, "mesh normal {n} at {local}");

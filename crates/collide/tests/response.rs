@@ -73,8 +73,18 @@ fn jacobian_diagonal_blocks_match_finite_differences() {
             vm[p][a] -= h;
             let dcol = (total_force(&f, &x, &vp)[p] - total_force(&f, &x, &vm)[p]) / (2.0 * h);
             for b in 0..3 {
-                assert!((kd[p][(b, a)] - col[b]).abs() < 1e-6 * kc, "K {p} ({b},{a}): {} vs {}", kd[p][(b, a)], col[b]);
-                assert!((dd[p][(b, a)] - dcol[b]).abs() < 1e-4, "D {p} ({b},{a}): {} vs {}", dd[p][(b, a)], dcol[b]);
+                assert!(
+                    (kd[p][(b, a)] - col[b]).abs() < 1e-6 * kc,
+                    "K {p} ({b},{a}): {} vs {}",
+                    kd[p][(b, a)],
+                    col[b]
+                );
+                assert!(
+                    (dd[p][(b, a)] - dcol[b]).abs() < 1e-4,
+                    "D {p} ({b},{a}): {} vs {}",
+                    dd[p][(b, a)],
+                    dcol[b]
+                );
             }
         }
         // -K and -D are positive semidefinite
@@ -129,6 +139,7 @@ fn begin_step_checks_the_model_and_reports_stats() {
     let e = f.begin_step(&bigger, &s.positions, &v).unwrap_err();
     assert!(e.to_string().contains("expected 36 rows, got 35"), "{e}");
     let bad = ContactParams { stiffness: -1.0, ..Default::default() };
-    let e = ContactForces::try_new(s.tets.clone(), s.tet_body.clone(), s.vertex_body.clone(), bad).unwrap_err();
+    let e =
+        ContactForces::try_new(s.tets.clone(), s.tet_body.clone(), s.vertex_body.clone(), bad).unwrap_err();
     assert_eq!(e.to_string(), "invalid contact stiffness: must be finite and >= 0, got -1");
 }
