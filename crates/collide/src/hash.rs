@@ -6,12 +6,14 @@
 //! being cleared: a bucket whose stamp is not the current frame's is empty, so a frame costs
 //! nothing for the buckets it does not touch.
 //! - Pass 1 ([`SpatialHash::detect`]): every vertex of a body goes into the bucket of its
-//!   cell (a linked list through the vertices), and every tet's bounding box is computed.
+//!   cell (a counting sort by bucket, so a bucket's vertices are contiguous), and every
+//!   tet's bounding box is computed.
 //! - Pass 2: every tet visits the cells its box covers and tests the vertices listed there.
 //!   A vertex is skipped when it is a vertex of the tet, when it belongs to the tet's body
-//!   (unless [`Config::self_collisions`]), when its own cell is not the visited cell (this
-//!   filters hash collisions, and visits each vertex at most once per tet), and when it lies
-//!   outside the box. The rest get barycentric coordinates; inside means all four
+//!   (unless [`Config::self_collisions`]; buckets that hold only vertices of the tet's own
+//!   body are not even scanned), and when it lies outside the box (which filters
+//!   hash collisions: vertices of other cells in the same bucket). A bucket that two cells
+//!   of the box share is scanned once, so a vertex is tested at most once per tet. The rest get barycentric coordinates; inside means all four
 //!   `>= -eps` ([`Config::eps`]).
 //!
 //! A point on a face shared by two tets of a body is inside both; each (vertex, body) is
@@ -57,7 +59,15 @@ pub fn cell_hash(c: [i64; 3], n: usize) -> usize {
 /// The cell of a point: `floor(x / h)` per axis (saturating at the `i64` range).
 #[inline]
 pub fn cell_of(x: &Vector3<f64>, h: f64) -> [i64; 3] {
-    [(x.x / h).floor() as i64, (x.y / h).floor() as i64, (x.z / h).floor() as i64]
+    [floor_i64(x.x / h), floor_i64(x.y / h), floor_i64(x.z / h)]
+}
+
+/// `floor(v)` as an `i64`, saturating (NaN gives 0), without a call to libm's `floor` (the
+/// baseline x86-64 target has no rounding instruction).
+#[inline]
+fn floor_i64(v: f64) -> i64 {
+    let t = v as i64; // truncates towards zero, saturates
+    if (t as f64) > v { t.saturating_sub(1) } else { t }
 }
 
 /// The smallest prime `>= n` (and `>= 2`).
@@ -133,21 +143,47 @@ pub(crate) fn tet_aabb(x: &[Vector3<f64>; 4], eps: f64) -> [Vector3<f64>; 2] {
     [lo - grow, hi + grow]
 }
 
+/// Whether `p` lies in box `b` (without short-circuits: one well-predicted branch instead of
+/// six poorly predicted ones).
 #[inline]
 fn in_box(p: &Vector3<f64>, b: &[Vector3<f64>; 2]) -> bool {
-    p.x >= b[0].x && p.y >= b[0].y && p.z >= b[0].z && p.x <= b[1].x && p.y <= b[1].y && p.z <= b[1].z
+    (p.x >= b[0].x) & (p.y >= b[0].y) & (p.z >= b[0].z) & (p.x <= b[1].x) & (p.y <= b[1].y) & (p.z <= b[1].z)
 }
 
+/// One hashed vertex: its position (copied, so a bucket's scan reads contiguous memory) and
+/// index.
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    x: Vector3<f64>,
+    vertex: u32,
+    body: u32,
+}
+
+/// [`SpatialHash`]'s summary of a bucket whose vertices belong to more than one body.
+const MIXED: u32 = u32::MAX - 1;
+
 /// The spatial hash table, kept between frames (its buckets are reused, never cleared).
+///
+/// Each bucket holds a timestamp, a start and a length into one array of entries, in which
+/// the vertices of a bucket are contiguous (a counting sort of the frame's vertices by
+/// bucket, over the buckets the frame touches only).
 #[derive(Debug, Clone, Default)]
 pub struct SpatialHash {
     stamp: u32,
     bucket_stamp: Vec<u32>,
-    head: Vec<u32>,
-    next: Vec<u32>,
-    vertex_cell: Vec<[i64; 3]>,
+    start: Vec<u32>,
+    len: Vec<u32>,
+    /// The body of all of a bucket's vertices, or [`MIXED`]: without self-collisions, a tet
+    /// skips the buckets that hold only its own body's vertices.
+    bucket_body: Vec<u32>,
+    /// Buckets touched this frame, in first-touch order.
+    used: Vec<u32>,
+    vertex_bucket: Vec<u32>,
+    entries: Vec<Entry>,
     aabbs: Vec<[Vector3<f64>; 2]>,
     cell: f64,
+    /// `(tet count, average edge length)` of the first detection with a default cell size.
+    default_cell: Option<(usize, f64)>,
     /// `(vertex count, prime)` of the last default table size.
     prime_for: (usize, usize),
 }
@@ -165,7 +201,7 @@ impl SpatialHash {
 
     /// The number of buckets of the last detection.
     pub fn table_size(&self) -> usize {
-        self.head.len()
+        self.bucket_stamp.len()
     }
 
     /// The tets' bounding boxes of the last detection (`[min, max]`, grown by `4 eps` times
@@ -177,7 +213,16 @@ impl SpatialHash {
     /// Pass 1: the table of all body vertices at `bodies.positions`, and the tets' boxes.
     /// Returns the cell size used.
     fn pass1(&mut self, bodies: &Bodies, config: &Config) -> f64 {
-        let h = config.cell_size.unwrap_or_else(|| average_edge_length(bodies.positions, bodies.tets));
+        let nt = bodies.tets.len();
+        let h = match (config.cell_size, self.default_cell) {
+            (Some(h), _) => h,
+            (None, Some((n, h))) if n == nt => h,
+            (None, _) => {
+                let h = average_edge_length(bodies.positions, bodies.tets);
+                self.default_cell = Some((nt, h));
+                h
+            }
+        };
         let h = if h.is_finite() && h > 0.0 { h } else { 1.0 };
         self.cell = h;
         let nv = bodies.positions.len();
@@ -190,9 +235,11 @@ impl SpatialHash {
                 self.prime_for.1
             }
         };
-        if self.head.len() != n {
-            self.head = vec![NONE; n];
+        if self.bucket_stamp.len() != n {
             self.bucket_stamp = vec![0; n];
+            self.start = vec![0; n];
+            self.len = vec![0; n];
+            self.bucket_body = vec![0; n];
             self.stamp = 0;
         }
         self.stamp = self.stamp.wrapping_add(1);
@@ -200,25 +247,47 @@ impl SpatialHash {
             self.bucket_stamp.fill(0);
             self.stamp = 1;
         }
-        self.next.resize(nv, NONE);
-        self.vertex_cell.resize(nv, [0; 3]);
         let stamp = self.stamp;
+        self.vertex_bucket.resize(nv, NONE);
+        self.used.clear();
         for (v, x) in bodies.positions.iter().enumerate() {
             if bodies.vertex_body[v] == NO_BODY {
+                self.vertex_bucket[v] = NONE;
                 continue;
             }
-            let c = cell_of(x, h);
-            self.vertex_cell[v] = c;
-            let b = cell_hash(c, n);
+            let b = cell_hash(cell_of(x, h), n);
+            self.vertex_bucket[v] = b as u32;
+            let body = bodies.vertex_body[v];
             if self.bucket_stamp[b] != stamp {
                 self.bucket_stamp[b] = stamp;
-                self.head[b] = NONE;
+                self.len[b] = 0;
+                self.bucket_body[b] = body;
+                self.used.push(b as u32);
+            } else if self.bucket_body[b] != body {
+                self.bucket_body[b] = MIXED;
             }
-            self.next[v] = self.head[b];
-            self.head[b] = v as u32;
+            self.len[b] += 1;
+        }
+        let mut acc = 0;
+        for &b in &self.used {
+            self.start[b as usize] = acc;
+            acc += self.len[b as usize];
+            self.len[b as usize] = 0;
+        }
+        self.entries.clear();
+        self.entries.resize(acc as usize, Entry { x: Vector3::zeros(), vertex: NONE, body: NO_BODY });
+        for (v, x) in bodies.positions.iter().enumerate() {
+            let b = self.vertex_bucket[v];
+            if b == NONE {
+                continue;
+            }
+            let b = b as usize;
+            let body = bodies.vertex_body[v];
+            self.entries[(self.start[b] + self.len[b]) as usize] = Entry { x: *x, vertex: v as u32, body };
+            self.len[b] += 1;
         }
         let eps = config.eps;
-        self.aabbs.resize(bodies.tets.len(), [Vector3::zeros(); 2]);
+        self.aabbs.resize(nt, [Vector3::zeros(); 2]);
         self.aabbs
             .par_iter_mut()
             .zip(bodies.tets.par_iter())
@@ -227,33 +296,41 @@ impl SpatialHash {
         h
     }
 
-    /// Visits the vertices listed in the cells that `aabb` covers (each at most once), calling
-    /// `f(vertex)` for those inside the box.
+    /// Visits the vertices listed in the cells that `aabb` covers, calling `f(vertex,
+    /// position)` for those inside the box and not of body `skip` (`NO_BODY`: skip none). A
+    /// bucket that two of the box's cells share is scanned once, so each vertex is visited at
+    /// most once: a vertex in the box lies in one of its cells, and entries of other cells
+    /// (hash collisions) fail the box test or are found there.
     #[inline]
-    fn for_each_vertex_in(
-        &self,
-        positions: &[Vector3<f64>],
-        aabb: &[Vector3<f64>; 2],
-        mut f: impl FnMut(u32),
-    ) {
-        let (h, n, stamp) = (self.cell, self.head.len(), self.stamp);
+    fn for_each_vertex_in(&self, aabb: &[Vector3<f64>; 2], skip: u32, mut f: impl FnMut(u32, &Vector3<f64>)) {
+        let (h, n, stamp) = (self.cell, self.bucket_stamp.len(), self.stamp);
         let lo = cell_of(&aabb[0], h);
         let hi = cell_of(&aabb[1], h);
+        let mut seen = [0u32; 32];
+        let mut nseen = 0;
+        let mut seen_more: Vec<u32> = Vec::new();
         for i in lo[0]..=hi[0] {
             for j in lo[1]..=hi[1] {
                 for k in lo[2]..=hi[2] {
-                    let c = [i, j, k];
-                    let b = cell_hash(c, n);
-                    if self.bucket_stamp[b] != stamp {
+                    let b = cell_hash([i, j, k], n);
+                    if self.bucket_stamp[b] != stamp || self.bucket_body[b] == skip {
                         continue;
                     }
-                    let mut v = self.head[b];
-                    while v != NONE {
-                        let vi = v as usize;
-                        if self.vertex_cell[vi] == c && in_box(&positions[vi], aabb) {
-                            f(v);
+                    let b32 = b as u32;
+                    if seen[..nseen].contains(&b32) || seen_more.contains(&b32) {
+                        continue;
+                    }
+                    if nseen < seen.len() {
+                        seen[nseen] = b32;
+                        nseen += 1;
+                    } else {
+                        seen_more.push(b32);
+                    }
+                    let (s, l) = (self.start[b] as usize, self.len[b] as usize);
+                    for e in &self.entries[s..s + l] {
+                        if e.body != skip && in_box(&e.x, aabb) {
+                            f(e.vertex, &e.x);
                         }
-                        v = self.next[vi];
                     }
                 }
             }
@@ -300,12 +377,19 @@ impl SpatialHash {
                 for (k, tet) in tets.iter().enumerate() {
                     let t = c * CHUNK + k;
                     let body = bodies.tet_body[t];
-                    let Some(frame) = TetFrame::new(tet.map(|v| x[v as usize])) else { continue };
-                    this.for_each_vertex_in(x, &this.aabbs[t], |v| {
-                        if tet.contains(&v) || (!selfc && bodies.vertex_body[v as usize] == body) {
+                    // the inverse is computed at the first candidate only: most tets see
+                    // no vertex of another body
+                    let mut frame: Option<Option<TetFrame>> = None;
+                    let skip = if selfc { NO_BODY } else { body };
+                    this.for_each_vertex_in(&this.aabbs[t], skip, |v, p| {
+                        if tet.contains(&v) {
                             return;
                         }
-                        let w = frame.weights(&x[v as usize]);
+                        let Some(frame) = frame.get_or_insert_with(|| TetFrame::new(tet.map(|v| x[v as usize])))
+                        else {
+                            return;
+                        };
+                        let w = frame.weights(p);
                         if min4(&w) >= -eps {
                             out.push(PointHit { vertex: v, tet: t as u32, weights: w });
                         }
@@ -376,6 +460,14 @@ pub fn colliding_points_brute_force(bodies: &Bodies, config: &Config) -> Result<
 mod tests {
     use super::*;
     use crate::scenes::{Lcg, SceneBuilder, overlapping_grids};
+
+    #[test]
+    fn cells_are_floors() {
+        for v in [-2.5, -2.0, -1e-300, -0.0, 0.0, 0.3, 1.0, 7.99, -7.99, 1e300, -1e300, f64::NAN] {
+            let want = if v.is_nan() { 0 } else { v.floor() as i64 };
+            assert_eq!(floor_i64(v), want, "{v}");
+        }
+    }
 
     #[test]
     fn hash_matches_the_formula_and_handles_negative_cells() {

@@ -196,7 +196,8 @@ pub(crate) fn validate_topology(tets: &[[u32; 4]], tet_body: &[u32], vertex_body
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Config {
     /// Edge length of the hash's cubic cells [m]; `None`: the average edge length of all tets
-    /// (Teschner's recommendation), recomputed at every detection.
+    /// (Teschner's recommendation), measured at a [`SpatialHash`]'s first detection (and
+    /// again when the number of tets changes).
     pub cell_size: Option<f64>,
     /// Number of buckets of the hash table; `None`: the smallest prime `>= 2 x` the number of
     /// vertices. A given size is used as is (a prime is best).
