@@ -29,6 +29,8 @@ use std::collections::HashMap;
 
 use nalgebra::Vector3;
 
+use rayon::prelude::*;
+
 use crate::hash::{PointHit, SpatialHash};
 use crate::{Bodies, Config, Error, Result};
 
@@ -162,6 +164,10 @@ impl Topology {
 struct Surface {
     /// Outward (counter-clockwise seen from outside) faces.
     faces: Vec<[u32; 3]>,
+    /// Each face's plane and dual basis, for the segment test.
+    planes: Vec<FacePlane>,
+    /// Each face's bounding box, grown by `1e-6 h`: a cheap first rejection.
+    boxes: Vec<[Vector3<f64>; 2]>,
     origin: Vector3<f64>,
     h: f64,
     dims: [usize; 3],
@@ -227,7 +233,25 @@ impl Surface {
         let d = cells(h);
         let dims = [d.x, d.y, d.z];
         let ncell = dims[0] * dims[1] * dims[2];
-        let mut s = Self { faces, origin: lo, h, dims, start: vec![0; ncell + 1], items: Vec::new() };
+        let planes = faces.iter().map(|f| FacePlane::new(f.map(|v| x[v as usize]))).collect();
+        let pad = 1e-6 * h;
+        let fboxes = faces
+            .iter()
+            .map(|f| {
+                let [a, bb, c] = f.map(|v| x[v as usize]);
+                [a.inf(&bb).inf(&c).add_scalar(-pad), a.sup(&bb).sup(&c).add_scalar(pad)]
+            })
+            .collect();
+        let mut s = Self {
+            faces,
+            planes,
+            boxes: fboxes,
+            origin: lo,
+            h,
+            dims,
+            start: vec![0; ncell + 1],
+            items: Vec::new(),
+        };
         let boxes: Vec<([usize; 3], [usize; 3])> = s
             .faces
             .iter()
@@ -256,7 +280,8 @@ impl Surface {
     /// The grid cell of a point, clamped to the grid.
     fn cell(&self, p: &Vector3<f64>) -> [usize; 3] {
         let r = (p - self.origin) / self.h;
-        [0, 1, 2].map(|k| (r[k].floor().max(0.0) as usize).min(self.dims[k] - 1))
+        // truncation is the floor for r >= 0; negative r clamps to cell 0 either way
+        [0, 1, 2].map(|k| (r[k].max(0.0) as usize).min(self.dims[k] - 1))
     }
 
     /// The crossing of segment `p -> q` (the edge `(vp, vq)`) with the surface nearest `p`:
@@ -265,31 +290,58 @@ impl Surface {
         &self,
         x: &[Vector3<f64>],
         normals: &[Vector3<f64>],
+        scratch: &mut Marks,
         (vp, vq): (u32, u32),
     ) -> Option<(f64, Vector3<f64>, Vector3<f64>)> {
         if self.faces.is_empty() {
             return None;
         }
+        scratch.query = scratch.query.wrapping_add(1);
+        if scratch.query == 0 {
+            scratch.marks.fill(0);
+            scratch.query = 1;
+        }
+        if scratch.marks.len() < self.faces.len() {
+            scratch.marks.resize(self.faces.len(), 0);
+        }
+        let query = scratch.query;
         let (p, q) = (x[vp as usize], x[vq as usize]);
-        let (lo, hi) = (self.cell(&p.inf(&q)), self.cell(&p.sup(&q)));
+        let (slo, shi) = (p.inf(&q), p.sup(&q));
+        let (lo, hi) = (self.cell(&slo), self.cell(&shi));
         let mut best: Option<(f64, u32, f64, f64)> = None;
         for k in lo[2]..=hi[2] {
             for j in lo[1]..=hi[1] {
                 for i in lo[0]..=hi[0] {
                     let c = i + self.dims[0] * (j + self.dims[1] * k);
                     for &f in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
+                        let fb = &self.boxes[f as usize];
+                        if (fb[0].x > shi.x)
+                            | (fb[0].y > shi.y)
+                            | (fb[0].z > shi.z)
+                            | (fb[1].x < slo.x)
+                            | (fb[1].y < slo.y)
+                            | (fb[1].z < slo.z)
+                        {
+                            continue;
+                        }
+                        // a face spans several cells: test it once per query
+                        let mark = &mut scratch.marks[f as usize];
+                        if *mark == query {
+                            continue;
+                        }
+                        *mark = query;
+                        let plane = &self.planes[f as usize];
+                        let Some((t, u, v)) = plane.crossing(&p, &q) else { continue };
                         let tri = self.faces[f as usize];
                         if tri.contains(&vp) || tri.contains(&vq) {
                             continue;
                         }
-                        if let Some((t, u, v)) = segment_triangle(p, q, tri.map(|v| x[v as usize])) {
-                            let better = match best {
-                                None => true,
-                                Some((bt, bf, _, _)) => t < bt || (t == bt && f < bf),
-                            };
-                            if better {
-                                best = Some((t, f, u, v));
-                            }
+                        let better = match best {
+                            None => true,
+                            Some((bt, bf, _, _)) => t < bt || (t == bt && f < bf),
+                        };
+                        if better {
+                            best = Some((t, f, u, v));
                         }
                     }
                 }
@@ -319,37 +371,57 @@ fn for_cells(dims: [usize; 3], lo: [usize; 3], hi: [usize; 3], mut f: impl FnMut
     }
 }
 
-/// Möller-Trumbore intersection of segment `p -> q` with triangle `tri`, accepting crossings
-/// within [`SEGMENT_TOL`] of the triangle's edges and the segment's ends: `(t, u, v)` with
-/// the point `p + t (q - p) = (1 - u - v) a + u b + v c`.
-pub(crate) fn segment_triangle(
-    p: Vector3<f64>,
-    q: Vector3<f64>,
-    tri: [Vector3<f64>; 3],
-) -> Option<(f64, f64, f64)> {
-    let [a, b, c] = tri;
-    let (e1, e2, d) = (b - a, c - a, q - p);
-    let pv = d.cross(&e2);
-    let det = e1.dot(&pv);
-    if det.is_nan() || det.abs() <= 1e-300 {
-        return None;
+/// A triangle `(a, b, c)` prepared for segment tests: its plane `n . x = n . a` (`n = (b - a)
+/// x (c - a)`) and the dual basis `g1, g2` of its edges (`(x - a) . g1 = u`, `(x - a) . g2 =
+/// v` for `x = a + u (b - a) + v (c - a)` in the plane).
+#[derive(Debug, Clone, Copy)]
+struct FacePlane {
+    a: Vector3<f64>,
+    n: Vector3<f64>,
+    g1: Vector3<f64>,
+    g2: Vector3<f64>,
+}
+
+impl FacePlane {
+    fn new([a, b, c]: [Vector3<f64>; 3]) -> Self {
+        let (e1, e2) = (b - a, c - a);
+        let n = e1.cross(&e2);
+        let n2 = n.norm_squared();
+        Self { a, n, g1: e2.cross(&n) / n2, g2: n.cross(&e1) / n2 }
     }
-    let inv = 1.0 / det;
-    let s = p - a;
-    let u = s.dot(&pv) * inv;
-    if !(-SEGMENT_TOL..=1.0 + SEGMENT_TOL).contains(&u) {
-        return None;
+
+    /// Where segment `p -> q` crosses the triangle, accepting crossings within
+    /// [`SEGMENT_TOL`] of its edges and of the segment's ends: `(t, u, v)` with the point
+    /// `p + t (q - p) = a + u (b - a) + v (c - a)`. `None` for a segment in or parallel to
+    /// the plane, and for a degenerate triangle.
+    #[inline]
+    fn crossing(&self, p: &Vector3<f64>, q: &Vector3<f64>) -> Option<(f64, f64, f64)> {
+        let sp = self.n.dot(&(p - self.a));
+        let sq = self.n.dot(&(q - self.a));
+        let denom = sp - sq;
+        // both ends clearly on one side (t outside [-tol, 1 + tol]), or parallel
+        if (sp * sq > 0.0 && sp.abs().min(sq.abs()) > SEGMENT_TOL * denom.abs()) || denom == 0.0 {
+            return None;
+        }
+        let t = sp / denom;
+        if !((-SEGMENT_TOL..=1.0 + SEGMENT_TOL).contains(&t)) {
+            return None;
+        }
+        let r = p + (q - p) * t - self.a;
+        let (u, v) = (r.dot(&self.g1), r.dot(&self.g2));
+        // written so that NaN (a degenerate triangle) rejects
+        if u >= -SEGMENT_TOL && v >= -SEGMENT_TOL && u + v <= 1.0 + SEGMENT_TOL {
+            Some((t, u, v))
+        } else {
+            None
+        }
     }
-    let qv = s.cross(&e1);
-    let v = d.dot(&qv) * inv;
-    if v < -SEGMENT_TOL || u + v > 1.0 + SEGMENT_TOL {
-        return None;
-    }
-    let t = e2.dot(&qv) * inv;
-    if !(-SEGMENT_TOL..=1.0 + SEGMENT_TOL).contains(&t) {
-        return None;
-    }
-    Some((t, u, v))
+}
+
+/// Crossing of segment `p -> q` with triangle `tri`: see `FacePlane::crossing`.
+#[cfg(test)]
+fn segment_triangle(p: Vector3<f64>, q: Vector3<f64>, tri: [Vector3<f64>; 3]) -> Option<(f64, f64, f64)> {
+    FacePlane::new(tri).crossing(&p, &q)
 }
 
 /// Per-vertex scratch of one (P, Q) pair.
@@ -361,13 +433,26 @@ struct Slot {
     local: u32,
 }
 
+/// Per-task scratch of the parallel loop over pairs.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    slots: Vec<Slot>,
+    stamp: u32,
+    marks: Marks,
+}
+
+/// The query that last tested each face of a surface, and the current query's number.
+#[derive(Debug, Clone, Default)]
+struct Marks {
+    marks: Vec<u32>,
+    query: u32,
+}
+
 /// The penetration depth stage, reusable across frames: the bodies' edges and boundary
 /// faces (built once) and scratch arrays.
 #[derive(Debug, Clone)]
 pub struct Penetration {
     topo: Topology,
-    slots: Vec<Slot>,
-    stamp: u32,
     normals: Vec<Vector3<f64>>,
 }
 
@@ -380,12 +465,7 @@ impl Penetration {
     pub fn try_new(tets: &[[u32; 4]], tet_body: &[u32], vertex_body: &[u32]) -> Result<Self> {
         crate::validate_topology(tets, tet_body, vertex_body)?;
         let n = vertex_body.len();
-        Ok(Self {
-            topo: Topology::new(tets, tet_body, n),
-            slots: vec![Slot::default(); n],
-            stamp: 0,
-            normals: vec![Vector3::zeros(); n],
-        })
+        Ok(Self { topo: Topology::new(tets, tet_body, n), normals: vec![Vector3::zeros(); n] })
     }
 
     /// Depths and directions of the penetrating points `hits` (from [`SpatialHash::detect`]
@@ -419,28 +499,46 @@ impl Penetration {
             })
             .collect();
         rows.sort_unstable();
-        let mut surfaces: HashMap<u32, Surface> = HashMap::new();
-        let mut out: Vec<(u32, u32, f64, Vector3<f64>, u32)> = Vec::with_capacity(rows.len());
-        let mut unresolved = Vec::new();
+        // pairs (P, Q) as ranges of rows
+        let mut pairs: Vec<std::ops::Range<usize>> = Vec::new();
         let mut i = 0;
         while i < rows.len() {
             let mut j = i + 1;
             while j < rows.len() && rows[j].0 == rows[i].0 && rows[j].1 == rows[i].1 {
                 j += 1;
             }
-            let q = rows[i].1;
-            let surface =
-                surfaces.entry(q).or_insert_with(|| Surface::build(&self.topo, q, x, &mut self.normals));
-            let pts: Vec<u32> = rows[i..j].iter().map(|r| r.2).collect();
-            let res =
-                pair_depths(&self.topo, &mut self.slots, &mut self.stamp, surface, &self.normals, x, &pts);
-            for (k, r) in res.into_iter().enumerate() {
-                match r {
-                    Some((d, dir)) => out.push((pts[k], q, d, dir, rows[i + k].3)),
-                    None => unresolved.push((pts[k], q)),
+            pairs.push(i..j);
+            i = j;
+        }
+        // Q's surfaces first (each writes the normals of its own boundary vertices only)
+        let mut qs: Vec<u32> = rows.iter().map(|r| r.1).collect();
+        qs.sort_unstable();
+        qs.dedup();
+        let mut surfaces: HashMap<u32, Surface> = HashMap::with_capacity(qs.len());
+        for &q in &qs {
+            surfaces.insert(q, Surface::build(&self.topo, q, x, &mut self.normals));
+        }
+        // then the pairs in parallel, each from its own scratch, gathered in pair order
+        let (topo, normals) = (&self.topo, &self.normals);
+        let per_pair: Vec<Vec<Option<(f64, Vector3<f64>)>>> = pairs
+            .par_iter()
+            .map_init(
+                || Scratch { slots: vec![Slot::default(); nv], ..Default::default() },
+                |scratch, r| {
+                    let pts: Vec<u32> = rows[r.clone()].iter().map(|row| row.2).collect();
+                    pair_depths(topo, scratch, &surfaces[&rows[r.start].1], normals, x, &pts)
+                },
+            )
+            .collect();
+        let mut out: Vec<(u32, u32, f64, Vector3<f64>, u32)> = Vec::with_capacity(rows.len());
+        let mut unresolved = Vec::new();
+        for (r, res) in pairs.iter().zip(per_pair) {
+            for (row, res) in rows[r.clone()].iter().zip(res) {
+                match res {
+                    Some((d, dir)) => out.push((row.2, row.1, d, dir, row.3)),
+                    None => unresolved.push((row.2, row.1)),
                 }
             }
-            i = j;
         }
         out.sort_unstable_by_key(|r| (r.0, r.1));
         unresolved.sort_unstable();
@@ -461,13 +559,13 @@ impl Penetration {
 /// `(depth, direction)` per point, `None` where unresolved.
 fn pair_depths(
     topo: &Topology,
-    slots: &mut [Slot],
-    stamp: &mut u32,
+    scratch: &mut Scratch,
     surface: &Surface,
     normals: &[Vector3<f64>],
     x: &[Vector3<f64>],
     pts: &[u32],
 ) -> Vec<Option<(f64, Vector3<f64>)>> {
+    let Scratch { slots, stamp, marks } = scratch;
     *stamp = stamp.wrapping_add(1);
     if *stamp == 0 {
         slots.fill(Slot::default());
@@ -477,6 +575,7 @@ fn pair_depths(
     for (k, &v) in pts.iter().enumerate() {
         slots[v as usize] = Slot { stamp: s, local: k as u32 };
     }
+    let slots = &*slots;
     let local = |slots: &[Slot], v: u32| {
         let sl = slots[v as usize];
         (sl.stamp == s).then_some(sl.local as usize)
@@ -495,7 +594,7 @@ fn pair_depths(
             if local(slots, u).is_some() {
                 continue;
             }
-            let Some((_, xi, ni)) = surface.crossing(x, normals, (p, u)) else { continue };
+            let Some((_, xi, ni)) = surface.crossing(x, normals, marks, (p, u)) else { continue };
             let r2 = (xi - xp).norm_squared();
             if r2 <= 1e-300 {
                 coincident.get_or_insert(ni);
@@ -595,6 +694,32 @@ pub fn penetration(bodies: &Bodies, config: &Config) -> Result<Contacts> {
 mod tests {
     use super::*;
     use crate::scenes::SceneBuilder;
+
+    #[test]
+    fn segment_triangle_agrees_with_a_direct_solve() {
+        use crate::scenes::Lcg;
+        let mut rng = Lcg::new(8);
+        let mut found = 0;
+        for _ in 0..2000 {
+            let tri = [rng.vec3(1.0), rng.vec3(1.0), rng.vec3(1.0)];
+            let (p, q) = (rng.vec3(1.0), rng.vec3(1.0));
+            // solve p + t (q - p) = a + u e1 + v e2 directly
+            let m = nalgebra::Matrix3::from_columns(&[p - q, tri[1] - tri[0], tri[2] - tri[0]]);
+            let Some(sol) = m.try_inverse().map(|inv| inv * (p - tri[0])) else { continue };
+            let (t, u, v) = (sol.x, sol.y, sol.z);
+            let margin = [t, 1.0 - t, u, v, 1.0 - u - v].into_iter().fold(f64::INFINITY, f64::min);
+            if margin.abs() < 1e-6 {
+                continue;
+            }
+            let got = segment_triangle(p, q, tri);
+            assert_eq!(got.is_some(), margin > 0.0);
+            if let Some((gt, gu, gv)) = got {
+                assert!((gt - t).abs() < 1e-9 && (gu - u).abs() < 1e-9 && (gv - v).abs() < 1e-9);
+                found += 1;
+            }
+        }
+        assert!(found > 50, "{found}");
+    }
 
     #[test]
     fn segment_triangle_finds_the_crossing() {

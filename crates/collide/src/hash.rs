@@ -385,7 +385,8 @@ impl SpatialHash {
                         if tet.contains(&v) {
                             return;
                         }
-                        let Some(frame) = frame.get_or_insert_with(|| TetFrame::new(tet.map(|v| x[v as usize])))
+                        let Some(frame) =
+                            frame.get_or_insert_with(|| TetFrame::new(tet.map(|v| x[v as usize])))
                         else {
                             return;
                         };
