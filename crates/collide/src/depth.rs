@@ -520,7 +520,7 @@ impl Penetration {
         }
         // then the pairs in parallel, each from its own scratch, gathered in pair order
         let (topo, normals) = (&self.topo, &self.normals);
-        let per_pair: Vec<Vec<Option<(f64, Vector3<f64>)>>> = pairs
+        let per_pair: Vec<Vec<Resolved>> = pairs
             .par_iter()
             .map_init(
                 || Scratch { slots: vec![Slot::default(); nv], ..Default::default() },
@@ -555,6 +555,9 @@ impl Penetration {
     }
 }
 
+/// A point's `(depth, direction)`, `None` where unresolved.
+type Resolved = Option<(f64, Vector3<f64>)>;
+
 /// Stages 2-4 for one pair: `pts` (ascending) are P's points inside Q. Returns
 /// `(depth, direction)` per point, `None` where unresolved.
 fn pair_depths(
@@ -564,7 +567,7 @@ fn pair_depths(
     normals: &[Vector3<f64>],
     x: &[Vector3<f64>],
     pts: &[u32],
-) -> Vec<Option<(f64, Vector3<f64>)>> {
+) -> Vec<Resolved> {
     let Scratch { slots, stamp, marks } = scratch;
     *stamp = stamp.wrapping_add(1);
     if *stamp == 0 {

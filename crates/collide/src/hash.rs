@@ -159,6 +159,17 @@ struct Entry {
     body: u32,
 }
 
+/// A bucket of the table: valid when `stamp` is the current frame's.
+#[derive(Debug, Clone, Copy, Default)]
+struct Bucket {
+    stamp: u32,
+    /// The body of all of the bucket's vertices, or [`MIXED`]: without self-collisions, a tet
+    /// skips the buckets that hold only its own body's vertices.
+    body: u32,
+    start: u32,
+    len: u32,
+}
+
 /// [`SpatialHash`]'s summary of a bucket whose vertices belong to more than one body.
 const MIXED: u32 = u32::MAX - 1;
 
@@ -170,12 +181,9 @@ const MIXED: u32 = u32::MAX - 1;
 #[derive(Debug, Clone, Default)]
 pub struct SpatialHash {
     stamp: u32,
-    bucket_stamp: Vec<u32>,
-    start: Vec<u32>,
-    len: Vec<u32>,
-    /// The body of all of a bucket's vertices, or [`MIXED`]: without self-collisions, a tet
-    /// skips the buckets that hold only its own body's vertices.
-    bucket_body: Vec<u32>,
+    /// One record per bucket (one cache line holds four): timestamp, body summary, start and
+    /// length in `entries`.
+    buckets: Vec<Bucket>,
     /// Buckets touched this frame, in first-touch order.
     used: Vec<u32>,
     vertex_bucket: Vec<u32>,
@@ -201,7 +209,7 @@ impl SpatialHash {
 
     /// The number of buckets of the last detection.
     pub fn table_size(&self) -> usize {
-        self.bucket_stamp.len()
+        self.buckets.len()
     }
 
     /// The tets' bounding boxes of the last detection (`[min, max]`, grown by `4 eps` times
@@ -235,16 +243,13 @@ impl SpatialHash {
                 self.prime_for.1
             }
         };
-        if self.bucket_stamp.len() != n {
-            self.bucket_stamp = vec![0; n];
-            self.start = vec![0; n];
-            self.len = vec![0; n];
-            self.bucket_body = vec![0; n];
+        if self.buckets.len() != n {
+            self.buckets = vec![Bucket::default(); n];
             self.stamp = 0;
         }
         self.stamp = self.stamp.wrapping_add(1);
         if self.stamp == 0 {
-            self.bucket_stamp.fill(0);
+            self.buckets.fill(Bucket::default());
             self.stamp = 1;
         }
         let stamp = self.stamp;
@@ -258,21 +263,21 @@ impl SpatialHash {
             let b = cell_hash(cell_of(x, h), n);
             self.vertex_bucket[v] = b as u32;
             let body = bodies.vertex_body[v];
-            if self.bucket_stamp[b] != stamp {
-                self.bucket_stamp[b] = stamp;
-                self.len[b] = 0;
-                self.bucket_body[b] = body;
+            let bk = &mut self.buckets[b];
+            if bk.stamp != stamp {
+                *bk = Bucket { stamp, body, start: 0, len: 0 };
                 self.used.push(b as u32);
-            } else if self.bucket_body[b] != body {
-                self.bucket_body[b] = MIXED;
+            } else if bk.body != body {
+                bk.body = MIXED;
             }
-            self.len[b] += 1;
+            bk.len += 1;
         }
         let mut acc = 0;
         for &b in &self.used {
-            self.start[b as usize] = acc;
-            acc += self.len[b as usize];
-            self.len[b as usize] = 0;
+            let bk = &mut self.buckets[b as usize];
+            bk.start = acc;
+            acc += bk.len;
+            bk.len = 0;
         }
         self.entries.clear();
         self.entries.resize(acc as usize, Entry { x: Vector3::zeros(), vertex: NONE, body: NO_BODY });
@@ -283,8 +288,9 @@ impl SpatialHash {
             }
             let b = b as usize;
             let body = bodies.vertex_body[v];
-            self.entries[(self.start[b] + self.len[b]) as usize] = Entry { x: *x, vertex: v as u32, body };
-            self.len[b] += 1;
+            let bk = &mut self.buckets[b];
+            self.entries[(bk.start + bk.len) as usize] = Entry { x: *x, vertex: v as u32, body };
+            bk.len += 1;
         }
         let eps = config.eps;
         self.aabbs.resize(nt, [Vector3::zeros(); 2]);
@@ -303,7 +309,7 @@ impl SpatialHash {
     /// (hash collisions) fail the box test or are found there.
     #[inline]
     fn for_each_vertex_in(&self, aabb: &[Vector3<f64>; 2], skip: u32, mut f: impl FnMut(u32, &Vector3<f64>)) {
-        let (h, n, stamp) = (self.cell, self.bucket_stamp.len(), self.stamp);
+        let (h, n, stamp) = (self.cell, self.buckets.len(), self.stamp);
         let lo = cell_of(&aabb[0], h);
         let hi = cell_of(&aabb[1], h);
         let mut seen = [0u32; 32];
@@ -313,7 +319,8 @@ impl SpatialHash {
             for j in lo[1]..=hi[1] {
                 for k in lo[2]..=hi[2] {
                     let b = cell_hash([i, j, k], n);
-                    if self.bucket_stamp[b] != stamp || self.bucket_body[b] == skip {
+                    let bk = self.buckets[b];
+                    if bk.stamp != stamp || bk.body == skip {
                         continue;
                     }
                     let b32 = b as u32;
@@ -326,7 +333,7 @@ impl SpatialHash {
                     } else {
                         seen_more.push(b32);
                     }
-                    let (s, l) = (self.start[b] as usize, self.len[b] as usize);
+                    let (s, l) = (bk.start as usize, bk.len as usize);
                     for e in &self.entries[s..s + l] {
                         if e.body != skip && in_box(&e.x, aabb) {
                             f(e.vertex, &e.x);
