@@ -43,6 +43,8 @@ fn bench_collide(c: &mut Criterion) {
         group.throughput(Throughput::Elements(b.tets.len() as u64));
         group.bench_function(format!("hash/{label}"), |bch| bch.iter(|| hash.detect(&b, &cfg).unwrap()));
         if bodies <= 27 {
+            let pairs = tet_pairs(&b, &cfg).unwrap().len();
+            eprintln!("scene {label}: {pairs} intersecting tet pairs");
             group.bench_function(format!("tet_pairs/{label}"), |bch| bch.iter(|| tet_pairs(&b, &cfg).unwrap()));
         }
         let mut depth = Penetration::try_new(b.tets, b.tet_body, b.vertex_body).unwrap();

@@ -312,6 +312,24 @@ impl SpatialHash {
         let (h, n, stamp) = (self.cell, self.buckets.len(), self.stamp);
         let lo = cell_of(&aabb[0], h);
         let hi = cell_of(&aabb[1], h);
+        let span = (0..3).map(|k| (hi[k] as f64 - lo[k] as f64 + 1.0)).product::<f64>();
+        if span > self.used.len() as f64 {
+            // a box covering more cells than there are filled buckets (a cell size far
+            // below the tets' size): scanning every filled bucket once is cheaper, and finds
+            // the same vertices
+            for &b in &self.used {
+                let bk = self.buckets[b as usize];
+                if bk.body == skip {
+                    continue;
+                }
+                for e in &self.entries[bk.start as usize..(bk.start + bk.len) as usize] {
+                    if e.body != skip && in_box(&e.x, aabb) {
+                        f(e.vertex, &e.x);
+                    }
+                }
+            }
+            return;
+        }
         let mut seen = [0u32; 32];
         let mut nseen = 0;
         let mut seen_more: Vec<u32> = Vec::new();
@@ -511,7 +529,7 @@ mod tests {
             assert!(got.len() > 10, "{}", got.len());
             assert_eq!(got, want);
             // tiny table (many hash collisions) and odd cell sizes change nothing
-            for (h, n) in [(Some(0.05), Some(7)), (Some(0.9), Some(3)), (None, Some(1))] {
+            for (h, n) in [(Some(0.05), Some(7)), (Some(0.9), Some(3)), (None, Some(1)), (Some(1e-7), None)] {
                 let c = Config { cell_size: h, table_size: n, ..cfg };
                 assert_eq!(colliding_points(&s.bodies(), &c).unwrap(), want);
             }

@@ -185,6 +185,24 @@ pub fn tet_pairs(bodies: &Bodies, config: &Config) -> Result<Vec<[u32; 2]>> {
         }
     }
     let margin = 2.0 * SAT_TOL * (hi - lo).max();
+    // the output does not depend on the cell size: grow a cell size far below the tets' size
+    // until the (tet, cell) entries stay within 64 per tet
+    let mut h = h;
+    loop {
+        let entries: f64 = bodies
+            .tets
+            .iter()
+            .map(|t| {
+                let c = t.map(|v| x[v as usize]);
+                let ext = c[0].sup(&c[1]).sup(&c[2].sup(&c[3])) - c[0].inf(&c[1]).inf(&c[2].inf(&c[3]));
+                ext.map(|e| (e + 2.0 * margin) / h + 2.0).product()
+            })
+            .sum();
+        if entries <= 64.0 * nt as f64 + 1024.0 {
+            break;
+        }
+        h *= 2.0;
+    }
     let cells: Vec<[[i64; 3]; 2]> = bodies
         .tets
         .par_iter()
@@ -336,6 +354,8 @@ mod tests {
                 assert_eq!(got, want);
                 let small = Config { table_size: Some(5), cell_size: Some(0.07), ..cfg };
                 assert_eq!(tet_pairs(&s.bodies(), &small).unwrap(), want);
+                let tiny = Config { cell_size: Some(1e-9), ..cfg };
+                assert_eq!(tet_pairs(&s.bodies(), &tiny).unwrap(), want);
             }
         }
     }
