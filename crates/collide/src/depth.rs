@@ -81,7 +81,10 @@ struct Topology {
     /// Neighbours of vertex `v` along tet edges: `adj[offsets[v]..offsets[v + 1]]`, ascending.
     offsets: Vec<u32>,
     adj: Vec<u32>,
-    /// Boundary faces, grouped by body: body `b`'s are `faces[face_start[b]..face_start[b + 1]]`.
+    /// The distinct body indices of the tets, ascending (body indices need not be dense).
+    body_ids: Vec<u32>,
+    /// Boundary faces, grouped by body: the `b`-th body's are
+    /// `faces[face_start[b]..face_start[b + 1]]`.
     faces: Vec<Face>,
     face_start: Vec<u32>,
     /// Boundary vertices of each body (ascending).
@@ -121,7 +124,11 @@ impl Topology {
             }
         }
         all.sort_unstable_by_key(|&(b, key, f)| (b, key, f.opposite));
-        let bodies = tet_body.iter().copied().max().map_or(0, |b| b as usize + 1);
+        let mut body_ids = tet_body.to_vec();
+        body_ids.sort_unstable();
+        body_ids.dedup();
+        let bodies = body_ids.len();
+        let dense = |b: u32| body_ids.binary_search(&b).expect("a tet's body is listed");
         let mut faces = Vec::new();
         let mut face_start = vec![0u32; bodies + 1];
         let mut i = 0;
@@ -132,7 +139,7 @@ impl Topology {
             }
             if j == i + 1 {
                 faces.push(all[i].2);
-                face_start[all[i].0 as usize + 1] += 1;
+                face_start[dense(all[i].0) + 1] += 1;
             }
             i = j;
         }
@@ -150,7 +157,16 @@ impl Topology {
                 v
             })
             .collect();
-        Self { vertex_count, tet_count: tets.len(), offsets, adj, faces, face_start, boundary_vertices }
+        Self {
+            vertex_count,
+            tet_count: tets.len(),
+            offsets,
+            adj,
+            body_ids,
+            faces,
+            face_start,
+            boundary_vertices,
+        }
     }
 
     fn neighbours(&self, v: u32) -> &[u32] {
@@ -181,7 +197,7 @@ const SEGMENT_TOL: f64 = 1e-9;
 
 impl Surface {
     fn build(topo: &Topology, body: u32, x: &[Vector3<f64>], normals: &mut [Vector3<f64>]) -> Self {
-        let b = body as usize;
+        let Ok(b) = topo.body_ids.binary_search(&body) else { return Self::default() };
         let range = topo.face_start[b] as usize..topo.face_start[b + 1] as usize;
         let faces: Vec<[u32; 3]> = topo.faces[range]
             .iter()

@@ -312,7 +312,7 @@ impl SpatialHash {
         let (h, n, stamp) = (self.cell, self.buckets.len(), self.stamp);
         let lo = cell_of(&aabb[0], h);
         let hi = cell_of(&aabb[1], h);
-        let span = (0..3).map(|k| (hi[k] as f64 - lo[k] as f64 + 1.0)).product::<f64>();
+        let span = (0..3).map(|k| hi[k] as f64 - lo[k] as f64 + 1.0).product::<f64>();
         if span > self.used.len() as f64 {
             // a box covering more cells than there are filled buckets (a cell size far
             // below the tets' size): scanning every filled bucket once is cheaper, and finds

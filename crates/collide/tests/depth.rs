@@ -101,3 +101,14 @@ fn a_body_wholly_inside_another_is_unresolved() {
     assert_eq!(c.unresolved, want);
     assert!(c.bodies.iter().all(|&b| b != 0));
 }
+
+#[test]
+fn sparse_body_indices_work() {
+    // bodies numbered 7 and 4_000_000_000: no table sized by the largest index
+    let mut s = box_into_box(0.45);
+    for b in s.tet_body.iter_mut().chain(s.vertex_body.iter_mut()) {
+        *b = if *b == 0 { 4_000_000_000 } else { 7 };
+    }
+    let c = penetration(&s.bodies(), &Config::default()).unwrap();
+    assert_eq!(c.bodies.iter().filter(|&&b| b == 4_000_000_000).count(), 18);
+}
