@@ -40,6 +40,8 @@ pub struct PointHit {
 /// Tets per task of the parallel pass 2 (fixed, so the work split never depends on the
 /// thread count).
 const CHUNK: usize = 256;
+/// Consecutive tets whose cells pass 2 scans together.
+const GROUP: usize = 6;
 /// Marks the end of a bucket's list.
 const NONE: u32 = u32::MAX;
 
@@ -303,12 +305,17 @@ impl SpatialHash {
     }
 
     /// Visits the vertices listed in the cells that `aabb` covers, calling `f(vertex,
-    /// position)` for those inside the box and not of body `skip` (`NO_BODY`: skip none). A
+    /// position, body)` for those inside the box and not of body `skip` (`NO_BODY`: skip none). A
     /// bucket that two of the box's cells share is scanned once, so each vertex is visited at
     /// most once: a vertex in the box lies in one of its cells, and entries of other cells
     /// (hash collisions) fail the box test or are found there.
     #[inline]
-    fn for_each_vertex_in(&self, aabb: &[Vector3<f64>; 2], skip: u32, mut f: impl FnMut(u32, &Vector3<f64>)) {
+    fn for_each_vertex_in(
+        &self,
+        aabb: &[Vector3<f64>; 2],
+        skip: u32,
+        mut f: impl FnMut(u32, &Vector3<f64>, u32),
+    ) {
         let (h, n, stamp) = (self.cell, self.buckets.len(), self.stamp);
         let lo = cell_of(&aabb[0], h);
         let hi = cell_of(&aabb[1], h);
@@ -324,7 +331,7 @@ impl SpatialHash {
                 }
                 for e in &self.entries[bk.start as usize..(bk.start + bk.len) as usize] {
                     if e.body != skip && in_box(&e.x, aabb) {
-                        f(e.vertex, &e.x);
+                        f(e.vertex, &e.x, e.body);
                     }
                 }
             }
@@ -354,7 +361,7 @@ impl SpatialHash {
                     let (s, l) = (bk.start as usize, bk.len as usize);
                     for e in &self.entries[s..s + l] {
                         if e.body != skip && in_box(&e.x, aabb) {
-                            f(e.vertex, &e.x);
+                            f(e.vertex, &e.x, e.body);
                         }
                     }
                 }
@@ -399,27 +406,61 @@ impl SpatialHash {
             .enumerate()
             .map(|(c, tets)| {
                 let mut out = Vec::new();
-                for (k, tet) in tets.iter().enumerate() {
-                    let t = c * CHUNK + k;
-                    let body = bodies.tet_body[t];
-                    // the inverse is computed at the first candidate only: most tets see
+                for (g, group) in tets.chunks(GROUP).enumerate() {
+                    let first = c * CHUNK + g * GROUP;
+                    let boxes = &this.aabbs[first..first + group.len()];
+                    let skips: [u32; GROUP] = std::array::from_fn(|k| match k < group.len() {
+                        true if !selfc => bodies.tet_body[first + k],
+                        _ => NO_BODY,
+                    });
+                    // the inverses are computed at the first candidate only: most tets see
                     // no vertex of another body
-                    let mut frame: Option<Option<TetFrame>> = None;
-                    let skip = if selfc { NO_BODY } else { body };
-                    this.for_each_vertex_in(&this.aabbs[t], skip, |v, p| {
+                    let mut frames: [Option<Option<TetFrame>>; GROUP] = [None; GROUP];
+                    let mut test = |k: usize, v: u32, p: &Vector3<f64>| {
+                        let tet = &group[k];
                         if tet.contains(&v) {
                             return;
                         }
                         let Some(frame) =
-                            frame.get_or_insert_with(|| TetFrame::new(tet.map(|v| x[v as usize])))
+                            frames[k].get_or_insert_with(|| TetFrame::new(tet.map(|v| x[v as usize])))
                         else {
                             return;
                         };
                         let w = frame.weights(p);
                         if min4(&w) >= -eps {
-                            out.push(PointHit { vertex: v, tet: t as u32, weights: w });
+                            out.push(PointHit { vertex: v, tet: (first + k) as u32, weights: w });
                         }
-                    });
+                    };
+                    // neighbouring tets of a mesh cover nearly the same cells: scan the cells
+                    // of the group's box once and test each vertex against every tet's box,
+                    // unless the group is spread out (then tet by tet)
+                    let mut union = boxes[0];
+                    for b in &boxes[1..] {
+                        union = [union[0].inf(&b[0]), union[1].sup(&b[1])];
+                    }
+                    let span = |b: &[Vector3<f64>; 2]| {
+                        let (lo, hi) = (cell_of(&b[0], this.cell), cell_of(&b[1], this.cell));
+                        (0..3).map(|k| hi[k] as f64 - lo[k] as f64 + 1.0).product::<f64>()
+                    };
+                    let together = span(&union) <= boxes.iter().map(span).sum::<f64>();
+                    if together {
+                        let common = if skips[..group.len()].iter().all(|&b| b == skips[0]) {
+                            skips[0]
+                        } else {
+                            NO_BODY
+                        };
+                        this.for_each_vertex_in(&union, common, |v, p, vb| {
+                            for (k, b) in boxes.iter().enumerate() {
+                                if vb != skips[k] && in_box(p, b) {
+                                    test(k, v, p);
+                                }
+                            }
+                        });
+                    } else {
+                        for (k, b) in boxes.iter().enumerate() {
+                            this.for_each_vertex_in(b, skips[k], |v, p, _| test(k, v, p));
+                        }
+                    }
                 }
                 out
             })
