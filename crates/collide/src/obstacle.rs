@@ -38,32 +38,19 @@ fn to_na(v: Vector) -> Vector3<f64> {
     Vector3::new(v.x, v.y, v.z)
 }
 
-/// A static obstacle.
+/// A static obstacle: build it with [`Obstacle::plane`], [`Obstacle::sphere`],
+/// [`Obstacle::cuboid`] or [`Obstacle::mesh`] (parry's shapes stay inside).
 #[derive(Debug, Clone)]
-pub enum Obstacle {
+pub struct Obstacle(Kind);
+
+#[derive(Debug, Clone)]
+enum Kind {
     /// The half space below a plane: `n . (x - point) < 0` is inside.
-    Plane {
-        /// A point on the plane [m].
-        point: Vector3<f64>,
-        /// Unit outward normal.
-        normal: Vector3<f64>,
-    },
+    Plane { point: Vector3<f64>, normal: Vector3<f64> },
     /// A solid ball.
-    Sphere {
-        /// Centre [m].
-        centre: Vector3<f64>,
-        /// Radius [m].
-        radius: f64,
-    },
-    /// A solid box with a pose.
-    Cuboid {
-        /// Centre [m].
-        centre: Vector3<f64>,
-        /// Rotation from the box's frame to the world.
-        rotation: Rotation3<f64>,
-        /// The parry box (its half extents).
-        shape: Cuboid,
-    },
+    Sphere { centre: Vector3<f64>, radius: f64 },
+    /// A solid box with a pose (rotation from the box's frame to the world).
+    Cuboid { centre: Vector3<f64>, rotation: Rotation3<f64>, shape: Cuboid },
     /// A solid bounded by a closed, outward-oriented triangle mesh.
     Mesh(Box<TriMesh>),
 }
@@ -79,14 +66,14 @@ impl Obstacle {
                     reason: format!("must be finite and non-zero, got {normal:?}"),
                 }
             })?;
-        Ok(Self::Plane { point, normal: n })
+        Ok(Self(Kind::Plane { point, normal: n }))
     }
 
     /// A ball of radius `radius > 0` around `centre`.
     pub fn sphere(centre: Vector3<f64>, radius: f64) -> Result<Self> {
         finite(&centre, "sphere centre")?;
         positive(radius, "sphere radius")?;
-        Ok(Self::Sphere { centre, radius })
+        Ok(Self(Kind::Sphere { centre, radius }))
     }
 
     /// A box with the given centre, half extents (each `> 0`) and rotation.
@@ -107,7 +94,7 @@ impl Obstacle {
         for k in 0..3 {
             positive(half_extents[k], "box half extent")?;
         }
-        Ok(Self::Cuboid { centre, rotation, shape: Cuboid::new(to_glam(&half_extents)) })
+        Ok(Self(Kind::Cuboid { centre, rotation, shape: Cuboid::new(to_glam(&half_extents)) }))
     }
 
     /// A closed triangle mesh, counter-clockwise seen from outside (checked: see the module
@@ -168,7 +155,7 @@ impl Obstacle {
             TriMeshFlags::ORIENTED,
         )
         .map_err(|e| bad(format!("parry refused it: {e:?}")))?;
-        Ok(Self::Mesh(Box::new(mesh)))
+        Ok(Self(Kind::Mesh(Box::new(mesh))))
     }
 
     /// Signed distance [m] of `x` to the surface (negative inside) and the outward unit
@@ -182,15 +169,15 @@ impl Obstacle {
     /// assert_eq!((sd, n), (-0.5, Vector3::z()));
     /// ```
     pub fn signed_distance(&self, x: &Vector3<f64>) -> (f64, Vector3<f64>) {
-        match self {
-            Self::Plane { point, normal } => (normal.dot(&(x - point)), *normal),
-            Self::Sphere { centre, radius } => {
+        match &self.0 {
+            Kind::Plane { point, normal } => (normal.dot(&(x - point)), *normal),
+            Kind::Sphere { centre, radius } => {
                 let d = x - centre;
                 let len = d.norm();
                 let n = if len > 0.0 { d / len } else { Vector3::y() };
                 (len - radius, n)
             }
-            Self::Cuboid { centre, rotation, shape } => {
+            Kind::Cuboid { centre, rotation, shape } => {
                 let local = rotation.inverse() * (x - centre);
                 let proj = shape.project_local_point(to_glam(&local), false);
                 let diff = local - to_na(proj.point);
@@ -209,7 +196,7 @@ impl Obstacle {
                 };
                 (if proj.is_inside { -dist } else { dist }, rotation * n)
             }
-            Self::Mesh(mesh) => {
+            Kind::Mesh(mesh) => {
                 let proj = mesh.project_local_point(to_glam(x), false);
                 let diff = x - to_na(proj.point);
                 let dist = diff.norm();
@@ -221,6 +208,16 @@ impl Obstacle {
                 };
                 (if proj.is_inside { -dist } else { dist }, n)
             }
+        }
+    }
+
+    /// What kind of obstacle this is: "plane", "sphere", "box" or "mesh".
+    pub fn kind(&self) -> &'static str {
+        match self.0 {
+            Kind::Plane { .. } => "plane",
+            Kind::Sphere { .. } => "sphere",
+            Kind::Cuboid { .. } => "box",
+            Kind::Mesh(_) => "mesh",
         }
     }
 
