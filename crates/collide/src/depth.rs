@@ -42,7 +42,7 @@ pub struct Contacts {
     pub particles: Vec<u32>,
     /// The body it penetrates.
     pub bodies: Vec<u32>,
-    /// Penetration depth [m], `>= 0`.
+    /// Penetration depth \[m\], `>= 0`.
     pub depths: Vec<f64>,
     /// Unit direction that pushes the point out of the body.
     pub directions: Vec<Vector3<f64>>,

@@ -79,7 +79,7 @@ pub fn next_prime(n: usize) -> usize {
 }
 
 /// The average length of the six edges of every tet (an edge shared by several tets counts
-/// once per tet) [m]; 1 when there are no tets. Summed in fixed chunks, in order.
+/// once per tet) \[m\]; 1 when there are no tets. Summed in fixed chunks, in order.
 pub fn average_edge_length(positions: &[Vector3<f64>], tets: &[[u32; 4]]) -> f64 {
     if tets.is_empty() {
         return 1.0;
@@ -204,7 +204,7 @@ impl SpatialHash {
         Self::default()
     }
 
-    /// The cell size of the last detection [m].
+    /// The cell size of the last detection \[m\].
     pub fn cell_size(&self) -> f64 {
         self.cell
     }

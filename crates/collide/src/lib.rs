@@ -117,7 +117,7 @@ impl From<Error> for hooke_core::Error {
 /// The deformable bodies seen by collision detection: all bodies' vertices in one array.
 #[derive(Debug, Clone, Copy)]
 pub struct Bodies<'a> {
-    /// Positions of all vertices [m].
+    /// Positions of all vertices \[m\].
     pub positions: &'a [Vector3<f64>],
     /// Tets, four vertex indices each.
     pub tets: &'a [[u32; 4]],
@@ -195,7 +195,7 @@ pub(crate) fn validate_topology(tets: &[[u32; 4]], tet_body: &[u32], vertex_body
 /// Options of detection, shared by every query.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Config {
-    /// Edge length of the hash's cubic cells [m]; `None`: the average edge length of all tets
+    /// Edge length of the hash's cubic cells \[m\]; `None`: the average edge length of all tets
     /// (Teschner's recommendation), measured at a [`SpatialHash`]'s first detection (and
     /// again when the number of tets changes).
     pub cell_size: Option<f64>,

@@ -158,7 +158,7 @@ impl Obstacle {
         Ok(Self(Kind::Mesh(Box::new(mesh))))
     }
 
-    /// Signed distance [m] of `x` to the surface (negative inside) and the outward unit
+    /// Signed distance \[m\] of `x` to the surface (negative inside) and the outward unit
     /// normal at the nearest surface point.
     ///
     /// ```
@@ -244,7 +244,7 @@ fn positive(v: f64, name: &'static str) -> Result<()> {
     }
 }
 
-/// The penalty force of one obstacle on a particle at `x` moving at `v` [N]:
+/// The penalty force of one obstacle on a particle at `x` moving at `v` \[N\]:
 /// `k (-sd) n - c (v . n) n` while inside, zero outside.
 #[inline]
 pub fn obstacle_force(o: &Obstacle, k: f64, c: f64, x: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
@@ -263,7 +263,7 @@ pub struct StaticObstacles {
 }
 
 impl StaticObstacles {
-    /// Obstacles with penalty stiffness `k` [N/m] and damping `c` [N s/m] (finite, `>= 0`).
+    /// Obstacles with penalty stiffness `k` \[N/m\] and damping `c` \[N s/m\] (finite, `>= 0`).
     ///
     /// ```
     /// use hooke_collide::{Obstacle, StaticObstacles};

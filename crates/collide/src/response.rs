@@ -37,9 +37,9 @@ use crate::{Bodies, Config, Error, Result};
 /// Parameters of [`ContactForces`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactParams {
-    /// Contact stiffness `k_c` [N/m].
+    /// Contact stiffness `k_c` \[N/m\].
     pub stiffness: f64,
-    /// Contact damping `c_c` along the direction [N s/m].
+    /// Contact damping `c_c` along the direction \[N s/m\].
     pub damping: f64,
     /// Detection options (cell size, table size, self-collisions, tolerance).
     pub config: Config,

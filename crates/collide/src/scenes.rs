@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 
 use crate::{Bodies, NO_BODY};
 
-/// A grid of `n[0] x n[1] x n[2]` cubes of edge `h` [m] with its minimum corner at `origin`:
+/// A grid of `n[0] x n[1] x n[2]` cubes of edge `h` \[m\] with its minimum corner at `origin`:
 /// `(n0+1)(n1+1)(n2+1)` vertices, numbered x fastest, and `6 n0 n1 n2` positively oriented tets.
 ///
 /// ```
@@ -73,7 +73,7 @@ impl Lcg {
 /// Bodies gathered into the single vertex and tet arrays of [`Bodies`].
 #[derive(Debug, Clone, Default)]
 pub struct SceneBuilder {
-    /// All vertices [m].
+    /// All vertices \[m\].
     pub positions: Vec<Vector3<f64>>,
     /// All tets (global vertex indices).
     pub tets: Vec<[u32; 4]>,

@@ -61,7 +61,7 @@ fn face_normals(t: &[Vector3<f64>; 4]) -> [Vector3<f64>; 4] {
     ]
 }
 
-/// Runs `f` on the overlap [m] along each of the 44 axes until it returns `false`.
+/// Runs `f` on the overlap \[m\] along each of the 44 axes until it returns `false`.
 #[inline]
 fn for_each_axis(a: &[Vector3<f64>; 4], b: &[Vector3<f64>; 4], mut f: impl FnMut(f64) -> bool) {
     for (t, o) in [(a, b), (b, a)] {
@@ -88,7 +88,7 @@ fn for_each_axis(a: &[Vector3<f64>; 4], b: &[Vector3<f64>; 4], mut f: impl FnMut
     }
 }
 
-/// The smallest projection overlap [m] of two tets over the 44 separating axes: positive
+/// The smallest projection overlap \[m\] of two tets over the 44 separating axes: positive
 /// when they intersect (a penetration measure along the best axis), negative when they
 /// are disjoint (a lower bound of minus their distance).
 ///
