@@ -143,3 +143,37 @@ fn begin_step_checks_the_model_and_reports_stats() {
         ContactForces::try_new(s.tets.clone(), s.tet_body.clone(), s.vertex_body.clone(), bad).unwrap_err();
     assert_eq!(e.to_string(), "invalid contact stiffness: must be finite and >= 0, got -1");
 }
+
+#[test]
+fn a_free_two_body_push_out_separates_and_conserves_momentum() {
+    // P's bottom layer 0.1 inside Q's top; unit masses, contact forces only, symplectic
+    // Euler with detection every step
+    let mut s = SceneBuilder::new();
+    s.add_cube_grid([4, 4, 4], Vector3::new(-1.0, -1.0, -1.0), 0.5);
+    s.add_cube_grid([2, 2, 2], Vector3::new(-0.37, 0.9, -0.41), 0.3);
+    let mut f = forces_for(&s, 1e3, 5.0);
+    let mut x = s.positions.clone();
+    let mut v = vec![Vector3::zeros(); x.len()];
+    // deepest point of P in Q (body 0)
+    let deepest = |f: &ContactForces| {
+        let c = f.contacts();
+        (0..c.len()).filter(|&i| c.bodies[i] == 0).map(|i| c.depths[i]).fold(0.0, f64::max)
+    };
+    f.detect(&x).unwrap();
+    let d0 = deepest(&f);
+    assert!((d0 - 0.1).abs() < 1e-9, "{d0}");
+    let dt = 1e-3;
+    for _ in 0..300 {
+        f.detect(&x).unwrap();
+        let force = total_force(&f, &x, &v);
+        for i in 0..x.len() {
+            v[i] += force[i] * dt;
+            x[i] += v[i] * dt;
+        }
+    }
+    f.detect(&x).unwrap();
+    assert!(deepest(&f) < 0.2 * d0, "still {} deep", deepest(&f));
+    let p: Vector3<f64> = v.iter().sum();
+    let scale: f64 = v.iter().map(|v| v.norm()).sum();
+    assert!(scale > 1.0 && p.norm() < 1e-10 * scale, "{p} vs {scale}");
+}
