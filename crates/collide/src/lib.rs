@@ -29,6 +29,7 @@
 
 pub mod depth;
 pub mod hash;
+pub mod model;
 pub mod obstacle;
 pub mod response;
 pub mod scenes;

@@ -366,4 +366,7 @@ impl ExternalForce for StaticObstacles {
     fn stats(&self) -> ExternalStats {
         self.stats
     }
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
 }

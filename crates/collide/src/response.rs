@@ -260,4 +260,7 @@ impl ExternalForce for ContactForces {
     fn stats(&self) -> ExternalStats {
         self.stats
     }
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
 }

@@ -213,6 +213,11 @@ impl Simulation {
         e
     }
 
+    /// The external forces, in the order they were added.
+    pub fn externals(&self) -> &[Box<dyn crate::ExternalForce>] {
+        self.forces.externals()
+    }
+
     /// Adds a force from outside core (the contact forces of hooke-collide), refreshed at the
     /// start of every step and evaluated at every stage of the integrator.
     pub fn add_external_force(&mut self, force: Box<dyn crate::ExternalForce>) {

@@ -38,6 +38,9 @@ impl ExternalForce for ToOrigin {
     fn stats(&self) -> ExternalStats {
         ExternalStats { contacts: self.begun, seconds: 0.0 }
     }
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
 }
 
 fn model(anchored: bool, k: f64) -> Model {

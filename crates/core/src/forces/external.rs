@@ -43,4 +43,6 @@ pub trait ExternalForce: Send + Sync + std::fmt::Debug {
     fn energy(&self, x: &[Vector3<f64>]) -> f64;
     /// What the last `begin_step` found.
     fn stats(&self) -> ExternalStats;
+    /// The force as `Any`, so that its owner can read its details back (the contacts).
+    fn as_any(&self) -> &dyn std::any::Any;
 }

@@ -3,7 +3,8 @@
 //!
 //! Map of the module:
 //! - [`TriMesh`], [`TetMesh`]: validated vertex and index arrays (this file).
-//! - [`shapes`]: procedural closed surfaces centred at the origin (box, icosphere, torus, capsule).
+//! - [`shapes`]: procedural closed surfaces centred at the origin (box, icosphere, torus, capsule),
+//!   and a conforming tet grid of a box.
 //! - [`io`]: surface files (OBJ, STL, PLY) and tet files (Gmsh `.msh`, TetGen `.node`/`.ele`, VTK `.vtu`).
 //! - [`winding`]: the generalised winding number, the inside test that survives holes in scans.
 //! - [`tetrahedralize`](mod@tetrahedralize): a closed surface to tets, by a BCC lattice or by the

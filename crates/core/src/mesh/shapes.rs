@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
-use crate::mesh::TriMesh;
+use crate::mesh::{TetMesh, TriMesh, tet_volume6};
 
 fn positive(name: &'static str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
@@ -227,6 +227,64 @@ pub fn capsule(radius: f64, length: f64, segments: u32, rings: u32) -> Result<Tr
     Ok(outward(mesh))
 }
 
+/// A box of extents `size` [m] centred at the origin, filled with a conforming grid of
+/// `divisions` cubes per axis, each split into six tets along its main diagonal (the
+/// Freudenthal split: neighbouring cubes share their faces' triangulations). Unlike a
+/// tetrahedralised surface, its boundary is exactly the box's faces, so contact normals on it
+/// are exact.
+///
+/// ```
+/// let t = hooke_core::mesh::shapes::tet_box([1.0, 2.0, 3.0], [2, 2, 3]).unwrap();
+/// assert_eq!((t.vertices.len(), t.tets.len()), (3 * 3 * 4, 6 * 12));
+/// assert!((t.volume() - 6.0).abs() < 1e-12);
+/// ```
+pub fn tet_box(size: [f64; 3], divisions: [usize; 3]) -> Result<TetMesh> {
+    for s in size {
+        positive("box size", s)?;
+    }
+    if divisions.iter().any(|&d| d == 0) || divisions.iter().product::<usize>() > 10_000_000 {
+        return Err(Error::InvalidParameter {
+            name: "divisions",
+            reason: format!("each must be >= 1 and their product <= 1e7, got {divisions:?}"),
+        });
+    }
+    let [nx, ny, nz] = divisions;
+    let cell = Vector3::new(size[0] / nx as f64, size[1] / ny as f64, size[2] / nz as f64);
+    let lo = -Vector3::from(size) / 2.0;
+    let id = |c: [usize; 3]| (c[0] + (nx + 1) * (c[1] + (ny + 1) * c[2])) as u32;
+    let mut vertices = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
+    for k in 0..=nz {
+        for j in 0..=ny {
+            for i in 0..=nx {
+                vertices.push(lo + cell.component_mul(&Vector3::new(i as f64, j as f64, k as f64)));
+            }
+        }
+    }
+    // one tet per monotone path from corner (0,0,0) to (1,1,1) of the cube: 3! = 6 of them
+    const ORDERS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    let mut tets = Vec::with_capacity(6 * nx * ny * nz);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                for order in ORDERS {
+                    let mut c = [i, j, k];
+                    let mut t = [id(c); 4];
+                    for (step, &axis) in order.iter().enumerate() {
+                        c[axis] += 1;
+                        t[step + 1] = id(c);
+                    }
+                    let q = t.map(|v| vertices[v as usize]);
+                    if tet_volume6(&q[0], &q[1], &q[2], &q[3]) < 0.0 {
+                        t.swap(2, 3);
+                    }
+                    tets.push(t);
+                }
+            }
+        }
+    }
+    Ok(TetMesh::from_parts_unchecked(vertices, tets))
+}
+
 /// Flips every triangle if the surface encloses a negative volume.
 fn outward(mut mesh: TriMesh) -> TriMesh {
     if mesh.signed_volume() < 0.0 {
@@ -269,6 +327,25 @@ mod tests {
         );
         check_closed_outward(&capsule(r, 0.0, 64, 16).unwrap(), 4.0 / 3.0 * PI * r * r * r, 5e-3);
         assert_eq!(sphere(1.0, 2).unwrap().vertices.len(), 162);
+    }
+
+    #[test]
+    fn tet_box_is_conforming_and_its_boundary_is_the_box() {
+        let t = tet_box([0.4, 0.2, 0.6], [2, 1, 3]).unwrap();
+        assert!(t.volumes().iter().all(|&v| v > 0.0));
+        assert!((t.volume() - 0.048).abs() < 1e-15);
+        // a closed boundary of 2 triangles per outer cube face, every one on a face of the box
+        let faces = t.boundary_faces();
+        assert_eq!(faces.len(), 2 * 2 * (2 * 1 + 1 * 3 + 2 * 3));
+        for (f, _) in &faces {
+            let p = f.map(|k| t.vertices[k as usize]);
+            let on_face = (0..3).any(|a| {
+                let h = [0.2, 0.1, 0.3][a];
+                p.iter().all(|q| (q[a] - h).abs() < 1e-12) || p.iter().all(|q| (q[a] + h).abs() < 1e-12)
+            });
+            assert!(on_face, "{p:?}");
+        }
+        assert!(tet_box([1.0, 1.0, 1.0], [0, 1, 1]).is_err());
     }
 
     #[test]
