@@ -1,36 +1,52 @@
 """Recording overhead: cloth-N stepped with and without a recorder.
 
-    hooke bench recording [--sizes 128] [--steps 400]
+    hooke bench recording [--sizes 128] [--steps 400] [--repeats 5] [--every 10 1]
 
 The cloth-N scene of `hooke bench` (symplectic Euler, dt = 1e-4), timed for the same number
-of steps without recording, recording every 10th step and recording every step (zstd),
-in one run; prints the overhead against no recording.
+of steps without recording and recording every k-th step with each codec. A timed run ends
+when the file is closed (the writer thread has written everything), so work left queued on
+the writer counts. The modes run in rounds, one run of each per round, so that a change in
+the machine's load hits all of them alike; the overhead printed is the median over rounds of
+each round's time against that round's run without recording. The load average is printed
+too: on a machine shared with other work the figures are only as good as it is idle.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import tempfile
 import time
-from typing import List, Optional
+from typing import Dict, List, Optional, Tuple
 
 import hooke
 
 from .bench import DT, build
 
-__all__ = ["main"]
+__all__ = ["main", "time_run"]
+
+Mode = Tuple[Optional[str], int]  # (codec or "none", every); (None, 0) is no recording
 
 
-def _time(sim: hooke.Simulation, steps: int, rec: Optional[hooke.Recorder], every: int) -> float:
+def time_run(model: hooke.Model, steps: int, path: Optional[str], codec: Optional[str], every: int) -> float:
+    """Wall time [s] of ``steps`` steps of a fresh simulation of ``model``, logged every
+    ``every`` steps to ``path`` (none when ``path`` is None), including closing the file."""
+    sim = hooke.Simulation(model, integrator="symplectic_euler", dt=DT)
+    rec = None
+    if path is not None:
+        rec = hooke.Recorder(path, sim, every=every, compression=None if codec == "none" else codec)
+    batch = every if every > 0 else 10
     t0 = time.perf_counter()
     done = 0
     while done < steps:
-        n = min(every, steps - done)
+        n = min(batch, steps - done)
         sim.step(n)
         done += n
         if rec is not None:
             rec.log()
+    if rec is not None:
+        rec.close()
     return time.perf_counter() - t0
 
 
@@ -40,24 +56,36 @@ def main(argv: Optional[List[str]] = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[128])
     ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--repeats", type=int, default=5, help="rounds (medians are printed)")
+    ap.add_argument("--every", type=int, nargs="+", default=[10, 1], help="log every k-th step")
     ap.add_argument("--compression", nargs="+", default=["zstd", "lz4", "none"], help="codecs to time")
     args = ap.parse_args(argv)
+    if args.steps < 1 or args.repeats < 1 or any(k < 1 for k in args.every):
+        ap.error("--steps, --repeats and --every must be >= 1")
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} CPUs")
     print(f"{'N':>5} {'mode':>22} {'ms/step':>9} {'overhead':>9} {'MB':>8}")
+    modes: List[Mode] = [(None, 0)] + [(c, k) for c in args.compression for k in args.every]
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
             model = build(n)
-            base = _time(hooke.Simulation(model, integrator="symplectic_euler", dt=DT), args.steps, None, 10)
-            print(f"{n:>5} {'no recording':>22} {base / args.steps * 1e3:>9.3f} {'':>9} {'':>8}")
-            for codec in args.compression:
-                for every in (10, 1):
-                    sim = hooke.Simulation(model, integrator="symplectic_euler", dt=DT)
-                    path = os.path.join(tmp, f"r{n}_{every}_{codec}.mcap")
-                    rec = hooke.Recorder(path, sim, every=every, compression=None if codec == "none" else codec)
-                    t = _time(sim, args.steps, rec, every)
-                    rec.close()
-                    size = os.path.getsize(path) / 1e6
-                    mode = f"{codec}, every {every} steps"
-                    print(f"{n:>5} {mode:>22} {t / args.steps * 1e3:>9.3f} {(t / base - 1) * 100:>8.1f}% {size:>8.2f}")
+            times: Dict[Mode, List[float]] = {m: [] for m in modes}
+            sizes: Dict[Mode, float] = {}
+            for _ in range(args.repeats):
+                for codec, every in modes:
+                    path = None if codec is None else os.path.join(tmp, f"r{n}_{every}_{codec}.mcap")
+                    times[(codec, every)].append(time_run(model, args.steps, path, codec, every))
+                    if path is not None:
+                        sizes[(codec, every)] = os.path.getsize(path) / 1e6
+                        os.remove(path)
+            base = times[(None, 0)]
+            print(f"{n:>5} {'no recording':>22} {statistics.median(base) / args.steps * 1e3:>9.3f} {'':>9} {'':>8}")
+            for mode in modes[1:]:
+                t = times[mode]
+                overhead = statistics.median(a / b - 1 for a, b in zip(t, base)) * 100
+                label = f"{mode[0]}, every {mode[1]} steps"
+                print(f"{n:>5} {label:>22} {statistics.median(t) / args.steps * 1e3:>9.3f} "
+                      f"{overhead:>8.1f}% {sizes[mode]:>8.2f}")
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 
 
