@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -209,3 +210,41 @@ def test_a_flipped_byte_in_an_uncompressed_chunk_fails_its_crc(tmp_path):
     path.write_bytes(bytes(data))
     with pytest.raises(ValueError, match="(?i)crc"):
         hooke.read_recording(path)
+
+
+def _first_chunk_payload(data):
+    """Offset and length of the first chunk's (compressed) records, walking the top-level records."""
+    pos = 8  # magic
+    while pos < len(data):
+        op, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], "little")
+        if op == 0x06:  # Chunk: start, end, uncompressed size, crc, compression, compressed size, records
+            p = pos + 9 + 8 + 8 + 8 + 4
+            p += 4 + int.from_bytes(data[p:p + 4], "little")
+            size = int.from_bytes(data[p:p + 8], "little")
+            return p + 8, size
+        pos += 9 + length
+    raise AssertionError("no chunk")
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", None])
+@pytest.mark.parametrize("where", ["start", "middle"])
+def test_a_corrupt_chunk_in_a_complete_file_raises_instead_of_reading_as_truncated(tmp_path, compression, where):
+    # Flipped bytes at the start of an uncompressed chunk break its first record's header: the
+    # reader stops on a parse error before it reaches the chunk's CRC, and a complete file must
+    # not pass that off as a cut-off one.
+    sim = hooke.Simulation(scene(), dt=2e-4)
+    path = tmp_path / "c.mcap"
+    with hooke.Recorder(path, sim, compression=compression) as rec:
+        sim.step(5)
+        rec.log()
+    data = bytearray(path.read_bytes())
+    start, size = _first_chunk_payload(data)
+    at = start if where == "start" else start + size // 2
+    for k in range(at, at + 16):
+        data[k] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a RuntimeWarning ("truncated") would be the wrong answer
+        with pytest.raises(ValueError, match="c.mcap"):
+            hooke.read_recording(path)
+

@@ -582,14 +582,19 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
                 | mcap::McapError::Io(_)
         )
     };
-    // metadata: a linear pass over the top-level records
+    // metadata: a linear pass over the top-level records (chunks whole, unparsed), which also
+    // tells whether every record is complete
+    let mut complete = true;
     for record in mcap::read::LinearReader::new(&bytes).map_err(|e| invalid(e.to_string()))? {
         match record {
             Ok(mcap::records::Record::Metadata(m)) => {
                 out.metadata.insert(m.name, m.metadata);
             }
             Ok(_) => {}
-            Err(e) if is_truncation(&e) => break,
+            Err(e) if is_truncation(&e) => {
+                complete = false;
+                break;
+            }
             Err(e) => return Err(invalid(e.to_string())),
         }
     }
@@ -602,6 +607,9 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
     {
         let m = match message {
             Ok(m) => m,
+            // In a file whose records are all complete, a chunk that does not parse is corrupt
+            // (its records are checked against its CRC only at its end), not cut off.
+            Err(e) if complete => return Err(invalid(format!("corrupt chunk: {e}"))),
             Err(e) if is_truncation(&e) => {
                 out.truncated =
                     Some(format!("the file ends mid-record ({e}); read up to the last complete chunk"));
