@@ -248,3 +248,45 @@ def test_a_corrupt_chunk_in_a_complete_file_raises_instead_of_reading_as_truncat
         with pytest.raises(ValueError, match="c.mcap"):
             hooke.read_recording(path)
 
+
+def test_point_cloud_messages_are_the_canonical_protobuf_encoding(tmp_path):
+    # The recorder writes PointCloud.data by hand after the other fields: the bytes must be
+    # exactly what a protobuf library writes for the same message, and data the raw positions.
+    from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
+    from mcap.reader import make_reader
+
+    sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=2e-4)
+    logged = []
+    with hooke.Recorder(tmp_path / "p.mcap", sim, every=7) as rec:
+        logged.append(sim.positions.tobytes())
+        for _ in range(5):
+            sim.step(7)
+            rec.log()
+            logged.append(sim.positions.tobytes())
+    clouds = []
+    with open(tmp_path / "p.mcap", "rb") as f:
+        for _, channel, message in make_reader(f, validate_crcs=True).iter_messages(topics=["/hooke/particles"]):
+            clouds.append(message.data)
+    assert len(clouds) == len(logged)
+    for data, x in zip(clouds, logged):
+        decoded = PointCloud.FromString(data)
+        assert decoded.SerializeToString() == data
+        assert decoded.data == x
+        assert decoded.frame_id == "world" and decoded.point_stride == 24
+
+
+def test_zstd_chunks_are_compressed(tmp_path):
+    # The recorder asks mcap for one of zstd's fast (negative) levels through a u32 option; the
+    # chunks must still be zstd and smaller than their contents (a cloth at rest compresses well).
+    from mcap.reader import make_reader
+
+    sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=2e-4)
+    with hooke.Recorder(tmp_path / "z.mcap", sim, every=1) as rec:
+        for _ in range(20):
+            sim.step(1)
+            rec.log()
+    with open(tmp_path / "z.mcap", "rb") as f:
+        chunks = make_reader(f, validate_crcs=True).get_summary().chunk_indexes
+    assert chunks and all(c.compression == "zstd" for c in chunks)
+    assert sum(c.compressed_size for c in chunks) < 0.5 * sum(c.uncompressed_size for c in chunks)
+    assert len(hooke.read_recording(tmp_path / "z.mcap").times) == 21

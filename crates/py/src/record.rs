@@ -25,7 +25,7 @@ use foxglove::schemas::{
     TriangleListPrimitive, Vector3, line_primitive, packed_element_field,
 };
 use std::sync::Arc;
-use std::sync::mpsc::{SyncSender, sync_channel};
+use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
 use std::thread::JoinHandle;
 
 use hooke_core::{Model, Shape, Simulation};
@@ -86,6 +86,8 @@ pub struct Recorder {
     /// Frames to the writer thread (bounded: a slow disk slows the logging, it does not fill
     /// memory).
     frames_tx: Option<SyncSender<Frame>>,
+    /// Position buffers the writer is done with, for the next frames (no allocation per frame).
+    spare_rx: Receiver<Vec<nalgebra::Vector3<f64>>>,
     writer: Option<JoinHandle<Result<(), RecordError>>>,
     frames: u64,
     last_logged_step: Option<u64>,
@@ -99,10 +101,79 @@ pub struct Recorder {
 /// One frame for the writer thread.
 struct Frame {
     t: f64,
+    /// The positions: the only copy of the state a frame makes on the simulation's thread (a
+    /// memcpy into a buffer the writer handed back); the writer encodes them.
     positions: Vec<nalgebra::Vector3<f64>>,
-    /// The energy message; `None` for a scene-only frame.
+    /// The energy message; `None` for a scene-only frame (which writes no point cloud).
     energy: Option<String>,
     scene: bool,
+}
+
+/// Field number of `PointCloud.data` (the last field of foxglove's `PointCloud`).
+const CLOUD_DATA_FIELD: u64 = 6;
+
+/// Appends `v` as a protobuf varint.
+fn put_varint(buf: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        buf.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    buf.push(v as u8);
+}
+
+/// Encodes the `/hooke/particles` message of positions `x` at `stamp` into `buf` (cleared
+/// first, reused from frame to frame), in one pass over `x`: the other fields through prost,
+/// then the `data` field by hand, so the positions go straight into the message instead of
+/// into a `PointCloud` whose data prost then copies. The bytes are those of encoding the
+/// whole `PointCloud` (prost writes fields in field-number order and `data` is the last; a
+/// test checks them against the protobuf library's encoding).
+fn encode_cloud(buf: &mut Vec<u8>, x: &[nalgebra::Vector3<f64>], stamp: Timestamp) {
+    buf.clear();
+    let field = |name: &str, offset| PackedElementField {
+        name: name.into(),
+        offset,
+        r#type: packed_element_field::NumericType::Float64 as i32,
+    };
+    let header = PointCloud {
+        timestamp: Some(stamp),
+        frame_id: "world".into(),
+        pose: identity_pose(),
+        point_stride: 24,
+        fields: vec![field("x", 0), field("y", 8), field("z", 16)],
+        data: Default::default(),
+    };
+    header.encode(buf).expect("encoding into a Vec cannot fail");
+    if x.is_empty() {
+        return; // prost leaves an empty `bytes` field out
+    }
+    let len = 24 * x.len();
+    put_varint(buf, (CLOUD_DATA_FIELD << 3) | 2); // wire type 2: length-delimited
+    put_varint(buf, len as u64);
+    let start = buf.len();
+    buf.resize(start + len, 0);
+    for (out, p) in buf[start..].chunks_exact_mut(24).zip(x) {
+        out[..8].copy_from_slice(&p.x.to_le_bytes());
+        out[8..16].copy_from_slice(&p.y.to_le_bytes());
+        out[16..].copy_from_slice(&p.z.to_le_bytes());
+    }
+}
+
+/// The zstd level of recordings: -1, zstd's first fast level. Positions are float64 whose low
+/// mantissa bytes are noise. On the positions of cloth-128 (128 x 128 particles, the recording
+/// benchmark's scene) level 1 shrinks a frame by 27% at 0.3 s and 5% at 1 s, level -1 by 25%
+/// and 0%, in a third to a tenth of level 1's time (0.6 against 1.8 ms, 0.04 against 0.36 ms
+/// a frame); at rest (t = 0) both shrink it fifty-fold in 0.4 ms.
+const ZSTD_LEVEL: i32 = -1;
+
+/// The lz4 level of recordings (lz4's fast mode).
+const LZ4_LEVEL: u32 = 1;
+
+/// `level` as `mcap::WriteOptions::compression_level` takes it. mcap 0.26 takes the level as
+/// a `u32` and hands zstd `level as i32`, so a negative level goes through as its two's
+/// complement (the round trip of `as` between `i32` and `u32` is exact); the tests check that
+/// such chunks are written, compressed, and read back.
+fn zstd_level_option(level: i32) -> u32 {
+    level as u32
 }
 
 /// Scene updates per simulated second at most (positions are logged at every frame).
@@ -144,6 +215,8 @@ struct Sink {
     /// Springs drawn as lines: those not inside a body that has a surface.
     line_springs: Vec<u32>,
     buf: Vec<u8>,
+    /// Where written frames' position buffers go back to the recorder.
+    spare_tx: Sender<Vec<nalgebra::Vector3<f64>>>,
 }
 
 impl Sink {
@@ -152,22 +225,25 @@ impl Sink {
         compression: Compression,
         metadata: Vec<(String, BTreeMap<String, String>)>,
         model: Arc<Model>,
+        spare_tx: Sender<Vec<nalgebra::Vector3<f64>>>,
     ) -> Result<Self, RecordError> {
         let io = |e: std::io::Error| RecordError::Io(path.to_path_buf(), e);
         let mcap_err = |e: mcap::McapError| RecordError::Invalid(path.to_path_buf(), e.to_string());
         let file = File::create(path).map_err(io)?;
-        let compression = match compression {
-            Compression::Zstd => Some(mcap::Compression::Zstd),
-            Compression::Lz4 => Some(mcap::Compression::Lz4),
-            Compression::None => None,
+        let (compression, level) = match compression {
+            Compression::Zstd => (Some(mcap::Compression::Zstd), zstd_level_option(ZSTD_LEVEL)),
+            Compression::Lz4 => (Some(mcap::Compression::Lz4), LZ4_LEVEL),
+            Compression::None => (None, 0),
         };
         let mut w = mcap::WriteOptions::new()
             .compression(compression)
             .profile("")
             .library(format!("hooke {}", env!("CARGO_PKG_VERSION")))
             .chunk_size(Some(256 * 1024))
-            // level 1: most of zstd's gain on float data at a fraction of the default's time
-            .compression_level(1)
+            .compression_level(level)
+            // zstd on the writer thread itself: its default, a worker per core, only competes
+            // with the simulation's threads for the same cores (a chunk is one job anyway)
+            .compression_threads(0)
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
         for (name, metadata) in metadata {
@@ -199,6 +275,7 @@ impl Sink {
             model,
             line_springs,
             buf: Vec::new(),
+            spare_tx,
         })
     }
 
@@ -220,34 +297,18 @@ impl Sink {
         msg.encode(&mut self.buf).expect("encoding into a Vec cannot fail");
     }
 
-    fn frame(&mut self, f: &Frame) -> Result<(), RecordError> {
+    fn frame(&mut self, f: Frame) -> Result<(), RecordError> {
         let (stamp, ns) = timestamp(f.t);
         if f.scene {
             let scene = scene_update(&self.model, &f.positions, stamp, &self.line_springs);
             self.encode(&scene);
             self.write(1, ns, None)?;
         }
-        let Some(energy) = &f.energy else { return Ok(()) };
-        let mut data = Vec::with_capacity(24 * f.positions.len());
-        for p in &f.positions {
-            for c in p.iter() {
-                data.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        let field = |name: &str, offset| PackedElementField {
-            name: name.into(),
-            offset,
-            r#type: packed_element_field::NumericType::Float64 as i32,
+        let Some(energy) = &f.energy else {
+            let _ = self.spare_tx.send(f.positions);
+            return Ok(());
         };
-        let cloud = PointCloud {
-            timestamp: Some(stamp),
-            frame_id: "world".into(),
-            pose: identity_pose(),
-            point_stride: 24,
-            fields: vec![field("x", 0), field("y", 8), field("z", 16)],
-            data: data.into(),
-        };
-        self.encode(&cloud);
+        encode_cloud(&mut self.buf, &f.positions, stamp);
         self.write(0, ns, None)?;
         self.write(2, ns, Some(energy.as_bytes()))?;
         let tf = FrameTransforms {
@@ -268,6 +329,8 @@ impl Sink {
         self.encode(&tf);
         self.write(3, ns, None)?;
         self.sequence += 1;
+        // the recorder may be gone (finishing): then the buffer is simply dropped
+        let _ = self.spare_tx.send(f.positions);
         Ok(())
     }
 
@@ -319,11 +382,12 @@ impl Recorder {
         // is created on the writer thread, which reports whether that worked before any frame.
         let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), RecordError>>();
         let (frames_tx, frames_rx) = sync_channel::<Frame>(4);
+        let (spare_tx, spare_rx) = channel::<Vec<nalgebra::Vector3<f64>>>();
         let owned = path.to_path_buf();
         let writer = std::thread::Builder::new()
             .name("hooke-recorder".into())
             .spawn(move || -> Result<(), RecordError> {
-                let mut sink = match Sink::create(&owned, compression, metadata, model) {
+                let mut sink = match Sink::create(&owned, compression, metadata, model, spare_tx) {
                     Ok(sink) => {
                         let _ = ready_tx.send(Ok(()));
                         sink
@@ -334,7 +398,7 @@ impl Recorder {
                     }
                 };
                 for frame in frames_rx {
-                    sink.frame(&frame)?;
+                    sink.frame(frame)?;
                 }
                 sink.finish()
             })
@@ -347,6 +411,7 @@ impl Recorder {
         Ok(Self {
             path: path.to_path_buf(),
             frames_tx: Some(frames_tx),
+            spare_rx,
             writer: Some(writer),
             frames: 0,
             last_logged_step: None,
@@ -387,10 +452,19 @@ impl Recorder {
         Ok(())
     }
 
+    /// A copy of the state's positions, in a buffer the writer is done with if there is one.
+    fn positions(&mut self, sim: &Simulation) -> Vec<nalgebra::Vector3<f64>> {
+        let mut buf = self.spare_rx.try_recv().unwrap_or_default();
+        buf.clear();
+        buf.extend_from_slice(&sim.state().x);
+        buf
+    }
+
     /// Writes only a scene update of `sim`'s current state (for a final frame logged without one).
     pub fn log_scene(&mut self, sim: &Simulation) -> Result<(), RecordError> {
         let t = sim.state().t;
-        self.send(Frame { t, positions: sim.state().x.clone(), energy: None, scene: true })?;
+        let positions = self.positions(sim);
+        self.send(Frame { t, positions, energy: None, scene: true })?;
         self.last_scene = Some(t);
         Ok(())
     }
@@ -407,7 +481,8 @@ impl Recorder {
             "total": e.total(), "contacts": s.contacts, "iterations": s.iterations, "residual": s.residual,
         })
         .to_string();
-        self.send(Frame { t: state.t, positions: state.x.clone(), energy: Some(energy), scene })?;
+        let positions = self.positions(sim);
+        self.send(Frame { t: state.t, positions, energy: Some(energy), scene })?;
         self.last_frame_time = Some(state.t);
         if scene {
             self.last_scene = Some(state.t);
