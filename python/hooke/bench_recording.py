@@ -8,12 +8,18 @@ when the file is closed (the writer thread has written everything), so work left
 the writer counts. The modes run in rounds, one run of each per round, so that a change in
 the machine's load hits all of them alike; the overhead printed is the median over rounds of
 each round's time against that round's run without recording. The load average is printed
-too: on a machine shared with other work the figures are only as good as it is idle.
+too: on a machine shared with other work the figures are only as good as it is idle. Two
+costs per frame come with each mode, which depend on the load less than the wall times do:
+`log ms`, the median time of `Recorder.log()` on the simulation's thread (the energy pass and
+the copy of the positions), and `writer ms`, the writer thread's CPU time per frame (encoding,
+compression, the file writes; Linux only, from /proc, in clock ticks).
 """
 
 from __future__ import annotations
 
 import argparse
+import glob
+import math
 import os
 import statistics
 import tempfile
@@ -24,19 +30,41 @@ import hooke
 
 from .bench import DT, build
 
-__all__ = ["main", "time_run"]
+__all__ = ["main", "time_run", "writer_cpu_seconds"]
 
 Mode = Tuple[Optional[str], int]  # (codec or "none", every); (None, 0) is no recording
 
 
-def time_run(model: hooke.Model, steps: int, path: Optional[str], codec: Optional[str], every: int) -> float:
-    """Wall time [s] of ``steps`` steps of a fresh simulation of ``model``, logged every
-    ``every`` steps to ``path`` (none when ``path`` is None), including closing the file."""
+def writer_cpu_seconds() -> float:
+    """CPU time [s] of this process's recorder writer threads so far (NaN without /proc)."""
+    total, found = 0, False
+    for task in glob.glob("/proc/self/task/*"):
+        try:
+            with open(os.path.join(task, "comm")) as f:
+                if not f.read().startswith("hooke-recorder"):
+                    continue
+            with open(os.path.join(task, "stat")) as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += int(fields[11]) + int(fields[12])  # utime, stime
+        found = True
+    return total / os.sysconf("SC_CLK_TCK") if found else math.nan
+
+
+def time_run(model: hooke.Model, steps: int, path: Optional[str], codec: Optional[str],
+             every: int) -> Tuple[float, float, float]:
+    """``steps`` steps of a fresh simulation of ``model``, logged every ``every`` steps to
+    ``path`` (none when ``path`` is None): the wall time [s] including closing the file, the
+    median time of a ``log()`` call [s] and the writer thread's CPU time per frame [s] (NaN
+    without a recorder)."""
     sim = hooke.Simulation(model, integrator="symplectic_euler", dt=DT)
     rec = None
     if path is not None:
         rec = hooke.Recorder(path, sim, every=every, compression=None if codec == "none" else codec)
     batch = every if every > 0 else 10
+    logs: List[float] = []
+    writer = math.nan
     t0 = time.perf_counter()
     done = 0
     while done < steps:
@@ -44,10 +72,15 @@ def time_run(model: hooke.Model, steps: int, path: Optional[str], codec: Optiona
         sim.step(n)
         done += n
         if rec is not None:
+            a = time.perf_counter()
             rec.log()
+            logs.append(time.perf_counter() - a)
     if rec is not None:
+        writer = writer_cpu_seconds()  # before close(), which ends the thread
         rec.close()
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    log = statistics.median(logs) if logs else math.nan
+    return wall, log, writer / max(1, len(logs))
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -63,17 +96,20 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.steps < 1 or args.repeats < 1 or any(k < 1 for k in args.every):
         ap.error("--steps, --repeats and --every must be >= 1")
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} CPUs")
-    print(f"{'N':>5} {'mode':>22} {'ms/step':>9} {'overhead':>9} {'MB':>8}")
+    print(f"{'N':>5} {'mode':>22} {'ms/step':>9} {'overhead':>9} {'MB':>8} {'log ms':>7} {'writer ms':>9}")
     modes: List[Mode] = [(None, 0)] + [(c, k) for c in args.compression for k in args.every]
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
             model = build(n)
             times: Dict[Mode, List[float]] = {m: [] for m in modes}
+            costs: Dict[Mode, List[Tuple[float, float]]] = {m: [] for m in modes}
             sizes: Dict[Mode, float] = {}
             for _ in range(args.repeats):
                 for codec, every in modes:
                     path = None if codec is None else os.path.join(tmp, f"r{n}_{every}_{codec}.mcap")
-                    times[(codec, every)].append(time_run(model, args.steps, path, codec, every))
+                    wall, log, writer = time_run(model, args.steps, path, codec, every)
+                    times[(codec, every)].append(wall)
+                    costs[(codec, every)].append((log, writer))
                     if path is not None:
                         sizes[(codec, every)] = os.path.getsize(path) / 1e6
                         os.remove(path)
@@ -83,8 +119,10 @@ def main(argv: Optional[List[str]] = None) -> int:
                 t = times[mode]
                 overhead = statistics.median(a / b - 1 for a, b in zip(t, base)) * 100
                 label = f"{mode[0]}, every {mode[1]} steps"
+                log = statistics.median(c[0] for c in costs[mode]) * 1e3
+                writer = statistics.median(c[1] for c in costs[mode]) * 1e3
                 print(f"{n:>5} {label:>22} {statistics.median(t) / args.steps * 1e3:>9.3f} "
-                      f"{overhead:>8.1f}% {sizes[mode]:>8.2f}")
+                      f"{overhead:>8.1f}% {sizes[mode]:>8.2f} {log:>7.3f} {writer:>9.3f}")
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 
