@@ -37,9 +37,15 @@ class Recorder:
     logged; the file is finished on normal exit, on exceptions and on KeyboardInterrupt (and,
     failing all that, when the recorder is garbage collected). ``every`` is how many steps
     ``Simulation.run(recorder=...)`` takes between logs; ``log()`` logs now. ``compression``:
-    ``"zstd"``, ``"lz4"`` or ``None``. Positions, energy and ``/tf`` are logged at every frame;
-    the heavier scene update at most 60 times per simulated second (and on the first and the
-    final frame).
+    ``"zstd"`` (the default, at zstd's fast level -1), ``"lz4"`` or ``None``. Positions, energy
+    and ``/tf`` are logged at every frame; the heavier scene update at most 60 times per
+    simulated second (and on the first and the final frame).
+
+    ``log()`` computes the energies (a pass over all springs, about two thirds of a force
+    evaluation) and copies the positions on the calling thread; a writer thread encodes,
+    compresses and writes. Float64 positions compress well only while a body is near its
+    initial, regular layout, so ``compression=None`` costs the least time for the most disk
+    (``hooke bench recording`` measures both).
     """
 
     def __init__(self, path: PathLike, sim: Any, every: int = 10, compression: Optional[str] = "zstd") -> None:
