@@ -45,7 +45,9 @@ fn bench_collide(c: &mut Criterion) {
         if bodies <= 27 {
             let pairs = tet_pairs(&b, &cfg).unwrap().len();
             eprintln!("scene {label}: {pairs} intersecting tet pairs");
-            group.bench_function(format!("tet_pairs/{label}"), |bch| bch.iter(|| tet_pairs(&b, &cfg).unwrap()));
+            group.bench_function(format!("tet_pairs/{label}"), |bch| {
+                bch.iter(|| tet_pairs(&b, &cfg).unwrap())
+            });
         }
         let mut depth = Penetration::try_new(b.tets, b.tet_body, b.vertex_body).unwrap();
         group.throughput(Throughput::Elements(hits.len() as u64));

@@ -252,6 +252,40 @@ impl ExternalForce for ContactForces {
         }
     }
 
+    fn add_jacobian_product(
+        &self,
+        x: &[Vector3<f64>],
+        _v: &[Vector3<f64>],
+        y: &[Vector3<f64>],
+        ky: &mut [Vector3<f64>],
+        dy: &mut [Vector3<f64>],
+    ) {
+        // K = -k_c (a a^T) (x) (r r^T) with a = (1, -w_0, ..., -w_3) over (p, tet): the product
+        // is -k_c r (r . (y_p - sum w_j y_j)) on p and its reaction on the tet's vertices.
+        let (kc, cc) = (self.params.stiffness, self.params.damping);
+        for c in &self.contacts {
+            if c.depth(x) <= 0.0 {
+                continue;
+            }
+            let mut rel = y[c.p as usize];
+            for j in 0..4 {
+                rel -= y[c.tet[j] as usize] * c.w[j];
+            }
+            let s = c.r.dot(&rel);
+            let (fk, fd) = (c.r * (-kc * s), c.r * (-cc * s));
+            ky[c.p as usize] += fk;
+            dy[c.p as usize] += fd;
+            for j in 0..4 {
+                ky[c.tet[j] as usize] -= fk * c.w[j];
+                dy[c.tet[j] as usize] -= fd * c.w[j];
+            }
+        }
+    }
+
+    fn couples(&self) -> bool {
+        !self.contacts.is_empty()
+    }
+
     fn energy(&self, x: &[Vector3<f64>]) -> f64 {
         let kc = self.params.stiffness;
         self.contacts.iter().map(|c| 0.5 * kc * c.depth(x).max(0.0).powi(2)).sum()

@@ -237,6 +237,27 @@ impl ForceField {
         true
     }
 
+    /// Whether an external force couples particles in its Jacobians.
+    pub fn externals_couple(&self) -> bool {
+        self.external.iter().any(|e| e.couples())
+    }
+
+    /// Sets `ky = K_ext y` and `dy = D_ext y` for the external forces' whole Jacobians.
+    pub fn external_jacobian_product(
+        &self,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        y: &[Vector3<f64>],
+        ky: &mut [Vector3<f64>],
+        dy: &mut [Vector3<f64>],
+    ) {
+        ky.fill(Vector3::zeros());
+        dy.fill(Vector3::zeros());
+        for e in &self.external {
+            e.add_jacobian_product(x, v, y, ky, dy);
+        }
+    }
+
     /// Potential energy of the external forces at `x` [J].
     pub fn external_energy(&self, x: &[Vector3<f64>]) -> f64 {
         self.external.iter().map(|e| e.energy(x)).sum()

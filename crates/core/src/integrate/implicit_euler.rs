@@ -349,6 +349,8 @@ pub struct ImplicitEuler {
     /// Per particle: the external forces' (contacts') diagonal blocks of df/dx and df/dv.
     ext_k: Vec<Matrix3<f64>>,
     ext_d: Vec<Matrix3<f64>>,
+    /// `K_ext v` over the external forces' whole Jacobian (when they couple particles).
+    ext_kv: Vec<Vector3<f64>>,
     rhs: Vec<f64>,
     /// The unknown of the linear solve (kept between steps: CG's warm start).
     dv: Vec<f64>,
@@ -415,6 +417,7 @@ impl ImplicitEuler {
             diag_extra: vec![Matrix3::zeros(); nf],
             ext_k: vec![Matrix3::zeros(); model.particle_count()],
             ext_d: vec![Matrix3::zeros(); model.particle_count()],
+            ext_kv: zeros(model.particle_count()),
             rhs: vec![0.0; ndof],
             dv: vec![0.0; ndof],
             cg_last: vec![0.0; ndof],
@@ -439,7 +442,13 @@ impl ImplicitEuler {
     ) {
         use rayon::prelude::*;
         let external = forces.external_jacobian_diagonals(x, v, &mut self.ext_k, &mut self.ext_d);
-        let (ext_k, ext_d) = (&self.ext_k, &self.ext_d);
+        let coupled = external && forces.externals_couple();
+        if coupled {
+            // K_ext v over the whole Jacobian, so that the right-hand side's K v stays exact
+            let mut dv_unused = zeros(x.len());
+            forces.external_jacobian_product(x, v, v, &mut self.ext_kv, &mut dv_unused);
+        }
+        let (ext_k, ext_d, ext_kv) = (&self.ext_k, &self.ext_d, &self.ext_kv);
         let mode = Jacobian::System { clamp: self.options.clamp_compression };
         let h2 = h * h;
         let (sp, law) = (model.springs(), model.spring_law());
@@ -471,7 +480,7 @@ impl ImplicitEuler {
                 let mut acc = Vector3::zeros();
                 if external {
                     block -= ext_d[i] * h + ext_k[i] * h2;
-                    acc += ext_k[i] * v[i];
+                    acc += if coupled { ext_kv[i] } else { ext_k[i] * v[i] };
                 }
                 for o in model.obstacles() {
                     let (k, d) = obstacle_blocks(o, x[i], v[i], mode);
@@ -537,7 +546,16 @@ impl ImplicitEuler {
 
     /// Solves the assembled system for `self.rhs`, writing `self.dv`; returns (iterations,
     /// relative residual).
-    fn solve(&mut self) -> Result<(u32, f64)> {
+    fn solve(
+        &mut self,
+        forces: &ForceField,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        h: f64,
+    ) -> Result<(u32, f64)> {
+        if forces.externals_couple() {
+            return self.solve_coupled(forces, x, v, h);
+        }
         if self.cholesky.is_none() {
             self.update_preconditioner();
         }
@@ -614,6 +632,106 @@ impl ImplicitEuler {
         }
     }
 
+    /// Solves with the whole system matrix when external forces (contacts) couple particles
+    /// that the fixed pattern does not: conjugate gradients on the pattern plus the external
+    /// coupling blocks, preconditioned by the pattern's Cholesky factor (solver "cholesky") or
+    /// its block diagonal (solver "cg"). The pattern already holds the external diagonal
+    /// blocks, so the factor is a close, positive definite approximation.
+    fn solve_coupled(
+        &mut self,
+        forces: &ForceField,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        h: f64,
+    ) -> Result<(u32, f64)> {
+        let b_norm = self.rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if b_norm < 1e-150 {
+            self.dv.fill(0.0);
+            return Ok((0, 0.0));
+        }
+        if self.cholesky.is_none() {
+            self.update_preconditioner();
+        }
+        let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
+        let op = FullSystem {
+            a,
+            forces,
+            x,
+            v,
+            particle: &self.pattern.particle,
+            ext_k: &self.ext_k,
+            ext_d: &self.ext_d,
+            h,
+        };
+        let params = CgParams {
+            initial_guess: InitialGuessStatus::MaybeNonZero,
+            abs_tolerance: 0.0,
+            rel_tolerance: self.options.tolerance,
+            max_iters: self.options.max_iterations as usize,
+            ..Default::default()
+        };
+        let mut count = 0u32;
+        let result = match &mut self.cholesky {
+            Some((sym, l)) => {
+                let llt = sym
+                    .factorize_numeric_llt(
+                        l,
+                        a,
+                        Side::Lower,
+                        Default::default(),
+                        Par::Seq,
+                        MemStack::new(&mut self.buffer),
+                        Default::default(),
+                    )
+                    .map_err(|e| not_positive_definite(format!("{e:?}")))?;
+                let pre = LltPrecond { llt, sym, n: self.dv.len() };
+                // the factor's own solution is the first guess
+                self.dv.copy_from_slice(&self.rhs);
+                llt.solve_in_place_with_conj(
+                    Conj::No,
+                    ColMut::from_slice_mut(&mut self.dv).as_mat_mut(),
+                    Par::Seq,
+                    MemStack::new(&mut self.buffer),
+                );
+                let mut buf = MemBuffer::new(conjugate_gradient_scratch(&pre, &op, 1, Par::Seq));
+                let out = ColMut::from_slice_mut(&mut self.dv).as_mat_mut();
+                let rhs = ColRef::from_slice(&self.rhs).as_mat();
+                conjugate_gradient(
+                    out,
+                    &pre,
+                    &op,
+                    rhs,
+                    params,
+                    |_| count += 1,
+                    Par::Seq,
+                    MemStack::new(&mut buf),
+                )
+            }
+            None => {
+                let mut buf = MemBuffer::new(conjugate_gradient_scratch(&self.precond, &op, 1, Par::Seq));
+                let out = ColMut::from_slice_mut(&mut self.dv).as_mat_mut();
+                let rhs = ColRef::from_slice(&self.rhs).as_mat();
+                conjugate_gradient(
+                    out,
+                    &self.precond,
+                    &op,
+                    rhs,
+                    params,
+                    |_| count += 1,
+                    Par::Seq,
+                    MemStack::new(&mut buf),
+                )
+            }
+        };
+        match result {
+            Ok(info) => Ok((info.iter_count as u32, info.rel_residual)),
+            Err(CgError::NoConvergence { rel_residual, .. }) => Ok((count, rel_residual)),
+            Err(e) => Err(not_positive_definite(format!(
+                "conjugate gradients on the coupled system broke down ({e:?})"
+            ))),
+        }
+    }
+
     fn update_preconditioner(&mut self) {
         let (values, jacobi) = (&self.values, self.options.preconditioner == Preconditioner::Jacobi);
         let none = self.options.preconditioner == Preconditioner::None;
@@ -631,6 +749,97 @@ impl ImplicitEuler {
         }
     }
 }
+
+/// The whole implicit system `A = M - h D - h^2 K`: the assembled pattern (which holds the
+/// external forces' diagonal blocks) plus their coupling blocks, applied matrix-free.
+#[derive(Debug)]
+struct FullSystem<'a> {
+    a: SparseColMatRef<'a, usize, f64>,
+    forces: &'a ForceField,
+    x: &'a [Vector3<f64>],
+    v: &'a [Vector3<f64>],
+    particle: &'a [u32],
+    ext_k: &'a [Matrix3<f64>],
+    ext_d: &'a [Matrix3<f64>],
+    h: f64,
+}
+
+impl LinOp<f64> for FullSystem<'_> {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.a.nrows()
+    }
+    fn ncols(&self) -> usize {
+        self.a.ncols()
+    }
+    fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
+        let n = self.x.len();
+        let (sym, val) = self.a.parts();
+        let (col_ptr, row_idx) = (sym.col_ptr(), sym.row_idx());
+        let (mut y, mut ky, mut dy) = (zeros(n), zeros(n), zeros(n));
+        for k in 0..rhs.ncols() {
+            let src = rhs.col(k);
+            let mut dst = out.rb_mut().col_mut(k);
+            for r in 0..dst.nrows() {
+                *dst.rb_mut().get_mut(r) = 0.0;
+            }
+            for c in 0..self.a.ncols() {
+                let xc = *src.get(c);
+                for e in col_ptr[c]..col_ptr[c + 1] {
+                    *dst.rb_mut().get_mut(row_idx[e]) += val[e] * xc;
+                }
+            }
+            y.fill(Vector3::zeros());
+            for (a, &p) in self.particle.iter().enumerate() {
+                y[p as usize] = Vector3::new(*src.get(3 * a), *src.get(3 * a + 1), *src.get(3 * a + 2));
+            }
+            self.forces.external_jacobian_product(self.x, self.v, &y, &mut ky, &mut dy);
+            let (h, h2) = (self.h, self.h * self.h);
+            for (a, &p) in self.particle.iter().enumerate() {
+                let i = p as usize;
+                // the coupling part only: the diagonal blocks are in the pattern already
+                let corr = -((dy[i] - self.ext_d[i] * y[i]) * h + (ky[i] - self.ext_k[i] * y[i]) * h2);
+                for d in 0..3 {
+                    *dst.rb_mut().get_mut(3 * a + d) += corr[d];
+                }
+            }
+        }
+    }
+    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, stack: &mut MemStack) {
+        self.apply(out, rhs, par, stack)
+    }
+}
+
+/// The pattern's Cholesky factor as a preconditioner of [`FullSystem`].
+#[derive(Debug)]
+struct LltPrecond<'a> {
+    llt: faer::sparse::linalg::cholesky::LltRef<'a, usize, f64>,
+    sym: &'a SymbolicCholesky<usize>,
+    n: usize,
+}
+
+impl LinOp<f64> for LltPrecond<'_> {
+    fn apply_scratch(&self, rhs_ncols: usize, par: Par) -> StackReq {
+        self.sym.solve_in_place_scratch::<f64>(rhs_ncols, par)
+    }
+    fn nrows(&self) -> usize {
+        self.n
+    }
+    fn ncols(&self) -> usize {
+        self.n
+    }
+    fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, stack: &mut MemStack) {
+        out.copy_from(rhs);
+        self.llt.solve_in_place_with_conj(Conj::No, out, par, stack);
+    }
+    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, stack: &mut MemStack) {
+        self.apply(out, rhs, par, stack)
+    }
+}
+
+impl Precond<f64> for LltPrecond<'_> {}
 
 fn not_positive_definite(detail: String) -> Error {
     Error::NotPositiveDefinite { detail }
@@ -673,7 +882,7 @@ impl Integrator for ImplicitEuler {
             let r = (self.f[p] + self.kv[p] * h) * h;
             self.rhs[3 * a..3 * a + 3].copy_from_slice(r.as_slice());
         }
-        let (it, res) = self.solve()?;
+        let (it, res) = self.solve(forces, &cur.x, &cur.v, h)?;
         stats.iterations += it;
         stats.residual = res;
         self.v1.copy_from_slice(&cur.v);
@@ -695,7 +904,7 @@ impl Integrator for ImplicitEuler {
             }
             (self.x1, self.v1) = (x1, v1);
             self.dv.fill(0.0); // the Newton correction has no useful warm start
-            let (it, res) = self.solve()?;
+            let (it, res) = self.solve(forces, &self.x1.clone(), &self.v1.clone(), h)?;
             stats.iterations += it;
             stats.residual = res;
             for (a, &p) in self.pattern.particle.iter().enumerate() {

@@ -153,8 +153,10 @@ fn classify_grid(
     let mut near = vec![false; nb[0] * nb[1] * nb[2]];
     let span = BLOCK as f64 * h;
     for (lo, hi) in boxes {
-        let b0 = [0, 1, 2].map(|a| (((lo[a] - origin[a] - margin) / span).floor().max(0.0) as usize).min(nb[a] - 1));
-        let b1 = [0, 1, 2].map(|a| (((hi[a] - origin[a] + margin) / span).floor().max(0.0) as usize).min(nb[a] - 1));
+        let b0 = [0, 1, 2]
+            .map(|a| (((lo[a] - origin[a] - margin) / span).floor().max(0.0) as usize).min(nb[a] - 1));
+        let b1 = [0, 1, 2]
+            .map(|a| (((hi[a] - origin[a] + margin) / span).floor().max(0.0) as usize).min(nb[a] - 1));
         for k in b0[2]..=b1[2] {
             for j in b0[1]..=b1[1] {
                 for i in b0[0]..=b1[0] {
@@ -197,8 +199,9 @@ fn classify_grid(
                 return None;
             }
             let (i, j, k) = (b % nb[0], (b / nb[0]) % nb[1], b / (nb[0] * nb[1]));
-            let w: Vec<f64> =
-                (0..8).map(|c| corner_w[corner_id([i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2)])]).collect();
+            let w: Vec<f64> = (0..8)
+                .map(|c| corner_w[corner_id([i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2)])])
+                .collect();
             if w.iter().all(|&w| w > 0.6) {
                 Some(true)
             } else if w.iter().all(|&w| w < 0.4) {
