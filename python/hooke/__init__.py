@@ -12,9 +12,9 @@
 
 from __future__ import annotations
 
-from . import _native, mesh
+from . import _native, collide, mesh
 from ._errors import DivergenceError, InvalidIndexError, SolverError
-from ._native import Body, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, TetMesh, TriMesh, Verlet
+from ._native import Body, Contacts, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, TetMesh, TriMesh, Verlet
 from .recording import Recorder, Recording, read_recording
 from .simulation import Simulation
 from .sweep import grid, sweep  # the function shadows the module: from hooke.sweep import ... still works
@@ -27,6 +27,7 @@ INTEGRATORS = ("euler", "symplectic_euler", "midpoint", "rk2", "rk4", "verlet", 
 __all__ = [
     "INTEGRATORS",
     "Body",
+    "Contacts",
     "DivergenceError",
     "Embedding",
     "Energy",
@@ -43,6 +44,7 @@ __all__ = [
     "TriMesh",
     "Verlet",
     "__version__",
+    "collide",
     "grid",
     "mesh",
     "read_recording",

@@ -35,6 +35,7 @@ __all__ = [
     "save",
     "save_tets",
     "sphere",
+    "tet_box",
     "tetrahedralize",
     "torus",
 ]
@@ -58,6 +59,13 @@ def torus(major_radius: float = 0.5, minor_radius: float = 0.2, segments: int = 
 def capsule(radius: float = 0.25, length: float = 0.5, segments: int = 32, rings: int = 8) -> TriMesh:
     """A capsule along y: a cylinder of ``length`` between hemispheres of ``radius``, centred at the origin."""
     return _native.mesh_capsule(radius, length, segments, rings)
+
+
+def tet_box(size: tuple[float, float, float] = (1.0, 1.0, 1.0), divisions: tuple[int, int, int] = (4, 4, 4)) -> TetMesh:
+    """A box of extents ``size`` [m] centred at the origin, filled with a conforming grid of
+    ``divisions`` cubes of six tets each; its boundary is exactly the box, so contact normals
+    on it are exact (a tetrahedralised surface has a jagged outer layer)."""
+    return _native.mesh_tet_box(tuple(float(s) for s in size), tuple(int(d) for d in divisions))
 
 
 def tetrahedralize(surface: TriMesh, spacing: float, method: str = "bcc", seed: int = 0) -> TetMesh:

@@ -1,6 +1,7 @@
 //! hooke-py: the Python module `hooke._native`. A thin layer: each method converts its
 //! arguments, calls hooke-core and converts back; errors map through [`error::to_py`].
 
+mod collide;
 mod convert;
 mod error;
 mod mesh;
@@ -24,11 +25,16 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mesh::mesh_torus, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_capsule, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_tetrahedralize, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_tet_box, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_embed, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_load, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_save, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_load_tets, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_save_tets, m)?)?;
+    m.add_class::<collide::Contacts>()?;
+    m.add_function(wrap_pyfunction!(collide::colliding_points, m)?)?;
+    m.add_function(wrap_pyfunction!(collide::tet_pairs, m)?)?;
+    m.add_function(wrap_pyfunction!(collide::penetration, m)?)?;
     m.add_class::<sim::Simulation>()?;
     m.add_class::<sim::Verlet>()?;
     m.add_class::<sim::ImplicitEuler>()?;

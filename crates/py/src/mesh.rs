@@ -228,6 +228,14 @@ pub fn mesh_capsule(radius: f64, length: f64, segments: u32, rings: u32) -> PyRe
     Ok(TriMesh { inner: core::shapes::capsule(radius, length, segments, rings).py()? })
 }
 
+/// A box of extents `size` filled with a conforming grid of `divisions` cubes, six tets each.
+#[pyfunction]
+#[pyo3(signature = (size = (1.0, 1.0, 1.0), divisions = (4, 4, 4)))]
+pub fn mesh_tet_box(size: (f64, f64, f64), divisions: (usize, usize, usize)) -> PyResult<TetMesh> {
+    let d = [divisions.0, divisions.1, divisions.2];
+    Ok(TetMesh { inner: core::shapes::tet_box([size.0, size.1, size.2], d).py()? })
+}
+
 /// Tetrahedralises a closed surface (see `hooke.mesh.tetrahedralize`).
 #[pyfunction]
 #[pyo3(signature = (surface, spacing, method = "bcc", seed = 0))]

@@ -282,7 +282,9 @@ impl Simulation {
             Some(obj) => integrator_config(&obj)?,
             None => core::IntegratorConfig::Rk4,
         };
-        let inner = core::Simulation::new(model.get().inner.clone(), config, dt).py()?;
+        let mut inner = core::Simulation::new(model.get().inner.clone(), config, dt).py()?;
+        // contacts between soft bodies and mesh obstacles, if the model asks for them
+        hooke_collide::model::attach(&mut inner).py()?;
         if inner.dt_exceeds_critical() {
             let msg = format!(
                 "dt = {dt:e} s exceeds the estimated critical time step {:.3e} s of the explicit integrator \"{}\"; \
@@ -394,6 +396,15 @@ impl Simulation {
     fn critical_dt(&self) -> f64 {
         self.inner.critical_dt()
     }
+    /// The collision contacts found at the start of the last step (empty without collisions):
+    /// one row per (penetrating particle, body it penetrates).
+    fn contacts(&self) -> crate::collide::Contacts {
+        match hooke_collide::model::last_contacts(&self.inner) {
+            Some(c) => crate::collide::Contacts::from(c),
+            None => crate::collide::Contacts::from(&hooke_collide::Contacts::default()),
+        }
+    }
+
     /// Statistics of the last step.
     #[getter]
     fn last_step(&self) -> StepStats {

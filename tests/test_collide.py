@@ -1,0 +1,162 @@
+"""hooke.collide and collisions in simulations, through the Python API."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hooke
+
+
+def _two_boxes(shift: tuple[float, float, float], jitter: float = 0.0, seed: int = 0):
+    box = hooke.mesh.tet_box((1.0, 1.0, 1.0), (3, 3, 3))
+    v = np.vstack([box.vertices, box.vertices + shift])
+    if jitter:
+        v = v + np.random.default_rng(seed).uniform(-jitter, jitter, v.shape)
+    t = np.vstack([box.tets, box.tets + len(box.vertices)])
+    ids = np.repeat([0, 1], len(box.vertices))
+    return v, t, ids
+
+
+def _inside(v: np.ndarray, tet: np.ndarray, p: np.ndarray, eps: float = 1e-10) -> bool:
+    a, b, c, d = v[tet]
+    w = np.linalg.solve(np.column_stack([b - a, c - a, d - a]), p - a)
+    return bool(min(1 - w.sum(), *w) >= -eps)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_colliding_points_equal_brute_force(seed: int) -> None:
+    v, t, ids = _two_boxes((0.55, 0.2, -0.1), jitter=0.03, seed=seed)
+    hits = hooke.collide.colliding_points(v, t, ids)
+    tet_body = ids[t[:, 0]]
+    ref = set()
+    for p in range(len(v)):
+        for k in np.nonzero(tet_body != ids[p])[0]:
+            if _inside(v, t[k], v[p]):
+                ref.add(p)
+                break
+    assert set(hits[:, 0].tolist()) == ref
+    for p, k in hits:
+        assert ids[p] != tet_body[k] and _inside(v, t[k], v[p])
+
+
+def test_tet_pairs_contain_every_pair_a_colliding_point_implies() -> None:
+    v, t, ids = _two_boxes((0.6, 0.1, 0.05), jitter=0.02)
+    pairs = {tuple(p) for p in hooke.collide.tet_pairs(v, t, ids).tolist()}
+    assert all(a < b for a, b in pairs)
+    hits = hooke.collide.colliding_points(v, t, ids)
+    # a vertex strictly inside tet k: every tet that has this vertex intersects k
+    for p, k in hits:
+        if not _inside(v, t[k], v[p], eps=-1e-6):
+            continue
+        for owner in np.nonzero((t == p).any(axis=1))[0]:
+            assert (min(owner, k), max(owner, k)) in pairs
+
+
+def test_penetration_of_a_small_box_pushed_into_a_big_one_is_the_distance_to_the_face() -> None:
+    big = hooke.mesh.tet_box((2.0, 2.0, 2.0), (4, 4, 4))
+    small = hooke.mesh.tet_box((0.6, 0.6, 0.6), (3, 3, 3))
+    delta = 0.15
+    sv = small.vertices + (0.1, 1.0 + 0.3 - delta, -0.05)  # its bottom face delta below y = 1
+    v = np.vstack([big.vertices, sv])
+    t = np.vstack([big.tets, small.tets + len(big.vertices)])
+    ids = np.repeat([0, 1], [len(big.vertices), len(sv)])
+    c = hooke.collide.penetration(v, t, ids)
+    into_big = c.bodies == 0
+    assert into_big.sum() == 16  # the 4 x 4 vertices of the small box's bottom layer
+    np.testing.assert_allclose(c.depths[into_big], 1.0 - v[c.particles[into_big], 1], atol=1e-9)
+    np.testing.assert_allclose(c.directions[into_big], np.tile([0.0, 1.0, 0.0], (16, 1)), atol=1e-9)
+    assert len(c.unresolved) == 0
+
+
+def test_bad_arrays_are_named() -> None:
+    v, t, ids = _two_boxes((0.5, 0, 0))
+    with pytest.raises(ValueError, match="body_ids must have one entry per position"):
+        hooke.collide.colliding_points(v, t, ids[:-1])
+    with pytest.raises(IndexError, match="tets: row 0"):
+        hooke.collide.penetration(v[:3], t, ids[:3])
+    with pytest.raises(ValueError, match="cell"):
+        hooke.collide.colliding_points(v, t, ids, cell_size=-1.0)
+
+
+def _stack(integrator, dt: float):
+    b = hooke.ModelBuilder()
+    b.add_plane((0, 0, 0), (0, 1, 0), stiffness=1e5, damping=20.0)
+    bottom = b.add_soft_body(
+        hooke.TetMesh(hooke.mesh.tet_box((0.2,) * 3, (4, 4, 4)).vertices + (0, 0.1, 0), hooke.mesh.tet_box((0.2,) * 3, (4, 4, 4)).tets),
+        density=300.0, stiffness=5e3, damping=2.0)
+    small = hooke.mesh.tet_box((0.12,) * 3, (4, 4, 4))
+    top = b.add_soft_body(hooke.TetMesh(small.vertices + (0.01, 0.3, 0.005), small.tets), density=300.0,
+                          stiffness=5e3, damping=2.0)
+    b.enable_collisions(stiffness=2e4, damping=20.0, self_collisions=False)
+    return hooke.Simulation(b.build(), integrator=integrator, dt=dt), bottom, top
+
+
+def test_a_small_soft_cube_stacks_on_a_big_one_with_implicit_euler() -> None:
+    sim, bottom, top = _stack("implicit_euler", 1 / 240)
+    seen = 0
+    for _ in range(48):
+        sim.step(10)
+        seen = max(seen, sim.last_step.contacts)
+        x = sim.positions
+        assert x[top.particles, 1].min() > x[bottom.particles, 1].mean()  # no tunnelling
+    assert seen > 0 and sim.last_step.collision_seconds > 0
+    x = sim.positions
+    gap = x[top.particles, 1].min() - x[bottom.particles, 1].max()
+    assert -0.005 < gap < 0.002
+    assert np.linalg.norm(sim.velocities, axis=1).max() < 0.05
+    c = sim.contacts()
+    assert len(c) > 0 and set(c.bodies.tolist()) <= {0, 1}
+    assert (c.depths >= 0).all()
+
+
+def test_a_free_collision_conserves_momentum() -> None:
+    box = hooke.mesh.tet_box((0.2,) * 3, (3, 3, 3))
+    b = hooke.ModelBuilder(gravity=(0, 0, 0))
+    left = b.add_soft_body(hooke.TetMesh(box.vertices - (0.2, 0, 0), box.tets), density=300.0, stiffness=5e3)
+    right = b.add_soft_body(hooke.TetMesh(box.vertices + (0.2, 0.05, 0), box.tets), density=500.0, stiffness=5e3)
+    b.enable_collisions(stiffness=2e4, damping=5.0)
+    # explicit: exact to rounding; implicit: to its linear solver's tolerance (1e-8 relative)
+    for integrator, dt, tol in (("velocity_verlet", 2e-4, 1e-12), ("implicit_euler", 1 / 480, 1e-7)):
+        sim = hooke.Simulation(b.build(), integrator=integrator, dt=dt)
+        v = np.zeros((sim.model.particle_count, 3))
+        v[left.particles] = (1.0, 0, 0)
+        v[right.particles] = (-0.6, 0, 0.1)
+        sim.set_velocities(v)
+        p0 = sim.momentum()
+        touched = 0
+        for _ in range(50):
+            sim.step(int(round(0.01 / dt)))
+            touched = max(touched, sim.last_step.contacts)
+        assert touched > 0
+        scale = float(np.abs(sim.model.masses[:, None] * v).sum())
+        np.testing.assert_allclose(sim.momentum(), p0, rtol=0, atol=tol * scale)
+
+
+def test_a_soft_cube_rests_on_a_mesh_obstacle_and_open_meshes_are_refused() -> None:
+    table = hooke.mesh.box((1.0, 0.2, 1.0))
+    b = hooke.ModelBuilder()
+    b.add_obstacle_mesh(table.vertices, table.triangles, stiffness=1e5, damping=20.0)  # top at y = 0.1
+    cube = hooke.mesh.tet_box((0.2,) * 3, (3, 3, 3))
+    body = b.add_soft_body(hooke.TetMesh(cube.vertices + (0, 0.35, 0), cube.tets), density=300.0, stiffness=5e3)
+    sim = hooke.Simulation(b.build(), integrator="implicit_euler", dt=1 / 240)
+    sim.step(480)
+    low = sim.positions[body.particles, 1].min()
+    assert 0.09 < low < 0.102
+    open_mesh = table.triangles[:-1]
+    with pytest.raises(ValueError, match="closed"):
+        hooke.ModelBuilder().add_obstacle_mesh(table.vertices, open_mesh)
+
+
+def test_self_collision_of_a_folded_strip_is_detected() -> None:
+    strip = hooke.mesh.tet_box((2.0, 0.1, 0.1), (20, 1, 1))
+    v = strip.vertices.copy()
+    # fold the far half back over the near half, overlapping it
+    far = v[:, 0] > 0.0
+    v[far, 0] = -v[far, 0] + 0.05
+    v[far, 1] = v[far, 1] + 0.05
+    ids = np.zeros(len(v), dtype=np.int64)
+    assert len(hooke.collide.colliding_points(v, strip.tets, ids)) == 0
+    hits = hooke.collide.colliding_points(v, strip.tets, ids, self_collisions=True)
+    assert len(hits) > 0
+    assert not any(p in strip.tets[k] for p, k in hits)  # never a tet's own vertex
