@@ -15,21 +15,25 @@ def test_demo_prints_a_summary_and_records(capsys, tmp_path):
     out = capsys.readouterr().out
     import hooke
 
+    from hooke.scenes import demo_scene
+
+    n = demo_scene()[0].particle_count
     rec = hooke.read_recording(out_file)
-    assert rec.times[-1] == pytest.approx(0.2) and rec.positions.shape[1:] == (1024, 3)
+    assert rec.times[-1] == pytest.approx(0.2) and rec.positions.shape[1:] == (n, 3)
     assert (tmp_path / "demo.png").stat().st_size > 1000
     assert "Foxglove" in out and "demo.png" in out
-    assert "steps:          2000" in out
+    assert "steps:          48" in out  # 0.2 s at 240 Hz
     assert "simulated time: 0.200 s" in out
     assert "energy start:" in out and "energy end:" in out
 
 
-def test_demo_cloth_falls_and_loses_potential_energy(capsys, tmp_path):
+def test_demo_bodies_fall_collide_and_lose_energy(capsys, tmp_path):
     main(["demo", "--seconds", "1.0", "-q", "--no-preview", "-o", str(tmp_path / "d.mcap")])
     out = capsys.readouterr().out
     start = float(out.split("energy start:")[1].split()[0])
     end = float(out.split("energy end:")[1].split()[0])
     assert end < start
+    assert int(out.split("contacts:")[1].split()[0]) > 0
 
 
 def test_entry_point_and_help():
@@ -62,11 +66,13 @@ def test_info_and_render(capsys, tmp_path):
     capsys.readouterr()
     assert main(["info", str(rec)]) == 0
     out = capsys.readouterr().out
-    assert "1024 particles" in out and "symplectic_euler" in out
+    from hooke.scenes import demo_scene
+
+    assert f"{demo_scene()[0].particle_count} particles" in out and "implicit_euler" in out
     import hooke
 
     frames = len(hooke.read_recording(rec).times)
-    assert frames == 1 + 3000 // 333 + 1  # entry, every 1/30 s of simulated time, exit
+    assert frames == 1 + 72 // 8  # entry, then every 1/30 s (8 steps); the last is also the exit
     for topic in ("/hooke/particles", "/hooke/scene", "/hooke/energy", "/tf"):
         assert f"{topic} ({frames} messages)" in out, out
     assert main(["render", str(rec), "-o", str(tmp_path / "a.png"), "--frame", "3"]) == 0

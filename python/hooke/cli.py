@@ -22,8 +22,9 @@ def _demo(args: argparse.Namespace) -> int:
     seconds = args.seconds if args.seconds is not None else opts["seconds"]
     sim = Simulation(model, integrator=opts["integrator"], dt=opts["dt"])
     e0 = sim.energy()
-    print(f"hooke demo: cloth of {model.particle_count} particles and {model.spring_count} springs "
-          f"pinned at two corners, falling onto a sphere; {opts['integrator']}, dt = {opts['dt']:g} s")
+    print(f"hooke demo: {len(model.bodies)} soft bodies ({model.particle_count} particles, "
+          f"{model.spring_count} springs) falling on each other onto the floor; {sim.integrator}, "
+          f"dt = {opts['dt']:g} s")
     start = time.perf_counter()
     every = max(1, int(round(1 / 30 / sim.dt)))  # 30 frames per simulated second
     with Recorder(args.output, sim, every=every) as rec:
@@ -37,7 +38,7 @@ def _demo(args: argparse.Namespace) -> int:
           f"gravity {e0.gravity:+.4f}, contact {e0.contact:.4f})")
     print(f"energy end:     {e1.total:+.6f} J (kinetic {e1.kinetic:.4f}, spring {e1.spring:.4f}, "
           f"gravity {e1.gravity:+.4f}, contact {e1.contact:.4f})")
-    print(f"contacts:       {sim.last_step.contacts} particles touching the sphere")
+    print(f"contacts:       {sim.last_step.contacts} (particles in the floor or in another body)")
     print(f"recording:      {args.output} ({rec.frames} frames, {os.path.getsize(args.output) / 1e6:.2f} MB)")
     if not args.no_preview:
         from .render import render
@@ -154,7 +155,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="hooke", description="hooke: mass-spring and soft-body simulation")
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     sub = parser.add_subparsers(dest="command")
-    demo = sub.add_parser("demo", help="run the built-in demo scene (a cloth falling onto a sphere) and record it")
+    demo = sub.add_parser("demo", help="run the built-in demo scene (soft bodies falling on each other) and record it")
     demo.add_argument("-o", "--output", default="demo.mcap", help="recording to write (default demo.mcap)")
     demo.add_argument("--seconds", type=float, default=None, help="simulated time (default 3 s)")
     demo.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
