@@ -160,3 +160,34 @@ def test_self_collision_of_a_folded_strip_is_detected() -> None:
     hits = hooke.collide.colliding_points(v, strip.tets, ids, self_collisions=True)
     assert len(hits) > 0
     assert not any(p in strip.tets[k] for p, k in hits)  # never a tet's own vertex
+
+
+def test_scene_files_build_soft_bodies_obstacle_meshes_and_collisions() -> None:
+    from hooke.scene_file import load_scene
+
+    scene = {
+        "simulation": {"integrator": "implicit_euler", "dt": 1 / 240, "seconds": 0.5},
+        "soft_body": [
+            {"box": {"size": [0.2, 0.2, 0.2], "divisions": [2, 2, 2]}, "offset": [0, 0.1, 0], "density": 300.0},
+            {"surface": {"shape": "sphere", "radius": 0.1, "subdivisions": 1}, "spacing": 0.08,
+             "offset": [0, 0.35, 0], "density": 300.0},
+        ],
+        "obstacle_mesh": [{"surface": {"shape": "box", "size": [1.0, 0.1, 1.0]}, "offset": [0, -0.05, 0]}],
+        "collisions": {"stiffness": 2e4, "damping": 10.0},
+    }
+    model, opts = load_scene(scene)
+    assert len(model.bodies) == 2 and len(model.bodies[0].tets) == 48
+    assert len(model.bodies[1].surface_triangles) == 80  # the icosphere's, embedded
+    sim = hooke.Simulation(model, integrator=opts["integrator"], dt=opts["dt"])
+    contacts = 0
+    for _ in range(12):
+        sim.step(10)
+        contacts = max(contacts, len(sim.contacts()))
+    assert contacts > 0
+    assert sim.positions[model.bodies[0].particles, 1].min() > -0.02  # held by the mesh obstacle
+    bad = dict(scene, collisions={"stiffnes": 1.0})
+    with pytest.raises(ValueError, match=r"\[collisions\].*stiffnes"):
+        load_scene(bad)
+    bad = dict(scene, soft_body=[{"density": 1.0}])
+    with pytest.raises(ValueError, match="exactly one of box, surface, mesh, tets"):
+        load_scene(bad)

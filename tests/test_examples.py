@@ -68,3 +68,15 @@ def test_explicit_vs_implicit(tmp_path):
 def test_stiff_cloth_implicit():
     out = run("stiff_cloth_implicit.py", "--seconds", "1")
     assert "implicit Euler (cholesky)" in out and "symplectic Euler: simulation diverged" in out
+
+
+def test_soft_body_drop(tmp_path):
+    out = run("soft_body_drop.py", "--seconds", "1.0", "--out", str(tmp_path))
+    line = [l for l in out.splitlines() if l.startswith("t = ")][0]
+    most = int(line.split("most contacts in a step")[1].split(",")[0])
+    box_top = float(line.split("box top y =")[1].split()[0])
+    ball_bottom = float(line.split("ball bottom y =")[1].split()[0])
+    assert most > 0
+    assert abs(box_top - 0.3) < 0.02  # the box stands on the floor
+    assert ball_bottom > box_top - 0.03 or ball_bottom < 0.05  # on the box, or rolled off it: never inside
+    assert (tmp_path / "soft_body_drop.png").exists()

@@ -25,9 +25,19 @@ A scene file has a ``[simulation]`` table and any number of element tables::
     [[rope]]                          # the keywords of ModelBuilder.add_rope, plus fix = [local indices]
     [[plane]]                         # point, normal, stiffness, damping, friction
     [[sphere]]                        # center, radius, stiffness, damping, friction
+    [[soft_body]]                     # a tet mesh from one of: box = {size, divisions} (a tet grid),
+                                      #   surface = {shape = "box"|"sphere"|"torus"|"capsule", ...its
+                                      #   keywords}, mesh = "cow.obj" (a surface file), tets = "part.msh";
+                                      #   a surface is tetrahedralised at spacing (method, seed) and
+                                      #   embedded; offset = [x, y, z], density, stiffness, damping, fix
+    [[obstacle_mesh]]                 # a static closed surface: surface = {...} or mesh = "file",
+                                      #   offset, stiffness, damping
+    [collisions]                      # soft bodies collide: stiffness, damping, self_collisions, cell_size
+
+File paths are relative to the scene file.
 
 Elements are added in this order: particles, springs, anchors, constraints, cloth, rope,
-plane, sphere; indices of later bodies count on from earlier ones. An unknown table or key,
+plane, sphere, soft_body, obstacle_mesh; indices of later bodies count on from earlier ones. An unknown table or key,
 or a value of the wrong type, raises ``ValueError`` naming the file, the table and the key.
 
 >>> model, opts = load_scene({"simulation": {"integrator": "rk4", "dt": 1e-3, "seconds": 1.0},
@@ -56,7 +66,12 @@ _ELEMENTS: Dict[str, Tuple[str, ...]] = {
     "rope": ("start", "end", "segments", "mass", "stiffness", "damping", "fix"),
     "plane": ("point", "normal", "stiffness", "damping", "friction"),
     "sphere": ("center", "radius", "stiffness", "damping", "friction"),
+    "soft_body": ("box", "surface", "mesh", "tets", "spacing", "method", "seed", "offset", "density", "stiffness",
+                  "damping", "fix"),
+    "obstacle_mesh": ("surface", "mesh", "offset", "stiffness", "damping"),
 }
+_COLLISIONS = ("stiffness", "damping", "self_collisions", "cell_size")
+_SHAPES = ("box", "sphere", "torus", "capsule")
 _SIMULATION = ("integrator", "dt", "seconds", "record_every")
 _MODEL = ("gravity", "spring_law", "fix")
 
@@ -101,7 +116,8 @@ def load_scene(source: Union[str, "os.PathLike[str]", Mapping[str, Any]]) -> Tup
     run options: ``integrator``, ``dt``, ``seconds`` and ``record_every`` (None: 30 frames/s)."""
     name = "scene" if isinstance(source, Mapping) else os.fspath(source)
     data = dict(source) if isinstance(source, Mapping) else _read(source)
-    _check_keys(name, data, ("simulation", "model", *_ELEMENTS))
+    _check_keys(name, data, ("simulation", "model", "collisions", *_ELEMENTS))
+    base = "." if isinstance(source, Mapping) else os.path.dirname(os.path.abspath(os.fspath(source)))
     sim = dict(data.get("simulation", {}))
     _check_keys(f"{name}: [simulation]", sim, _SIMULATION)
     mod = dict(data.get("model", {}))
@@ -144,6 +160,70 @@ def load_scene(source: Union[str, "os.PathLike[str]", Mapping[str, Any]]) -> Tup
     add("rope", body(b.add_rope))
     add("plane", lambda e: b.add_plane(**e))
     add("sphere", lambda e: b.add_sphere(**e))
+
+    def surface_of(e: Dict[str, Any]) -> Any:
+        from . import mesh
+
+        if "surface" in e and "mesh" in e:
+            raise ValueError("give surface or mesh, not both")
+        if "mesh" in e:
+            return mesh.load(os.path.join(base, e.pop("mesh")))
+        spec = dict(e.pop("surface"))
+        shape = spec.pop("shape", None)
+        if shape not in _SHAPES:
+            raise ValueError(f"surface.shape must be one of {', '.join(_SHAPES)}, got {shape!r}")
+        if shape == "box" and "size" in spec:
+            spec["size"] = tuple(spec["size"])
+        return getattr(mesh, shape)(**spec)
+
+    def moved(vertices: Any, offset: Any) -> Any:
+        import numpy as np
+
+        return np.asarray(vertices, dtype=np.float64) + np.asarray(offset, dtype=np.float64)
+
+    def soft_body(e: Dict[str, Any]) -> None:
+        from . import mesh
+        from ._native import TetMesh, TriMesh
+
+        offset = e.pop("offset", (0.0, 0.0, 0.0))
+        fix: List[int] = e.pop("fix", [])
+        sources = [k for k in ("box", "surface", "mesh", "tets") if k in e]
+        if len(sources) != 1:
+            raise ValueError(f"needs exactly one of box, surface, mesh, tets; got {sources or 'none'}")
+        shape_opts = {k: e.pop(k) for k in ("spacing", "method", "seed") if k in e}
+        surf = None
+        if "box" in e:
+            spec = dict(e.pop("box"))
+            tets = mesh.tet_box(tuple(spec.pop("size", (1.0, 1.0, 1.0))), tuple(spec.pop("divisions", (4, 4, 4))))
+            if spec:
+                raise ValueError(f"box: unknown key(s) {', '.join(map(repr, sorted(spec)))}; expected: size, divisions")
+        elif "tets" in e:
+            tets = mesh.load_tets(os.path.join(base, e.pop("tets")))
+        else:
+            surf = surface_of(e)
+            if "spacing" not in shape_opts:
+                raise ValueError("a surface needs a spacing for its tets")
+            tets = mesh.tetrahedralize(surf, **shape_opts)
+            surf = TriMesh(moved(surf.vertices, offset), surf.triangles)
+        tets = TetMesh(moved(tets.vertices, offset), tets.tets)
+        body = b.add_soft_body(tets, surface=surf, **e)
+        if fix:
+            b.fix(body.particles[list(fix)])
+
+    def obstacle_mesh(e: Dict[str, Any]) -> None:
+        offset = e.pop("offset", (0.0, 0.0, 0.0))
+        surf = surface_of(e)
+        b.add_obstacle_mesh(moved(surf.vertices, offset), surf.triangles, **e)
+
+    add("soft_body", soft_body)
+    add("obstacle_mesh", obstacle_mesh)
+    if "collisions" in data:
+        col = dict(data["collisions"])
+        _check_keys(f"{name}: [collisions]", col, _COLLISIONS)
+        try:
+            b.enable_collisions(**col)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{name}: [collisions]: {e}") from None
     if mod.get("fix"):
         try:
             b.fix(mod["fix"])
