@@ -24,7 +24,12 @@ fn bench(c: &mut Criterion) {
         for spacing in [0.05, 0.02] {
             let o = TetrahedralizeOptions { spacing, method, seed: 0 };
             let t = tetrahedralize(&spot, &o).unwrap();
-            println!("spot {name} spacing {spacing}: {} vertices, {} tets, {:?}", t.vertices.len(), t.tets.len(), t.quality());
+            println!(
+                "spot {name} spacing {spacing}: {} vertices, {} tets, {:?}",
+                t.vertices.len(),
+                t.tets.len(),
+                t.quality()
+            );
             g.bench_function(format!("{name}-{spacing}"), |b| b.iter(|| tetrahedralize(&spot, &o).unwrap()));
         }
     }
@@ -38,7 +43,9 @@ fn bench(c: &mut Criterion) {
         }
         bunny.vertices.iter().zip(&u).filter(|&(_, &k)| k).map(|(p, _)| *p).collect()
     };
-    let tets = tetrahedralize(&bunny, &TetrahedralizeOptions { spacing: 0.004, method: Method::Bcc, seed: 0 }).unwrap();
+    let tets =
+        tetrahedralize(&bunny, &TetrahedralizeOptions { spacing: 0.004, method: Method::Bcc, seed: 0 })
+            .unwrap();
     println!("bunny: {} vertices embedded in {} tets", used.len(), tets.tets.len());
     let mut g = c.benchmark_group("embed");
     g.sample_size(10);

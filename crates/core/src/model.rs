@@ -373,10 +373,10 @@ impl ModelBuilder {
         crate::error::non_negative(settings.stiffness, "stiffness")
             .map_err(|r| bad("collision stiffness", r))?;
         crate::error::non_negative(settings.damping, "damping").map_err(|r| bad("collision damping", r))?;
-        if let Some(h) = settings.cell_size {
-            if !(h.is_finite() && h > 0.0) {
-                return Err(bad("cell_size", format!("must be finite and > 0, got {h}")));
-            }
+        if let Some(h) = settings.cell_size
+            && !(h.is_finite() && h > 0.0)
+        {
+            return Err(bad("cell_size", format!("must be finite and > 0, got {h}")));
         }
         self.collisions = Some(settings);
         Ok(())
@@ -640,16 +640,13 @@ impl ModelBuilder {
                 });
             }
         }
-        if let Some(e) = &body.embedding {
-            if e.vertex_count != n {
-                return Err(Error::InvalidParameter {
-                    name: "body embedding",
-                    reason: format!(
-                        "refers to {} tet-mesh vertices, the body has {n} particles",
-                        e.vertex_count
-                    ),
-                });
-            }
+        if let Some(e) = &body.embedding
+            && e.vertex_count != n
+        {
+            return Err(Error::InvalidParameter {
+                name: "body embedding",
+                reason: format!("refers to {} tet-mesh vertices, the body has {n} particles", e.vertex_count),
+            });
         }
         self.bodies.push(body);
         Ok((self.bodies.len() - 1) as u32)

@@ -69,8 +69,8 @@ fn an_external_force_acts_like_the_same_built_in_force_in_every_integrator() {
         IntegratorConfig::from_name("implicit_euler").unwrap(),
     ];
     for config in configs {
-        let mut built_in = Simulation::new(model(true, k), config.clone(), 1e-3).unwrap();
-        let mut external = Simulation::new(model(false, k), config.clone(), 1e-3).unwrap();
+        let mut built_in = Simulation::new(model(true, k), config, 1e-3).unwrap();
+        let mut external = Simulation::new(model(false, k), config, 1e-3).unwrap();
         external.add_external_force(Box::new(ToOrigin { k, begun: 0 }));
         built_in.step_n(500).unwrap();
         external.step_n(500).unwrap();

@@ -174,7 +174,9 @@ pub fn colliding_points<'py>(
 ) -> PyResult<Bound<'py, PyArray2<i64>>> {
     let o = owned(positions, tets, body_ids)?;
     let c = config(self_collisions, cell_size)?;
-    let hits = py.detach(|| collide::colliding_points(&o.bodies(), &c)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let hits = py
+        .detach(|| collide::colliding_points(&o.bodies(), &c))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let rows: Vec<[u32; 2]> = hits.iter().map(|h| [h.vertex, h.tet]).collect();
     Ok(indices_to_numpy(py, &rows))
 }
@@ -193,7 +195,9 @@ pub fn tet_pairs<'py>(
 ) -> PyResult<Bound<'py, PyArray2<i64>>> {
     let o = owned(positions, tets, body_ids)?;
     let c = config(self_collisions, cell_size)?;
-    let pairs = py.detach(|| collide::tet_pairs(&o.bodies(), &c)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let pairs = py
+        .detach(|| collide::tet_pairs(&o.bodies(), &c))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(indices_to_numpy(py, &pairs))
 }
 
@@ -211,7 +215,8 @@ pub fn penetration(
 ) -> PyResult<Contacts> {
     let o = owned(positions, tets, body_ids)?;
     let c = config(self_collisions, cell_size)?;
-    let contacts =
-        py.detach(|| collide::penetration(&o.bodies(), &c)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let contacts = py
+        .detach(|| collide::penetration(&o.bodies(), &c))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(Contacts { inner: contacts })
 }

@@ -208,10 +208,10 @@ fn locate(grid: &Grid, mesh: &TetMesh, p: &Vector3<f64>) -> (u32, [f64; 4], bool
         for &t in grid.cell_tets(c) {
             consider(t, &mut best);
         }
-        if let Some((m, t, w)) = best {
-            if m >= -INSIDE_TOLERANCE {
-                return (t, w, true);
-            }
+        if let Some((m, t, w)) = best
+            && m >= -INSIDE_TOLERANCE
+        {
+            return (t, w, true);
         }
     }
     // Not inside a tet of its cell: search rings of cells outward until a ring adds nothing

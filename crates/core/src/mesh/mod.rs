@@ -191,7 +191,7 @@ impl TetMesh {
             let p = tet.map(|k| vertices[k as usize]);
             let v6 = tet_volume6(&p[0], &p[1], &p[2], &p[3]);
             let scale = (1..4).map(|k| (p[k] - p[0]).norm()).fold(0.0, f64::max);
-            if !(v6.abs() > 1e-12 * scale * scale * scale) {
+            if v6.abs().is_nan() || v6.abs() <= 1e-12 * scale * scale * scale {
                 return Err(Error::InvalidMesh {
                     what: "tet",
                     index: t,

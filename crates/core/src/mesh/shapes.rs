@@ -242,7 +242,7 @@ pub fn tet_box(size: [f64; 3], divisions: [usize; 3]) -> Result<TetMesh> {
     for s in size {
         positive("box size", s)?;
     }
-    if divisions.iter().any(|&d| d == 0) || divisions.iter().product::<usize>() > 10_000_000 {
+    if divisions.contains(&0) || divisions.iter().product::<usize>() > 10_000_000 {
         return Err(Error::InvalidParameter {
             name: "divisions",
             reason: format!("each must be >= 1 and their product <= 1e7, got {divisions:?}"),
@@ -336,7 +336,7 @@ mod tests {
         assert!((t.volume() - 0.048).abs() < 1e-15);
         // a closed boundary of 2 triangles per outer cube face, every one on a face of the box
         let faces = t.boundary_faces();
-        assert_eq!(faces.len(), 2 * 2 * (2 * 1 + 1 * 3 + 2 * 3));
+        assert_eq!(faces.len(), 2 * 2 * (2 + 3 + 2 * 3));
         for (f, _) in &faces {
             let p = f.map(|k| t.vertices[k as usize]);
             let on_face = (0..3).any(|a| {

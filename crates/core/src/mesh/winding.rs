@@ -170,7 +170,7 @@ mod tests {
         let w = WindingNumber::new(&s);
         let mut worst: f64 = 0.0;
         for k in 0..400 {
-            let t = k as f64 * 0.7853;
+            let t = k as f64 * 0.7813;
             let p = Vector3::new(1.6 * t.sin(), 0.5 * (1.3 * t).cos(), 1.6 * (0.9 * t).cos());
             let (fast, exact) = (w.at(&p), brute(&s, &p));
             worst = worst.max((fast - exact).abs());
