@@ -71,7 +71,7 @@ def test_penetration_of_a_small_box_pushed_into_a_big_one_is_the_distance_to_the
 
 def test_bad_arrays_are_named() -> None:
     v, t, ids = _two_boxes((0.5, 0, 0))
-    with pytest.raises(ValueError, match="body_ids must have one entry per position"):
+    with pytest.raises(ValueError, match="body_ids must have one entry per tet"):
         hooke.collide.colliding_points(v, t, ids[:-1])
     with pytest.raises(IndexError, match="tets: row 0"):
         hooke.collide.penetration(v[:3], t, ids[:3])
@@ -155,6 +155,7 @@ def test_self_collision_of_a_folded_strip_is_detected() -> None:
     far = v[:, 0] > 0.0
     v[far, 0] = -v[far, 0] + 0.05
     v[far, 1] = v[far, 1] + 0.05
+    v[far, 2] = v[far, 2] + 0.03  # off the near half's surfaces: some vertices strictly inside it
     ids = np.zeros(len(v), dtype=np.int64)
     assert len(hooke.collide.colliding_points(v, strip.tets, ids)) == 0
     hits = hooke.collide.colliding_points(v, strip.tets, ids, self_collisions=True)
@@ -191,3 +192,29 @@ def test_scene_files_build_soft_bodies_obstacle_meshes_and_collisions() -> None:
     bad = dict(scene, soft_body=[{"density": 1.0}])
     with pytest.raises(ValueError, match="exactly one of box, surface, mesh, tets"):
         load_scene(bad)
+
+
+def test_touching_surfaces_are_not_inside_but_internal_faces_are() -> None:
+    box = hooke.mesh.tet_box((1.0, 1.0, 1.0), (2, 2, 2))
+    n, nt = len(box.vertices), len(box.tets)
+    per_tet = np.repeat([0, 1], nt)
+    # face to face: the second box's face x = 0.5 lies on the first's boundary
+    v = np.vstack([box.vertices, box.vertices + (1.0, 0.0, 0.0)])
+    t = np.vstack([box.tets, box.tets + n])
+    assert len(hooke.collide.colliding_points(v, t, per_tet)) == 0
+    assert len(hooke.collide.penetration(v, t, per_tet)) == 0
+    # moved in by half a cell: the vertices at x = 0.5 (the first box's internal plane x = 0
+    # is at the second's x = -0.5 + 0.5) ... vertices exactly on the first box's internal plane
+    # x = 0 that are not on its surface count as inside
+    v = np.vstack([box.vertices, box.vertices + (0.5, 0.0, 0.0)])
+    hits = hooke.collide.colliding_points(v, t, per_tet)
+    second = hits[hits[:, 0] >= n, 0] - n
+    on_plane = box.vertices[second]
+    np.testing.assert_allclose(on_plane[:, 0], -0.5)  # at x = 0 of the first box
+    assert (np.abs(on_plane[:, 1:]) < 0.5 - 1e-12).all()  # and not on its surface
+    assert len(second) == 1  # the centre of the second box's face x = -0.5
+    # per-vertex ids give the same; a stray vertex in no tet is ignored
+    per_vertex = np.repeat([0, 1], n)
+    np.testing.assert_array_equal(hooke.collide.colliding_points(v, t, per_vertex), hits)
+    stray = np.vstack([v, [[0.1, 0.1, 0.1]]])
+    np.testing.assert_array_equal(hooke.collide.colliding_points(stray, t, np.append(per_vertex, 1)), hits)

@@ -13,8 +13,9 @@
 //!   (unless [`Config::self_collisions`]; buckets that hold only vertices of the tet's own
 //!   body are not even scanned), and when it lies outside the box (which filters
 //!   hash collisions: vertices of other cells in the same bucket). A bucket that two cells
-//!   of the box share is scanned once, so a vertex is tested at most once per tet. The rest get barycentric coordinates; inside means all four
-//!   `>= -eps` ([`Config::eps`]).
+//!   of the box share is scanned once, so a vertex is tested at most once per tet. The rest get barycentric coordinates; in the tet means all four
+//!   `>= -eps` ([`Config::eps`]). A vertex on the other body's surface (on a boundary face of
+//!   a tet that contains it) is not inside that body.
 //!
 //! A point on a face shared by two tets of a body is inside both; each (vertex, body) is
 //! reported once, in the tet where its smallest barycentric weight is largest (ties: the
@@ -196,6 +197,9 @@ pub struct SpatialHash {
     default_cell: Option<(usize, f64)>,
     /// `(vertex count, prime)` of the last default table size.
     prime_for: (usize, usize),
+    /// The tets and bodies the boundary mask was computed for, and the mask.
+    mask_for: (Vec<[u32; 4]>, Vec<u32>),
+    mask: Vec<u8>,
 }
 
 impl SpatialHash {
@@ -398,6 +402,10 @@ impl SpatialHash {
             return Vec::new();
         }
         self.pass1(bodies, config);
+        if self.mask_for.0 != bodies.tets || self.mask_for.1 != bodies.tet_body {
+            self.mask = boundary_mask(bodies.tets, bodies.tet_body);
+            self.mask_for = (bodies.tets.to_vec(), bodies.tet_body.to_vec());
+        }
         let this = &*self;
         let (x, eps, selfc) = (bodies.positions, config.eps, config.self_collisions);
         let chunks: Vec<Vec<PointHit>> = bodies
@@ -465,18 +473,75 @@ impl SpatialHash {
                 out
             })
             .collect();
-        finish(chunks.concat(), bodies.tet_body)
+        finish(chunks.concat(), bodies.tet_body, &self.mask, eps)
     }
 }
 
+/// Per tet, bit `k` set when its face opposite vertex `k` is on its body's boundary (belongs to
+/// no other tet of the same body).
+pub fn boundary_mask(tets: &[[u32; 4]], tet_body: &[u32]) -> Vec<u8> {
+    let mut keyed: Vec<(u32, [u32; 3], u32)> = Vec::with_capacity(4 * tets.len());
+    for (t, tet) in tets.iter().enumerate() {
+        for k in 0..4 {
+            let mut f = [tet[(k + 1) % 4], tet[(k + 2) % 4], tet[(k + 3) % 4]];
+            f.sort_unstable();
+            keyed.push((tet_body[t], f, (4 * t + k) as u32));
+        }
+    }
+    keyed.par_sort_unstable();
+    let mut mask = vec![0u8; tets.len()];
+    let mut i = 0;
+    while i < keyed.len() {
+        let mut j = i + 1;
+        while j < keyed.len() && keyed[j].0 == keyed[i].0 && keyed[j].1 == keyed[i].1 {
+            j += 1;
+        }
+        if j - i == 1 {
+            let code = keyed[i].2 as usize;
+            mask[code / 4] |= 1 << (code % 4);
+        }
+        i = j;
+    }
+    mask
+}
+
+/// Whether a point with weights `w` in a tet with boundary `mask` lies on one of the tet's
+/// boundary faces (its weight there within `eps` of 0).
+#[inline]
+pub(crate) fn on_boundary(w: &[f64; 4], mask: u8, eps: f64) -> bool {
+    (0..4).any(|k| mask & (1 << k) != 0 && w[k] <= eps)
+}
+
 /// Keeps one hit per (vertex, body): the largest smallest weight, then the lowest tet; sorts
-/// the result by `(vertex, tet)`.
-pub(crate) fn finish(mut hits: Vec<PointHit>, tet_body: &[u32]) -> Vec<PointHit> {
+/// the result by `(vertex, tet)`. A vertex on the body's surface is not inside it: when any of
+/// the body's tets that contain the vertex has it on a boundary face (`mask`), the vertex is
+/// dropped for that body. (The surface through a point lies on a face of a tet that contains
+/// the point, so this catches every point on the surface, on faces, edges and corners alike;
+/// a point on a face shared by two tets of the body is inside.)
+pub(crate) fn finish(mut hits: Vec<PointHit>, tet_body: &[u32], mask: &[u8], eps: f64) -> Vec<PointHit> {
     hits.sort_unstable_by(|a, b| {
         (a.vertex, tet_body[a.tet as usize])
             .cmp(&(b.vertex, tet_body[b.tet as usize]))
             .then(min4(&b.weights).total_cmp(&min4(&a.weights)))
             .then(a.tet.cmp(&b.tet))
+    });
+    let key = |h: &PointHit| (h.vertex, tet_body[h.tet as usize]);
+    let mut keep = vec![true; hits.len()];
+    let mut i = 0;
+    while i < hits.len() {
+        let mut j = i + 1;
+        while j < hits.len() && key(&hits[j]) == key(&hits[i]) {
+            j += 1;
+        }
+        if hits[i..j].iter().any(|h| on_boundary(&h.weights, mask[h.tet as usize], eps)) {
+            keep[i..j].fill(false);
+        }
+        i = j;
+    }
+    let mut k = 0;
+    hits.retain(|_| {
+        k += 1;
+        keep[k - 1]
     });
     hits.dedup_by(|later, first| {
         later.vertex == first.vertex && tet_body[later.tet as usize] == tet_body[first.tet as usize]
@@ -503,6 +568,7 @@ pub fn colliding_points_brute_force(bodies: &Bodies, config: &Config) -> Result<
     bodies.validate()?;
     config.validate()?;
     let x = bodies.positions;
+    let mask = boundary_mask(bodies.tets, bodies.tet_body);
     let mut hits = Vec::new();
     for (t, tet) in bodies.tets.iter().enumerate() {
         let Some(frame) = TetFrame::new(tet.map(|v| x[v as usize])) else { continue };
@@ -520,7 +586,7 @@ pub fn colliding_points_brute_force(bodies: &Bodies, config: &Config) -> Result<
             }
         }
     }
-    Ok(finish(hits, bodies.tet_body))
+    Ok(finish(hits, bodies.tet_body, &mask, config.eps))
 }
 
 #[cfg(test)]
@@ -588,9 +654,11 @@ mod tests {
         let got = colliding_points(&s.bodies(), &cfg).unwrap();
         let want = colliding_points_brute_force(&s.bodies(), &cfg).unwrap();
         assert_eq!(got, want);
-        // every P vertex with x <= 1 is inside Q (those at x = 0.5 lie on internal faces)
+        // a P vertex with every coordinate below 1 is inside Q (at x = 0.5 it lies on internal
+        // faces); one with a coordinate equal to 1 lies on Q's surface, which is not inside
         let inside: Vec<u32> =
-            (base..base + 8).filter(|&v| s.positions[v as usize].iter().all(|&c| c <= 1.0)).collect();
+            (base..base + 8).filter(|&v| s.positions[v as usize].iter().all(|&c| c < 1.0)).collect();
+        assert_eq!(inside.len(), 1);
         let found: Vec<u32> = got.iter().filter(|h| h.vertex >= base).map(|h| h.vertex).collect();
         assert_eq!(found, inside);
         for h in &got {

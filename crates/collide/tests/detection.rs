@@ -36,9 +36,10 @@ fn points_on_the_shared_faces_of_another_body_are_inside() {
     let cfg = Config::default();
     let got = colliding_points(&s.bodies(), &cfg).unwrap();
     assert_eq!(got, colliding_points_brute_force(&s.bodies(), &cfg).unwrap());
-    // all 18 vertices of P (y = 0.25 and 0.75, on Q's faces x, z in {0, 0.5, 1}) are inside
+    // P's 18 vertices lie at y = 0.25 and 0.75 on Q's faces x, z in {0, 0.5, 1}: those on the
+    // internal planes x = z = 0.5 are inside Q; those on Q's boundary (x or z in {0, 1}) are not
     let p_hits: Vec<u32> = got.iter().map(|h| h.vertex).filter(|&v| v >= base).collect();
-    assert_eq!(p_hits, (base..base + 18).collect::<Vec<_>>());
+    assert_eq!(p_hits, vec![base + 7, base + 10]);
 }
 
 #[test]
@@ -72,7 +73,8 @@ fn results_are_identical_on_any_thread_count() {
 }
 
 /// A bar of `n x 1 x 1` cubes of edge 0.1 wrapped around the z axis at radius 1 through an
-/// angle of `2 pi + 0.3`: its last 0.3 rad lie inside its first.
+/// angle of `2 pi + 0.3`, drifting by 0.02 outward and along z per turn: its last 0.3 rad
+/// overlap its first, with some vertices strictly inside it (not on its surface).
 fn wrapped_strip() -> SceneBuilder {
     let n = 66;
     let (mut x, t) = cube_grid([n, 1, 1], Vector3::zeros(), 0.1);
@@ -80,8 +82,9 @@ fn wrapped_strip() -> SceneBuilder {
     let len = n as f64 * 0.1;
     for p in &mut x {
         let th = p.x / len * angle;
-        let r = 1.0 + p.y;
-        *p = Vector3::new(r * th.cos(), r * th.sin(), p.z);
+        let drift = 0.02 * th / std::f64::consts::TAU;
+        let r = 1.0 + p.y + drift;
+        *p = Vector3::new(r * th.cos(), r * th.sin(), p.z + drift);
     }
     let mut s = SceneBuilder::new();
     s.add_body(&x, &t);
