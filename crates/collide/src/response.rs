@@ -252,7 +252,7 @@ impl ExternalForce for ContactForces {
         }
     }
 
-    fn add_jacobian_product(
+    fn add_coupling_product(
         &self,
         x: &[Vector3<f64>],
         _v: &[Vector3<f64>],
@@ -260,24 +260,23 @@ impl ExternalForce for ContactForces {
         ky: &mut [Vector3<f64>],
         dy: &mut [Vector3<f64>],
     ) {
-        // K = -k_c (a a^T) (x) (r r^T) with a = (1, -w_0, ..., -w_3) over (p, tet): the product
-        // is -k_c r (r . (y_p - sum w_j y_j)) on p and its reaction on the tet's vertices.
+        // K = -k_c (a a^T) (x) (r r^T) with a = (1, -w_0, ..., -w_3) over (p, tet); its
+        // off-diagonal blocks are a_i a_j (-k_c r r^T) for i != j, so row i of the coupling
+        // product is -k_c r a_i (r . (sum_j a_j y_j - a_i y_i)). The diagonal blocks are in
+        // add_jacobian_diagonals.
         let (kc, cc) = (self.params.stiffness, self.params.damping);
         for c in &self.contacts {
             if c.depth(x) <= 0.0 {
                 continue;
             }
-            let mut rel = y[c.p as usize];
-            for j in 0..4 {
-                rel -= y[c.tet[j] as usize] * c.w[j];
-            }
-            let s = c.r.dot(&rel);
-            let (fk, fd) = (c.r * (-kc * s), c.r * (-cc * s));
-            ky[c.p as usize] += fk;
-            dy[c.p as usize] += fd;
-            for j in 0..4 {
-                ky[c.tet[j] as usize] -= fk * c.w[j];
-                dy[c.tet[j] as usize] -= fd * c.w[j];
+            let ends = [c.p, c.tet[0], c.tet[1], c.tet[2], c.tet[3]];
+            let a = [1.0, -c.w[0], -c.w[1], -c.w[2], -c.w[3]];
+            let s: f64 = (0..5).map(|i| a[i] * c.r.dot(&y[ends[i] as usize])).sum();
+            for i in 0..5 {
+                let others = s - a[i] * c.r.dot(&y[ends[i] as usize]);
+                let e = ends[i] as usize;
+                ky[e] -= c.r * (kc * a[i] * others);
+                dy[e] -= c.r * (cc * a[i] * others);
             }
         }
     }

@@ -95,6 +95,50 @@ fn jacobian_diagonal_blocks_match_finite_differences() {
 }
 
 #[test]
+fn diagonal_blocks_plus_coupling_product_are_the_directional_derivative() {
+    let s = overlapping_grids(3, 3, 0.2, 11);
+    let (kc, cc) = (2e3, 7.0);
+    let mut f = forces_for(&s, kc, cc);
+    f.detect(&s.positions).unwrap();
+    assert!(f.couples());
+    let c = f.contacts();
+    // move only vertices that no shallow contact (d < 1e-4) touches, so that no depth changes sign
+    let n = s.positions.len();
+    let mut shallow = vec![false; n];
+    for i in 0..c.len() {
+        if c.depths[i] < 1e-4 {
+            shallow[c.particles[i] as usize] = true;
+            for &v in &s.tets[c.tets[i] as usize] {
+                shallow[v as usize] = true;
+            }
+        }
+    }
+    let x = s.positions.clone();
+    let mut rng = Lcg::new(5);
+    let v: Vec<_> = x.iter().map(|_| rng.vec3(0.5)).collect();
+    let y: Vec<_> = (0..n).map(|p| if shallow[p] { Vector3::zeros() } else { rng.vec3(1.0) }).collect();
+    let (mut kd, mut dd) = (vec![Matrix3::zeros(); n], vec![Matrix3::zeros(); n]);
+    f.add_jacobian_diagonals(&x, &v, &mut kd, &mut dd);
+    let (mut ky, mut dy) = (vec![Vector3::zeros(); n], vec![Vector3::zeros(); n]);
+    f.add_coupling_product(&x, &v, &y, &mut ky, &mut dy);
+    let h = 1e-7;
+    let shift = |a: &[Vector3<f64>], t: f64| a.iter().zip(&y).map(|(a, y)| a + y * t).collect::<Vec<_>>();
+    let (fxp, fxm) = (total_force(&f, &shift(&x, h), &v), total_force(&f, &shift(&x, -h), &v));
+    let (fvp, fvm) = (total_force(&f, &x, &shift(&v, h)), total_force(&f, &x, &shift(&v, -h)));
+    let mut coupled = 0;
+    for p in 0..n {
+        let k_y = kd[p] * y[p] + ky[p];
+        let d_y = dd[p] * y[p] + dy[p];
+        let fd_k = (fxp[p] - fxm[p]) / (2.0 * h);
+        let fd_d = (fvp[p] - fvm[p]) / (2.0 * h);
+        assert!((k_y - fd_k).norm() < 1e-6 * kc, "K y at {p}: {k_y:?} vs {fd_k:?}");
+        assert!((d_y - fd_d).norm() < 1e-4, "D y at {p}: {d_y:?} vs {fd_d:?}");
+        coupled += (ky[p].norm() > 1e-6) as usize;
+    }
+    assert!(coupled > 10, "{coupled}");
+}
+
+#[test]
 fn elastic_force_is_minus_the_energy_gradient() {
     let s = overlapping_grids(3, 3, 0.2, 3);
     let mut f = forces_for(&s, 1e3, 0.0);

@@ -39,11 +39,11 @@ pub trait ExternalForce: Send + Sync + std::fmt::Debug {
         k: &mut [Matrix3<f64>],
         d: &mut [Matrix3<f64>],
     );
-    /// Adds the products of the whole Jacobians with `y`: `K y` into `ky` and `D y` into `dy`
-    /// (diagonal and coupling blocks). Implicit Euler uses it to apply the exact system matrix
-    /// (so that momentum is conserved by couplings its fixed pattern lacks). The default takes
-    /// the diagonal blocks only, right for a force on each particle alone.
-    fn add_jacobian_product(
+    /// Adds the products of the Jacobians' coupling (off-diagonal) blocks with `y`: into `ky`
+    /// for `K`, into `dy` for `D`. Implicit Euler applies them matrix-free on top of its fixed
+    /// pattern, which holds the diagonal blocks, so that couplings the pattern lacks still act
+    /// (and momentum is conserved). The default adds nothing: a force on each particle alone.
+    fn add_coupling_product(
         &self,
         x: &[Vector3<f64>],
         v: &[Vector3<f64>],
@@ -51,16 +51,10 @@ pub trait ExternalForce: Send + Sync + std::fmt::Debug {
         ky: &mut [Vector3<f64>],
         dy: &mut [Vector3<f64>],
     ) {
-        let n = x.len();
-        let (mut k, mut d) = (vec![Matrix3::zeros(); n], vec![Matrix3::zeros(); n]);
-        self.add_jacobian_diagonals(x, v, &mut k, &mut d);
-        for i in 0..n {
-            ky[i] += k[i] * y[i];
-            dy[i] += d[i] * y[i];
-        }
+        let _ = (x, v, y, ky, dy);
     }
     /// Whether the Jacobians couple particles (off-diagonal blocks), so that implicit Euler must
-    /// apply [`ExternalForce::add_jacobian_product`] on top of its pattern. Default: no.
+    /// apply [`ExternalForce::add_coupling_product`] on top of its pattern. Default: no.
     fn couples(&self) -> bool {
         false
     }

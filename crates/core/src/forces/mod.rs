@@ -242,8 +242,9 @@ impl ForceField {
         self.external.iter().any(|e| e.couples())
     }
 
-    /// Sets `ky = K_ext y` and `dy = D_ext y` for the external forces' whole Jacobians.
-    pub fn external_jacobian_product(
+    /// Sets `ky` and `dy` to the external forces' coupling (off-diagonal) blocks of `K` and
+    /// `D` times `y`.
+    pub fn external_coupling_product(
         &self,
         x: &[Vector3<f64>],
         v: &[Vector3<f64>],
@@ -253,8 +254,8 @@ impl ForceField {
     ) {
         ky.fill(Vector3::zeros());
         dy.fill(Vector3::zeros());
-        for e in &self.external {
-            e.add_jacobian_product(x, v, y, ky, dy);
+        for e in self.external.iter().filter(|e| e.couples()) {
+            e.add_coupling_product(x, v, y, ky, dy);
         }
     }
 

@@ -349,7 +349,7 @@ pub struct ImplicitEuler {
     /// Per particle: the external forces' (contacts') diagonal blocks of df/dx and df/dv.
     ext_k: Vec<Matrix3<f64>>,
     ext_d: Vec<Matrix3<f64>>,
-    /// `K_ext v` over the external forces' whole Jacobian (when they couple particles).
+    /// The external forces' coupling (off-diagonal) blocks times `v`, when they couple particles.
     ext_kv: Vec<Vector3<f64>>,
     rhs: Vec<f64>,
     /// The unknown of the linear solve (kept between steps: CG's warm start).
@@ -444,9 +444,9 @@ impl ImplicitEuler {
         let external = forces.external_jacobian_diagonals(x, v, &mut self.ext_k, &mut self.ext_d);
         let coupled = external && forces.externals_couple();
         if coupled {
-            // K_ext v over the whole Jacobian, so that the right-hand side's K v stays exact
+            // the coupling blocks' share of K v, so that the right-hand side's K v stays exact
             let mut dv_unused = zeros(x.len());
-            forces.external_jacobian_product(x, v, v, &mut self.ext_kv, &mut dv_unused);
+            forces.external_coupling_product(x, v, v, &mut self.ext_kv, &mut dv_unused);
         }
         let (ext_k, ext_d, ext_kv) = (&self.ext_k, &self.ext_d, &self.ext_kv);
         let mode = Jacobian::System { clamp: self.options.clamp_compression };
@@ -480,7 +480,10 @@ impl ImplicitEuler {
                 let mut acc = Vector3::zeros();
                 if external {
                     block -= ext_d[i] * h + ext_k[i] * h2;
-                    acc += if coupled { ext_kv[i] } else { ext_k[i] * v[i] };
+                    acc += ext_k[i] * v[i];
+                    if coupled {
+                        acc += ext_kv[i];
+                    }
                 }
                 for o in model.obstacles() {
                     let (k, d) = obstacle_blocks(o, x[i], v[i], mode);
@@ -553,50 +556,26 @@ impl ImplicitEuler {
         v: &[Vector3<f64>],
         h: f64,
     ) -> Result<(u32, f64)> {
-        if forces.externals_couple() {
-            return self.solve_coupled(forces, x, v, h);
-        }
-        if self.cholesky.is_none() {
-            self.update_preconditioner();
-        }
-        let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
         let b_norm = self.rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
         // a system at rest: squares of such tiny values underflow inside the solvers
         if b_norm < 1e-150 {
             self.dv.fill(0.0);
             return Ok((0, 0.0));
         }
+        if self.cholesky.is_none() {
+            self.update_preconditioner();
+        }
+        if forces.externals_couple() {
+            return self.solve_coupled(forces, x, v, h);
+        }
+        let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
+        let params = self.cg_params();
         match &mut self.cholesky {
             Some((sym, l)) => {
-                let llt = sym
-                    .factorize_numeric_llt(
-                        l,
-                        a,
-                        Side::Lower,
-                        Default::default(),
-                        Par::Seq,
-                        MemStack::new(&mut self.buffer),
-                        Default::default(),
-                    )
-                    .map_err(|e| not_positive_definite(format!("{e:?}")))?;
-                self.dv.copy_from_slice(&self.rhs);
-                llt.solve_in_place_with_conj(
-                    Conj::No,
-                    ColMut::from_slice_mut(&mut self.dv).as_mat_mut(),
-                    Par::Seq,
-                    MemStack::new(&mut self.buffer),
-                );
+                factorize_and_solve(sym, l, a, &self.rhs, &mut self.dv, &mut self.buffer)?;
                 Ok((1, relative_residual(a, &self.dv, &self.rhs, b_norm)))
             }
             None => {
-                let params = CgParams {
-                    // faer 0.24 leaves the residual unset with `Zero`: always pass MaybeNonZero
-                    initial_guess: InitialGuessStatus::MaybeNonZero,
-                    abs_tolerance: 0.0,
-                    rel_tolerance: self.options.tolerance,
-                    max_iters: self.options.max_iterations as usize,
-                    ..Default::default()
-                };
                 self.cg_last.copy_from_slice(&self.dv);
                 let out = ColMut::from_slice_mut(&mut self.dv).as_mat_mut();
                 let rhs = ColRef::from_slice(&self.rhs).as_mat();
@@ -644,55 +623,15 @@ impl ImplicitEuler {
         v: &[Vector3<f64>],
         h: f64,
     ) -> Result<(u32, f64)> {
-        let b_norm = self.rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if b_norm < 1e-150 {
-            self.dv.fill(0.0);
-            return Ok((0, 0.0));
-        }
-        if self.cholesky.is_none() {
-            self.update_preconditioner();
-        }
         let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
-        let op = FullSystem {
-            a,
-            forces,
-            x,
-            v,
-            particle: &self.pattern.particle,
-            ext_k: &self.ext_k,
-            ext_d: &self.ext_d,
-            h,
-        };
-        let params = CgParams {
-            initial_guess: InitialGuessStatus::MaybeNonZero,
-            abs_tolerance: 0.0,
-            rel_tolerance: self.options.tolerance,
-            max_iters: self.options.max_iterations as usize,
-            ..Default::default()
-        };
+        let op = FullSystem { a, forces, x, v, particle: &self.pattern.particle, h };
+        let params = self.cg_params();
         let mut count = 0u32;
         let result = match &mut self.cholesky {
             Some((sym, l)) => {
-                let llt = sym
-                    .factorize_numeric_llt(
-                        l,
-                        a,
-                        Side::Lower,
-                        Default::default(),
-                        Par::Seq,
-                        MemStack::new(&mut self.buffer),
-                        Default::default(),
-                    )
-                    .map_err(|e| not_positive_definite(format!("{e:?}")))?;
-                let pre = LltPrecond { llt, sym, n: self.dv.len() };
                 // the factor's own solution is the first guess
-                self.dv.copy_from_slice(&self.rhs);
-                llt.solve_in_place_with_conj(
-                    Conj::No,
-                    ColMut::from_slice_mut(&mut self.dv).as_mat_mut(),
-                    Par::Seq,
-                    MemStack::new(&mut self.buffer),
-                );
+                let llt = factorize_and_solve(sym, l, a, &self.rhs, &mut self.dv, &mut self.buffer)?;
+                let pre = LltPrecond { llt, sym, n: self.dv.len() };
                 let mut buf = MemBuffer::new(conjugate_gradient_scratch(&pre, &op, 1, Par::Seq));
                 let out = ColMut::from_slice_mut(&mut self.dv).as_mat_mut();
                 let rhs = ColRef::from_slice(&self.rhs).as_mat();
@@ -732,6 +671,18 @@ impl ImplicitEuler {
         }
     }
 
+    /// Conjugate gradients' settings from the options.
+    fn cg_params(&self) -> CgParams<f64> {
+        CgParams {
+            // faer 0.24 leaves the residual unset with `Zero`: always pass MaybeNonZero
+            initial_guess: InitialGuessStatus::MaybeNonZero,
+            abs_tolerance: 0.0,
+            rel_tolerance: self.options.tolerance,
+            max_iters: self.options.max_iterations as usize,
+            ..Default::default()
+        }
+    }
+
     fn update_preconditioner(&mut self) {
         let (values, jacobi) = (&self.values, self.options.preconditioner == Preconditioner::Jacobi);
         let none = self.options.preconditioner == Preconditioner::None;
@@ -750,6 +701,37 @@ impl ImplicitEuler {
     }
 }
 
+/// Factorises the pattern `a` numerically (into `l`, with the symbolic analysis `sym`) and
+/// writes the factor's solution of `a dv = rhs` into `dv`; returns the factor.
+fn factorize_and_solve<'a>(
+    sym: &'a SymbolicCholesky<usize>,
+    l: &'a mut [f64],
+    a: SparseColMatRef<'_, usize, f64>,
+    rhs: &[f64],
+    dv: &mut [f64],
+    buffer: &mut MemBuffer,
+) -> Result<faer::sparse::linalg::cholesky::LltRef<'a, usize, f64>> {
+    let llt = sym
+        .factorize_numeric_llt(
+            l,
+            a,
+            Side::Lower,
+            Default::default(),
+            Par::Seq,
+            MemStack::new(buffer),
+            Default::default(),
+        )
+        .map_err(|e| not_positive_definite(format!("{e:?}")))?;
+    dv.copy_from_slice(rhs);
+    llt.solve_in_place_with_conj(
+        Conj::No,
+        ColMut::from_slice_mut(dv).as_mat_mut(),
+        Par::Seq,
+        MemStack::new(buffer),
+    );
+    Ok(llt)
+}
+
 /// The whole implicit system `A = M - h D - h^2 K`: the assembled pattern (which holds the
 /// external forces' diagonal blocks) plus their coupling blocks, applied matrix-free.
 #[derive(Debug)]
@@ -759,8 +741,6 @@ struct FullSystem<'a> {
     x: &'a [Vector3<f64>],
     v: &'a [Vector3<f64>],
     particle: &'a [u32],
-    ext_k: &'a [Matrix3<f64>],
-    ext_d: &'a [Matrix3<f64>],
     h: f64,
 }
 
@@ -795,12 +775,11 @@ impl LinOp<f64> for FullSystem<'_> {
             for (a, &p) in self.particle.iter().enumerate() {
                 y[p as usize] = Vector3::new(*src.get(3 * a), *src.get(3 * a + 1), *src.get(3 * a + 2));
             }
-            self.forces.external_jacobian_product(self.x, self.v, &y, &mut ky, &mut dy);
+            self.forces.external_coupling_product(self.x, self.v, &y, &mut ky, &mut dy);
             let (h, h2) = (self.h, self.h * self.h);
             for (a, &p) in self.particle.iter().enumerate() {
                 let i = p as usize;
-                // the coupling part only: the diagonal blocks are in the pattern already
-                let corr = -((dy[i] - self.ext_d[i] * y[i]) * h + (ky[i] - self.ext_k[i] * y[i]) * h2);
+                let corr = -(dy[i] * h + ky[i] * h2);
                 for d in 0..3 {
                     *dst.rb_mut().get_mut(3 * a + d) += corr[d];
                 }
@@ -902,9 +881,10 @@ impl Integrator for ImplicitEuler {
                 let r = self.f[p] * h - (v1[p] - cur.v[p]) * m[p];
                 self.rhs[3 * a..3 * a + 3].copy_from_slice(r.as_slice());
             }
-            (self.x1, self.v1) = (x1, v1);
             self.dv.fill(0.0); // the Newton correction has no useful warm start
-            let (it, res) = self.solve(forces, &self.x1.clone(), &self.v1.clone(), h)?;
+            let solved = self.solve(forces, &x1, &v1, h);
+            (self.x1, self.v1) = (x1, v1);
+            let (it, res) = solved?;
             stats.iterations += it;
             stats.residual = res;
             for (a, &p) in self.pattern.particle.iter().enumerate() {
