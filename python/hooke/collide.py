@@ -19,49 +19,6 @@ used by no tet are ignored.
 (True, True)
 """
 
-from __future__ import annotations
-
-from typing import Optional
-
-import numpy as np
-import numpy.typing as npt
-
-from . import _native
-from ._native import Contacts
+from ._native import Contacts, colliding_points, penetration, tet_pairs
 
 __all__ = ["Contacts", "colliding_points", "penetration", "tet_pairs"]
-
-
-def colliding_points(
-    positions: npt.ArrayLike,
-    tets: npt.ArrayLike,
-    body_ids: npt.ArrayLike,
-    self_collisions: bool = False,
-    cell_size: Optional[float] = None,
-) -> npt.NDArray[np.int64]:
-    """(K, 2) rows ``(vertex, tet)``: the vertex lies inside (or on) a tet of another body, or,
-    with ``self_collisions``, of its own body but not a tet it belongs to. Sorted."""
-    return _native.colliding_points(positions, tets, body_ids, self_collisions, cell_size)
-
-
-def tet_pairs(
-    positions: npt.ArrayLike,
-    tets: npt.ArrayLike,
-    body_ids: npt.ArrayLike,
-    self_collisions: bool = False,
-    cell_size: Optional[float] = None,
-) -> npt.NDArray[np.int64]:
-    """(K, 2) rows ``(a, b)``, ``a < b``: intersecting tets (exact separating-axis test)."""
-    return _native.tet_pairs(positions, tets, body_ids, self_collisions, cell_size)
-
-
-def penetration(
-    positions: npt.ArrayLike,
-    tets: npt.ArrayLike,
-    body_ids: npt.ArrayLike,
-    self_collisions: bool = False,
-    cell_size: Optional[float] = None,
-) -> Contacts:
-    """Penetration depth and push-out direction of every penetrating vertex, one row per
-    (vertex, body it penetrates); see ``hooke.Contacts``."""
-    return _native.penetration(positions, tets, body_ids, self_collisions, cell_size)

@@ -8,6 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::convert::{index_rows, indices_to_numpy, rows3, to_numpy3};
+use crate::error::IntoPyResult;
 
 type F64Like<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 type I64Like<'py> = PyArrayLikeDyn<'py, i64, AllowTypeChange>;
@@ -163,14 +164,23 @@ fn owned(positions: F64Like<'_>, tets: I64Like<'_>, body_ids: I64Like<'_>) -> Py
         }
     }
     let o = Owned { positions, tets, tet_body, vertex_body };
-    o.bodies().validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    o.bodies().validate().map_err(hooke_core::Error::from).py()?;
     Ok(o)
 }
 
-fn config(self_collisions: bool, cell_size: Option<f64>) -> PyResult<collide::Config> {
+/// Converts the arrays and the settings, runs `f` on them with the GIL released, and maps its
+/// error through the one error mapping.
+fn run<T: Send>(
+    py: Python<'_>,
+    (positions, tets, body_ids): (F64Like<'_>, I64Like<'_>, I64Like<'_>),
+    self_collisions: bool,
+    cell_size: Option<f64>,
+    f: impl FnOnce(&collide::Bodies<'_>, &collide::Config) -> collide::Result<T> + Send,
+) -> PyResult<T> {
+    let o = owned(positions, tets, body_ids)?;
     let c = collide::Config { cell_size, self_collisions, ..collide::Config::default() };
-    c.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
-    Ok(c)
+    c.validate().map_err(hooke_core::Error::from).py()?;
+    py.detach(|| f(&o.bodies(), &c)).map_err(hooke_core::Error::from).py()
 }
 
 /// (K, 2) (vertex, tet) pairs: a vertex inside a tet of another body (or, with
@@ -185,11 +195,8 @@ pub fn colliding_points<'py>(
     self_collisions: bool,
     cell_size: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray2<i64>>> {
-    let o = owned(positions, tets, body_ids)?;
-    let c = config(self_collisions, cell_size)?;
-    let hits = py
-        .detach(|| collide::colliding_points(&o.bodies(), &c))
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let arrays = (positions, tets, body_ids);
+    let hits = run(py, arrays, self_collisions, cell_size, |b, c| collide::colliding_points(b, c))?;
     let rows: Vec<[u32; 2]> = hits.iter().map(|h| [h.vertex, h.tet]).collect();
     Ok(indices_to_numpy(py, &rows))
 }
@@ -206,11 +213,8 @@ pub fn tet_pairs<'py>(
     self_collisions: bool,
     cell_size: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray2<i64>>> {
-    let o = owned(positions, tets, body_ids)?;
-    let c = config(self_collisions, cell_size)?;
-    let pairs = py
-        .detach(|| collide::tet_pairs(&o.bodies(), &c))
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let arrays = (positions, tets, body_ids);
+    let pairs = run(py, arrays, self_collisions, cell_size, |b, c| collide::tet_pairs(b, c))?;
     Ok(indices_to_numpy(py, &pairs))
 }
 
@@ -226,10 +230,7 @@ pub fn penetration(
     self_collisions: bool,
     cell_size: Option<f64>,
 ) -> PyResult<Contacts> {
-    let o = owned(positions, tets, body_ids)?;
-    let c = config(self_collisions, cell_size)?;
-    let contacts = py
-        .detach(|| collide::penetration(&o.bodies(), &c))
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let arrays = (positions, tets, body_ids);
+    let contacts = run(py, arrays, self_collisions, cell_size, |b, c| collide::penetration(b, c))?;
     Ok(Contacts { inner: contacts })
 }

@@ -64,6 +64,26 @@ pub fn index_rows<const K: usize>(
         .collect()
 }
 
+/// An `(N, k)` int64 index array as `u32` rows (hooke's index type), checked to be
+/// non-negative and to fit.
+pub fn index_rows_u32<const K: usize>(
+    a: &PyArrayLikeDyn<'_, i64, AllowTypeChange>,
+    what: &str,
+) -> PyResult<Vec<[u32; K]>> {
+    index_rows::<K>(a, what)?
+        .into_iter()
+        .enumerate()
+        .map(|(r, row)| {
+            let mut out = [0u32; K];
+            for (k, v) in row.into_iter().enumerate() {
+                out[k] = u32::try_from(v)
+                    .map_err(|_| PyValueError::new_err(format!("{what}: row {r} has index {v} beyond u32")))?;
+            }
+            Ok(out)
+        })
+        .collect()
+}
+
 /// A non-negative Python int as an index.
 pub fn index(i: i64, what: &str) -> PyResult<usize> {
     usize::try_from(i).map_err(|_| crate::error::invalid_index(format!("{what} index {i} is negative")))

@@ -9,29 +9,11 @@ use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{index_rows, indices_to_numpy, rows3, to_numpy3};
+use crate::convert::{index_rows_u32, indices_to_numpy, rows3, to_numpy3};
 use crate::error::IntoPyResult;
 
 type F64Like<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 type I64Like<'py> = PyArrayLikeDyn<'py, i64, AllowTypeChange>;
-
-fn u32_rows<const K: usize>(a: &I64Like<'_>, what: &str) -> PyResult<Vec<[u32; K]>> {
-    index_rows::<K>(a, what)?
-        .into_iter()
-        .enumerate()
-        .map(|(r, row)| {
-            let mut out = [0u32; K];
-            for (k, v) in row.into_iter().enumerate() {
-                out[k] = u32::try_from(v).map_err(|_| {
-                    pyo3::exceptions::PyValueError::new_err(format!(
-                        "{what}: row {r} has index {v} beyond u32"
-                    ))
-                })?;
-            }
-            Ok(out)
-        })
-        .collect()
-}
 
 /// A triangle surface: `vertices` (V, 3) float64 and `triangles` (F, 3) int64, validated
 /// (indices in range, no repeated vertex, duplicate or zero-area triangle, finite coordinates).
@@ -50,7 +32,7 @@ impl TriMesh {
     #[new]
     fn new(vertices: F64Like<'_>, triangles: I64Like<'_>) -> PyResult<Self> {
         let v = rows3(&vertices, "vertices")?;
-        let t = u32_rows::<3>(&triangles, "triangles")?;
+        let t = index_rows_u32::<3>(&triangles, "triangles")?;
         Ok(Self { inner: core::TriMesh::try_new(v, t).py()? })
     }
     /// Vertex positions (V, 3) [m].
@@ -102,7 +84,7 @@ impl TetMesh {
     #[new]
     fn new(vertices: F64Like<'_>, tets: I64Like<'_>) -> PyResult<Self> {
         let v = rows3(&vertices, "vertices")?;
-        let t = u32_rows::<4>(&tets, "tets")?;
+        let t = index_rows_u32::<4>(&tets, "tets")?;
         Ok(Self { inner: core::TetMesh::try_new(v, t).py()? })
     }
     /// Vertex positions (V, 3) [m].

@@ -226,10 +226,7 @@ impl ModelBuilder {
         damping: f64,
     ) -> PyResult<usize> {
         let v = rows3(&vertices, "vertices")?;
-        let t: Vec<[u32; 3]> = index_rows::<3>(&triangles, "triangles")?
-            .into_iter()
-            .map(|r| r.map(|k| k.min(u32::MAX as usize) as u32))
-            .collect();
+        let t = crate::convert::index_rows_u32::<3>(&triangles, "triangles")?;
         let surface = core::mesh::TriMesh::try_new(v, t).py()?;
         self.inner.add_obstacle_mesh(surface, stiffness, damping).py()
     }
