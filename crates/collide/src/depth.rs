@@ -113,17 +113,6 @@ impl Topology {
             offsets[v + 1] += offsets[v];
         }
         let adj = edges.iter().map(|&(_, b)| b).collect();
-        // faces: (body, sorted key, face, opposite)
-        let mut all: Vec<(u32, [u32; 3], Face)> = Vec::with_capacity(4 * tets.len());
-        for (t, tet) in tets.iter().enumerate() {
-            for k in 0..4 {
-                let v = [tet[(k + 1) % 4], tet[(k + 2) % 4], tet[(k + 3) % 4]];
-                let mut key = v;
-                key.sort_unstable();
-                all.push((tet_body[t], key, Face { v, opposite: tet[k] }));
-            }
-        }
-        all.sort_unstable_by_key(|&(b, key, f)| (b, key, f.opposite));
         let mut body_ids = tet_body.to_vec();
         body_ids.sort_unstable();
         body_ids.dedup();
@@ -131,17 +120,11 @@ impl Topology {
         let dense = |b: u32| body_ids.binary_search(&b).expect("a tet's body is listed");
         let mut faces = Vec::new();
         let mut face_start = vec![0u32; bodies + 1];
-        let mut i = 0;
-        while i < all.len() {
-            let mut j = i + 1;
-            while j < all.len() && all[j].0 == all[i].0 && all[j].1 == all[i].1 {
-                j += 1;
-            }
-            if j == i + 1 {
-                faces.push(all[i].2);
-                face_start[dense(all[i].0) + 1] += 1;
-            }
-            i = j;
+        for (t, k) in crate::hash::boundary_faces(tets, tet_body) {
+            let tet = tets[t as usize];
+            let k = k as usize;
+            faces.push(Face { v: [tet[(k + 1) % 4], tet[(k + 2) % 4], tet[(k + 3) % 4]], opposite: tet[k] });
+            face_start[dense(tet_body[t as usize]) + 1] += 1;
         }
         for b in 0..bodies {
             face_start[b + 1] += face_start[b];

@@ -477,9 +477,9 @@ impl SpatialHash {
     }
 }
 
-/// Per tet, bit `k` set when its face opposite vertex `k` is on its body's boundary (belongs to
-/// no other tet of the same body).
-pub fn boundary_mask(tets: &[[u32; 4]], tet_body: &[u32]) -> Vec<u8> {
+/// The boundary faces of every body: `(tet, k)` for the face of `tet` opposite its vertex `k`
+/// that no other tet of the same body has, ordered by body, then by the face's sorted vertices.
+pub(crate) fn boundary_faces(tets: &[[u32; 4]], tet_body: &[u32]) -> Vec<(u32, u32)> {
     let mut keyed: Vec<(u32, [u32; 3], u32)> = Vec::with_capacity(4 * tets.len());
     for (t, tet) in tets.iter().enumerate() {
         for k in 0..4 {
@@ -489,7 +489,7 @@ pub fn boundary_mask(tets: &[[u32; 4]], tet_body: &[u32]) -> Vec<u8> {
         }
     }
     keyed.par_sort_unstable();
-    let mut mask = vec![0u8; tets.len()];
+    let mut out = Vec::new();
     let mut i = 0;
     while i < keyed.len() {
         let mut j = i + 1;
@@ -497,10 +497,18 @@ pub fn boundary_mask(tets: &[[u32; 4]], tet_body: &[u32]) -> Vec<u8> {
             j += 1;
         }
         if j - i == 1 {
-            let code = keyed[i].2 as usize;
-            mask[code / 4] |= 1 << (code % 4);
+            out.push((keyed[i].2 / 4, keyed[i].2 % 4));
         }
         i = j;
+    }
+    out
+}
+
+/// Per tet, bit `k` set when its face opposite vertex `k` is on its body's boundary.
+pub fn boundary_mask(tets: &[[u32; 4]], tet_body: &[u32]) -> Vec<u8> {
+    let mut mask = vec![0u8; tets.len()];
+    for (t, k) in boundary_faces(tets, tet_body) {
+        mask[t as usize] |= 1 << k;
     }
     mask
 }

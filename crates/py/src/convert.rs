@@ -76,8 +76,9 @@ pub fn index_rows_u32<const K: usize>(
         .map(|(r, row)| {
             let mut out = [0u32; K];
             for (k, v) in row.into_iter().enumerate() {
-                out[k] = u32::try_from(v)
-                    .map_err(|_| PyValueError::new_err(format!("{what}: row {r} has index {v} beyond u32")))?;
+                out[k] = u32::try_from(v).map_err(|_| {
+                    PyValueError::new_err(format!("{what}: row {r} has index {v} beyond u32"))
+                })?;
             }
             Ok(out)
         })
