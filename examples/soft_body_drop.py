@@ -9,8 +9,6 @@ frame) and prints the contacts and the bodies' heights.
 import argparse
 import os
 
-import numpy as np
-
 import hooke
 from hooke.render import render
 
@@ -23,13 +21,13 @@ def main(argv=None):
     b = hooke.ModelBuilder()
     b.add_plane((0, 0, 0), (0, 1, 0), stiffness=1e5, damping=20.0)
     box = hooke.mesh.tet_box((0.3, 0.3, 0.3), (4, 4, 4))
-    soft_box = b.add_soft_body(hooke.TetMesh(box.vertices + (0, 0.15, 0), box.tets), density=300.0,
-                               stiffness=4e3, damping=2.0)
+    soft_box = b.add_soft_body(hooke.mesh.translated(box, (0, 0.15, 0)), density=300.0, stiffness=4e3,
+                               damping=2.0)
     surface = hooke.mesh.sphere(0.1, 2)
     tets = hooke.mesh.tetrahedralize(surface, spacing=0.05)
-    lift = np.array([0.0, 0.5, 0.0])
-    ball = b.add_soft_body(hooke.TetMesh(tets.vertices + lift, tets.tets), density=300.0, stiffness=3e3,
-                           damping=2.0, surface=hooke.TriMesh(surface.vertices + lift, surface.triangles))
+    lift = (0.0, 0.5, 0.0)
+    ball = b.add_soft_body(hooke.mesh.translated(tets, lift), density=300.0, stiffness=3e3, damping=2.0,
+                           surface=hooke.mesh.translated(surface, lift))
     b.enable_collisions(stiffness=2e4, damping=20.0, self_collisions=False)
     sim = hooke.Simulation(b.build(), integrator=hooke.ImplicitEuler(solver="cholesky"), dt=1 / 240)
     path = os.path.join(args.out, "soft_body_drop.mcap")

@@ -38,6 +38,7 @@ __all__ = [
     "tet_box",
     "tetrahedralize",
     "torus",
+    "translated",
 ]
 
 
@@ -59,6 +60,18 @@ def torus(major_radius: float = 0.5, minor_radius: float = 0.2, segments: int = 
 def capsule(radius: float = 0.25, length: float = 0.5, segments: int = 32, rings: int = 8) -> TriMesh:
     """A capsule along y: a cylinder of ``length`` between hemispheres of ``radius``, centred at the origin."""
     return _native.mesh_capsule(radius, length, segments, rings)
+
+
+def translated(m: "TriMesh | TetMesh", offset: npt.ArrayLike) -> "TriMesh | TetMesh":
+    """The same mesh moved by ``offset`` (3,) [m] (a new ``TriMesh`` or ``TetMesh``).
+
+    >>> translated(box((1, 1, 1)), (0, 2, 0)).vertices[:, 1].min()
+    np.float64(1.5)
+    """
+    shift = np.asarray(offset, dtype=np.float64)
+    if isinstance(m, TetMesh):
+        return TetMesh(m.vertices + shift, m.tets)
+    return TriMesh(m.vertices + shift, m.triangles)
 
 
 def tet_box(size: tuple[float, float, float] = (1.0, 1.0, 1.0), divisions: tuple[int, int, int] = (4, 4, 4)) -> TetMesh:

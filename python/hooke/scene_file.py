@@ -176,14 +176,8 @@ def load_scene(source: Union[str, "os.PathLike[str]", Mapping[str, Any]]) -> Tup
             spec["size"] = tuple(spec["size"])
         return getattr(mesh, shape)(**spec)
 
-    def moved(vertices: Any, offset: Any) -> Any:
-        import numpy as np
-
-        return np.asarray(vertices, dtype=np.float64) + np.asarray(offset, dtype=np.float64)
-
     def soft_body(e: Dict[str, Any]) -> None:
         from . import mesh
-        from ._native import TetMesh, TriMesh
 
         offset = e.pop("offset", (0.0, 0.0, 0.0))
         fix: List[int] = e.pop("fix", [])
@@ -204,8 +198,8 @@ def load_scene(source: Union[str, "os.PathLike[str]", Mapping[str, Any]]) -> Tup
             if "spacing" not in shape_opts:
                 raise ValueError("a surface needs a spacing for its tets")
             tets = mesh.tetrahedralize(surf, **shape_opts)
-            surf = TriMesh(moved(surf.vertices, offset), surf.triangles)
-        tets = TetMesh(moved(tets.vertices, offset), tets.tets)
+            surf = mesh.translated(surf, offset)
+        tets = mesh.translated(tets, offset)
         body = b.add_soft_body(tets, surface=surf, **e)
         if fix:
             b.fix(body.particles[list(fix)])
@@ -213,7 +207,10 @@ def load_scene(source: Union[str, "os.PathLike[str]", Mapping[str, Any]]) -> Tup
     def obstacle_mesh(e: Dict[str, Any]) -> None:
         offset = e.pop("offset", (0.0, 0.0, 0.0))
         surf = surface_of(e)
-        b.add_obstacle_mesh(moved(surf.vertices, offset), surf.triangles, **e)
+        from . import mesh
+
+        surf = mesh.translated(surf, offset)
+        b.add_obstacle_mesh(surf.vertices, surf.triangles, **e)
 
     add("soft_body", soft_body)
     add("obstacle_mesh", obstacle_mesh)

@@ -4,16 +4,10 @@ from __future__ import annotations
 
 from typing import Any, Dict, Tuple
 
-import numpy as np
-
 from . import mesh
-from ._native import ImplicitEuler, Model, ModelBuilder, TetMesh
+from ._native import ImplicitEuler, Model, ModelBuilder
 
-__all__ = ["cloth_scene", "demo_scene", "surface_moved"]
-
-
-def _moved(t: TetMesh, offset: Tuple[float, float, float]) -> TetMesh:
-    return TetMesh(t.vertices + np.asarray(offset), t.tets)
+__all__ = ["cloth_scene", "demo_scene"]
 
 
 def demo_scene(detail: int = 1) -> Tuple[Model, Dict[str, Any]]:
@@ -34,22 +28,17 @@ def demo_scene(detail: int = 1) -> Tuple[Model, Dict[str, Any]]:
     b.add_plane(point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0), stiffness=1e5, damping=20.0, friction=0.4)
     n = 4 * detail
     box = mesh.tet_box((0.3, 0.3, 0.3), (n, n, n))
-    b.add_soft_body(_moved(box, (0.0, 0.25, 0.0)), density=300.0, stiffness=4e3, damping=2.0)
+    b.add_soft_body(mesh.translated(box, (0.0, 0.25, 0.0)), density=300.0, stiffness=4e3, damping=2.0)
     ball_surface = mesh.sphere(0.12, 2 + (detail > 1))
     ball = mesh.tetrahedralize(ball_surface, spacing=0.06 / detail, method="bcc")
-    b.add_soft_body(_moved(ball, (0.04, 0.7, 0.02)), density=300.0, stiffness=3e3, damping=2.0,
-                    surface=surface_moved(ball_surface, (0.04, 0.7, 0.02)))
+    b.add_soft_body(mesh.translated(ball, (0.04, 0.7, 0.02)), density=300.0, stiffness=3e3, damping=2.0,
+                    surface=mesh.translated(ball_surface, (0.04, 0.7, 0.02)))
     torus_surface = mesh.torus(0.13, 0.05, 32, 16)
     torus = mesh.tetrahedralize(torus_surface, spacing=0.04 / detail, method="bcc")
-    b.add_soft_body(_moved(torus, (0.45, 0.5, 0.0)), density=300.0, stiffness=3e3, damping=2.0,
-                    surface=surface_moved(torus_surface, (0.45, 0.5, 0.0)))
+    b.add_soft_body(mesh.translated(torus, (0.45, 0.5, 0.0)), density=300.0, stiffness=3e3, damping=2.0,
+                    surface=mesh.translated(torus_surface, (0.45, 0.5, 0.0)))
     b.enable_collisions(stiffness=2e4, damping=20.0, self_collisions=False)
     return b.build(), {"integrator": ImplicitEuler(solver="cholesky"), "dt": 1 / 240, "seconds": 3.0}
-
-
-def surface_moved(s: "mesh.TriMesh", offset: Tuple[float, float, float]) -> "mesh.TriMesh":
-    """A surface translated by ``offset``."""
-    return mesh.TriMesh(s.vertices + np.asarray(offset), s.triangles)
 
 
 def cloth_scene(rows: int = 32, cols: int = 32) -> Tuple[Model, Dict[str, Any]]:
