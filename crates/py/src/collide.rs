@@ -2,12 +2,11 @@
 //! `Contacts` a simulation reports. Conversions around hooke-collide.
 
 use hooke_collide as collide;
-use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::convert::{index_rows, indices_to_numpy, rows3, to_numpy3};
+use crate::convert::{index_rows, indices_to_numpy, indices1_to_numpy, rows3, to_numpy3, weights_to_numpy};
 use crate::error::IntoPyResult;
 
 type F64Like<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
@@ -29,21 +28,17 @@ impl From<&collide::Contacts> for Contacts {
     }
 }
 
-fn ints<'py>(py: Python<'py>, v: &[u32]) -> Bound<'py, PyArray1<i64>> {
-    v.iter().map(|&i| i as i64).collect::<Vec<_>>().into_pyarray(py)
-}
-
 #[pymethods]
 impl Contacts {
     /// Penetrating particles (K,).
     #[getter]
     fn particles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        ints(py, &self.inner.particles)
+        indices1_to_numpy(py, &self.inner.particles)
     }
     /// The body each penetrates (K,).
     #[getter]
     fn bodies<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        ints(py, &self.inner.bodies)
+        indices1_to_numpy(py, &self.inner.bodies)
     }
     /// Penetration depths (K,) [m], >= 0.
     #[getter]
@@ -58,13 +53,12 @@ impl Contacts {
     /// The penetrated body's tet containing each particle (K,).
     #[getter]
     fn tets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        ints(py, &self.inner.tets)
+        indices1_to_numpy(py, &self.inner.tets)
     }
     /// Barycentric weights of each particle in that tet (K, 4).
     #[getter]
     fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let flat: Vec<f64> = self.inner.weights.iter().flatten().copied().collect();
-        Array2::from_shape_vec((self.inner.weights.len(), 4), flat).expect("4 per row").into_pyarray(py)
+        weights_to_numpy(py, &self.inner.weights)
     }
     /// (particle, body) pairs with no path to a border point (U, 2).
     #[getter]

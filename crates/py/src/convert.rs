@@ -104,6 +104,17 @@ pub fn to_numpy_vec<'py>(py: Python<'py>, v: &Vector3<f64>) -> Bound<'py, PyArra
     PyArray1::from_slice(py, v.as_slice())
 }
 
+/// `u32` indices as a fresh `(N,)` int64 array.
+pub fn indices1_to_numpy<'py>(py: Python<'py>, v: &[u32]) -> Bound<'py, PyArray1<i64>> {
+    v.iter().map(|&i| i as i64).collect::<Vec<_>>().into_pyarray(py)
+}
+
+/// Rows of four weights as a fresh `(N, 4)` float64 array.
+pub fn weights_to_numpy<'py>(py: Python<'py>, w: &[[f64; 4]]) -> Bound<'py, PyArray2<f64>> {
+    let flat: Vec<f64> = w.iter().flatten().copied().collect();
+    Array2::from_shape_vec((w.len(), 4), flat).expect("4 values per row").into_pyarray(py)
+}
+
 /// `u32` index rows as a fresh `(N, K)` int64 array.
 pub fn indices_to_numpy<'py, const K: usize>(
     py: Python<'py>,

@@ -4,12 +4,13 @@
 use std::path::PathBuf;
 
 use hooke_core::mesh as core;
-use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{index_rows_u32, indices_to_numpy, rows3, to_numpy3};
+use crate::convert::{
+    index_rows_u32, indices_to_numpy, indices1_to_numpy, rows3, to_numpy3, weights_to_numpy,
+};
 use crate::error::IntoPyResult;
 
 type F64Like<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
@@ -150,20 +151,17 @@ impl Embedding {
     /// Containing tet of each point (P,).
     #[getter]
     fn tet_indices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        let v: Vec<i64> = self.inner.tet_indices.iter().map(|&t| t as i64).collect();
-        v.into_pyarray(py)
+        indices1_to_numpy(py, &self.inner.tet_indices)
     }
     /// Barycentric weights (P, 4).
     #[getter]
     fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let flat: Vec<f64> = self.inner.weights.iter().flatten().copied().collect();
-        Array2::from_shape_vec((self.inner.weights.len(), 4), flat).expect("4 per row").into_pyarray(py)
+        weights_to_numpy(py, &self.inner.weights)
     }
     /// Points that lie in no tet (their weights extrapolate).
     #[getter]
     fn outside<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        let v: Vec<i64> = self.inner.outside.iter().map(|&t| t as i64).collect();
-        v.into_pyarray(py)
+        indices1_to_numpy(py, &self.inner.outside)
     }
     /// The embedded points (P, 3) for tet-mesh vertex positions (V, 3).
     fn apply<'py>(

@@ -458,8 +458,7 @@ impl Body {
     /// The body's particle indices, int64 (K,).
     #[getter]
     fn particles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        let v: Vec<i64> = self.inner.particles.iter().map(|&p| p as i64).collect();
-        v.into_pyarray(py)
+        crate::convert::indices1_to_numpy(py, &self.inner.particles)
     }
     /// Triangles (F, 3) int64 indexing `surface_vertices(positions)`.
     #[getter]
