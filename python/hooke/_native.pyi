@@ -75,7 +75,12 @@ class ModelBuilder:
     ) -> Body: ...
     def add_obstacle_mesh(self, vertices: _F, triangles: _F, stiffness: float = 1e4, damping: float = 10.0) -> int: ...
     def enable_collisions(
-        self, stiffness: float = 1e4, damping: float = 10.0, self_collisions: bool = True, cell_size: Optional[float] = None
+        self,
+        stiffness: float = 1e4,
+        damping: float = 10.0,
+        self_collisions: bool = True,
+        cell_size: Optional[float] = None,
+        friction: float = 0.5,
     ) -> None: ...
     def add_soft_body(
         self,

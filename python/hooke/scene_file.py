@@ -32,7 +32,8 @@ A scene file has a ``[simulation]`` table and any number of element tables::
                                       #   embedded; offset = [x, y, z], density, stiffness, damping, fix
     [[obstacle_mesh]]                 # a static closed surface: surface = {...} or mesh = "file",
                                       #   offset, stiffness, damping
-    [collisions]                      # soft bodies collide: stiffness, damping, self_collisions, cell_size
+    [collisions]                      # soft bodies collide: stiffness, damping, self_collisions, cell_size,
+                                      #   friction
 
 File paths are relative to the scene file.
 
@@ -70,7 +71,7 @@ _ELEMENTS: Dict[str, Tuple[str, ...]] = {
                   "damping", "fix"),
     "obstacle_mesh": ("surface", "mesh", "offset", "stiffness", "damping"),
 }
-_COLLISIONS = ("stiffness", "damping", "self_collisions", "cell_size")
+_COLLISIONS = ("stiffness", "damping", "self_collisions", "cell_size", "friction")
 _SHAPES = ("box", "sphere", "torus", "capsule")
 _SIMULATION = ("integrator", "dt", "seconds", "record_every")
 _MODEL = ("gravity", "spring_law", "fix")

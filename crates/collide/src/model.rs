@@ -9,7 +9,7 @@
 //!     &TetrahedralizeOptions { spacing: 0.1, method: Method::Bcc, seed: 0 }).unwrap();
 //! let mut b = ModelBuilder::new();
 //! b.add_soft_body(&cube, 500.0, 1e4, 1.0, None).unwrap();
-//! b.enable_collisions(CollisionSettings { stiffness: 1e4, damping: 10.0, self_collisions: false, cell_size: None }).unwrap();
+//! b.enable_collisions(CollisionSettings { self_collisions: false, ..Default::default() }).unwrap();
 //! let model = b.build().unwrap();
 //! let mut sim = hooke_core::Simulation::new(model, IntegratorConfig::ImplicitEuler(Default::default()), 1e-2).unwrap();
 //! hooke_collide::model::attach(&mut sim).unwrap();
@@ -46,7 +46,12 @@ pub fn contact_forces(model: &Model) -> Result<Option<ContactForces>> {
         self_collisions: settings.self_collisions,
         ..Config::default()
     };
-    let params = ContactParams { stiffness: settings.stiffness, damping: settings.damping, config };
+    let params = ContactParams {
+        stiffness: settings.stiffness,
+        damping: settings.damping,
+        friction: settings.friction,
+        config,
+    };
     ContactForces::try_new(tets, tet_body, vertex_body, params).map(Some)
 }
 

@@ -7,18 +7,29 @@
 //! is then evaluated at any state `(x, v)` of the step with its depth linearised about `x0`:
 //!
 //! ```text
-//! s(x) = x_p - sum_j w_j x_j              (the point relative to where it sits in the tet)
-//! d    = d0 - (s(x) - s(x0)) . r
-//! F    = k_c max(d, 0) r - c_c ((v_p - sum_j w_j v_j) . r) r    (damping only while d > 0)
-//! f_p += F,   f_j -= w_j F
+//! s(x)  = x_p - sum_j w_j x_j            (the point relative to where it sits in the tet)
+//! d     = d0 - (s(x) - s(x0)) . r
+//! u     = v_p - sum_j w_j v_j            (the relative velocity), u_n = u . r, u_t = u - u_n r
+//! f_n   = k_c d - c_c u_n                (while d > 0)
+//! F     = f_n r - mu max(f_n, 0) u_t / sqrt(|u_t|^2 + eps^2)
+//! f_p  += F,   f_j -= w_j F
 //! ```
 //!
+//! The friction term is the regularised Coulomb law of the obstacles
+//! ([`hooke_core::forces::obstacle::FRICTION_EPS`]); `mu = 0` (the default) leaves it out.
+//! Without friction a resting stack is only neutrally stable: the interpolated normals tilt
+//! near the lower body's edges, and nothing stops the sideways drift they cause.
+//!
 //! The reaction spread over the tet by the same weights makes the forces sum to
-//! `F (1 - sum_j w_j) = 0` (to rounding): momentum is conserved. The energy is
-//! `sum 0.5 k_c max(d, 0)^2`, whose negative gradient is the elastic part of `F`. The
-//! diagonal Jacobian blocks (while `d > 0`) are `-k_c r r^T` at `p` and `-k_c w_j^2 r r^T` at
-//! `j` (and the same with `c_c` for the velocity Jacobian): negative semidefinite, as
-//! implicit Euler needs.
+//! `F (1 - sum_j w_j) = 0` (to rounding): momentum is conserved, friction included. The
+//! energy is `sum 0.5 k_c max(d, 0)^2`, whose negative gradient is the elastic part of `F`.
+//! With `a = (1, -w_0, ..., -w_3)` over `(p, j0..j3)`, the Jacobians are `a a^T (x) K_c` and
+//! `a a^T (x) D_c` with the 3x3 blocks `K_c = -k_c r r^T` and
+//! `D_c = -c_c r r^T - (mu f_n / s) (I - r r^T)`: negative semidefinite, as implicit Euler
+//! needs. The friction block is the law's secant (a viscous force with the coefficient of the
+//! current sliding speed `s`), not its derivative: the derivative of this nearly
+//! discontinuous law makes Newton's method overshoot and oscillate. (Friction's dependence on
+//! the depth through `f_n` is left out of `K`: it is not symmetric.)
 //!
 //! Forces are added on fixed particles too (reactions included); hooke-core never moves a
 //! fixed particle, so they have no effect there. Unresolved points
@@ -27,6 +38,7 @@
 
 use std::time::Instant;
 
+use hooke_core::forces::obstacle::FRICTION_EPS;
 use hooke_core::{ExternalForce, ExternalStats, Model};
 use nalgebra::{Matrix3, Vector3};
 
@@ -41,13 +53,15 @@ pub struct ContactParams {
     pub stiffness: f64,
     /// Contact damping `c_c` along the direction \[N s/m\].
     pub damping: f64,
+    /// Coulomb friction coefficient `mu` against the relative sliding (0: frictionless).
+    pub friction: f64,
     /// Detection options (cell size, table size, self-collisions, tolerance).
     pub config: Config,
 }
 
 impl Default for ContactParams {
     fn default() -> Self {
-        Self { stiffness: 1e4, damping: 10.0, config: Config::default() }
+        Self { stiffness: 1e4, damping: 10.0, friction: 0.0, config: Config::default() }
     }
 }
 
@@ -76,6 +90,62 @@ impl Contact {
     fn depth(&self, x: &[Vector3<f64>]) -> f64 {
         self.d0 - (self.rel(x) - self.s0).dot(&self.r)
     }
+    /// The particles `(p, j0..j3)` and their coefficients `a = (1, -w_0, ..., -w_3)`.
+    #[inline]
+    fn ends(&self) -> ([u32; 5], [f64; 5]) {
+        let (t, w) = (self.tet, self.w);
+        ([self.p, t[0], t[1], t[2], t[3]], [1.0, -w[0], -w[1], -w[2], -w[3]])
+    }
+    /// The relative velocity `u = v_p - sum w_j v_j`.
+    #[inline]
+    fn rel_velocity(&self, v: &[Vector3<f64>]) -> Vector3<f64> {
+        let mut u = v[self.p as usize];
+        for k in 0..4 {
+            u -= v[self.tet[k] as usize] * self.w[k];
+        }
+        u
+    }
+}
+
+/// The force of one contact on its point (the tet takes `-w_j` times it), at depth `d > 0`
+/// and relative velocity `u`.
+#[inline]
+fn contact_force(params: &ContactParams, r: Vector3<f64>, d: f64, u: Vector3<f64>) -> Vector3<f64> {
+    let un = u.dot(&r);
+    let fn_ = params.stiffness * d - params.damping * un;
+    let mut force = r * fn_;
+    if params.friction > 0.0 && fn_ > 0.0 {
+        let ut = u - r * un;
+        let s = (ut.norm_squared() + FRICTION_EPS * FRICTION_EPS).sqrt();
+        force -= ut * (params.friction * fn_ / s);
+    }
+    force
+}
+
+/// The 3x3 blocks `(K_c, D_c)` of one contact (see the module docs).
+#[inline]
+fn contact_blocks(
+    params: &ContactParams,
+    r: Vector3<f64>,
+    d: f64,
+    u: Vector3<f64>,
+) -> (Matrix3<f64>, Matrix3<f64>) {
+    let rr = r * r.transpose();
+    let kc = rr * -params.stiffness;
+    let mut dc = rr * -params.damping;
+    let un = u.dot(&r);
+    let fn_ = params.stiffness * d - params.damping * un;
+    if params.friction > 0.0 && fn_ > 0.0 {
+        // the secant of F_t = -(mu f_n / s) u_t, s = sqrt(|u_t|^2 + eps^2): the friction as a
+        // viscous force with its coefficient frozen at (x, v), on the tangent plane. Its true
+        // derivative (which vanishes along u_t once it slides faster than eps) makes Newton's
+        // method overshoot this nearly discontinuous law step after step; the secant is
+        // exact at (x, v), symmetric and negative semidefinite.
+        let ut = u - r * un;
+        let s = (ut.norm_squared() + FRICTION_EPS * FRICTION_EPS).sqrt();
+        dc -= (Matrix3::identity() - rr) * (params.friction * fn_ / s);
+    }
+    (kc, dc)
 }
 
 /// Contact forces between deformable tet-mesh bodies: Teschner hashing, Heidelberger depth,
@@ -113,7 +183,11 @@ impl ContactForces {
         vertex_body: Vec<u32>,
         params: ContactParams,
     ) -> Result<Self> {
-        for (name, value) in [("contact stiffness", params.stiffness), ("contact damping", params.damping)] {
+        for (name, value) in [
+            ("contact stiffness", params.stiffness),
+            ("contact damping", params.damping),
+            ("contact friction", params.friction),
+        ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(Error::InvalidParameter {
                     name,
@@ -211,17 +285,12 @@ impl ExternalForce for ContactForces {
     }
 
     fn add_forces(&self, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]) {
-        let (kc, cc) = (self.params.stiffness, self.params.damping);
         for c in &self.contacts {
             let d = c.depth(x);
             if d <= 0.0 {
                 continue;
             }
-            let mut vrel = v[c.p as usize];
-            for k in 0..4 {
-                vrel -= v[c.tet[k] as usize] * c.w[k];
-            }
-            let force = c.r * (kc * d - cc * vrel.dot(&c.r));
+            let force = contact_force(&self.params, c.r, d, c.rel_velocity(v));
             f[c.p as usize] += force;
             for k in 0..4 {
                 f[c.tet[k] as usize] -= force * c.w[k];
@@ -232,22 +301,21 @@ impl ExternalForce for ContactForces {
     fn add_jacobian_diagonals(
         &self,
         x: &[Vector3<f64>],
-        _v: &[Vector3<f64>],
+        v: &[Vector3<f64>],
         k: &mut [Matrix3<f64>],
         d: &mut [Matrix3<f64>],
     ) {
-        let (kc, cc) = (self.params.stiffness, self.params.damping);
         for c in &self.contacts {
-            if c.depth(x) <= 0.0 {
+            let depth = c.depth(x);
+            if depth <= 0.0 {
                 continue;
             }
-            let rr = c.r * c.r.transpose();
-            k[c.p as usize] -= rr * kc;
-            d[c.p as usize] -= rr * cc;
-            for j in 0..4 {
-                let w2 = c.w[j] * c.w[j];
-                k[c.tet[j] as usize] -= rr * (kc * w2);
-                d[c.tet[j] as usize] -= rr * (cc * w2);
+            let (kc, dc) = contact_blocks(&self.params, c.r, depth, c.rel_velocity(v));
+            let (ends, a) = c.ends();
+            for i in 0..5 {
+                let a2 = a[i] * a[i];
+                k[ends[i] as usize] += kc * a2;
+                d[ends[i] as usize] += dc * a2;
             }
         }
     }
@@ -255,28 +323,27 @@ impl ExternalForce for ContactForces {
     fn add_coupling_product(
         &self,
         x: &[Vector3<f64>],
-        _v: &[Vector3<f64>],
+        v: &[Vector3<f64>],
         y: &[Vector3<f64>],
         ky: &mut [Vector3<f64>],
         dy: &mut [Vector3<f64>],
     ) {
-        // K = -k_c (a a^T) (x) (r r^T) with a = (1, -w_0, ..., -w_3) over (p, tet); its
-        // off-diagonal blocks are a_i a_j (-k_c r r^T) for i != j, so row i of the coupling
-        // product is -k_c r a_i (r . (sum_j a_j y_j - a_i y_i)). The diagonal blocks are in
-        // add_jacobian_diagonals.
-        let (kc, cc) = (self.params.stiffness, self.params.damping);
+        // K = (a a^T) (x) K_c over (p, tet): its off-diagonal blocks are a_i a_j K_c for
+        // i != j, so row i of the coupling product is a_i K_c (sum_j a_j y_j - a_i y_i); the
+        // same with D_c. The diagonal blocks are in add_jacobian_diagonals.
         for c in &self.contacts {
-            if c.depth(x) <= 0.0 {
+            let depth = c.depth(x);
+            if depth <= 0.0 {
                 continue;
             }
-            let ends = [c.p, c.tet[0], c.tet[1], c.tet[2], c.tet[3]];
-            let a = [1.0, -c.w[0], -c.w[1], -c.w[2], -c.w[3]];
-            let s: f64 = (0..5).map(|i| a[i] * c.r.dot(&y[ends[i] as usize])).sum();
+            let (kc, dc) = contact_blocks(&self.params, c.r, depth, c.rel_velocity(v));
+            let (ends, a) = c.ends();
+            let sum: Vector3<f64> = (0..5).map(|i| y[ends[i] as usize] * a[i]).sum();
             for i in 0..5 {
-                let others = s - a[i] * c.r.dot(&y[ends[i] as usize]);
                 let e = ends[i] as usize;
-                ky[e] -= c.r * (kc * a[i] * others);
-                dy[e] -= c.r * (cc * a[i] * others);
+                let others = (sum - y[e] * a[i]) * a[i];
+                ky[e] += kc * others;
+                dy[e] += dc * others;
             }
         }
     }

@@ -221,3 +221,60 @@ fn a_free_two_body_push_out_separates_and_conserves_momentum() {
     let scale: f64 = v.iter().map(|v| v.norm()).sum();
     assert!(scale > 1.0 && p.norm() < 1e-10 * scale, "{p} vs {scale}");
 }
+
+fn with_friction(s: &SceneBuilder, k: f64, c: f64, mu: f64) -> ContactForces {
+    let params = ContactParams { stiffness: k, damping: c, friction: mu, ..Default::default() };
+    ContactForces::try_new(s.tets.clone(), s.tet_body.clone(), s.vertex_body.clone(), params).unwrap()
+}
+
+#[test]
+fn friction_conserves_momentum_and_only_dissipates() {
+    for seed in 0..3 {
+        let s = overlapping_grids(4, 3, 0.2, seed);
+        let (mut rough, mut smooth) = (with_friction(&s, 1e3, 5.0, 0.6), with_friction(&s, 1e3, 5.0, 0.0));
+        rough.detect(&s.positions).unwrap();
+        smooth.detect(&s.positions).unwrap();
+        let mut rng = Lcg::new(seed + 20);
+        let x: Vec<_> = s.positions.iter().map(|p| p + rng.vec3(0.01)).collect();
+        let v: Vec<_> = s.positions.iter().map(|_| rng.vec3(1.0)).collect();
+        let (fr, fs) = (total_force(&rough, &x, &v), total_force(&smooth, &x, &v));
+        let sum: Vector3<f64> = fr.iter().sum();
+        let scale: f64 = fr.iter().map(|g| g.norm()).sum();
+        assert!(sum.norm() <= 1e-12 * scale, "{sum} vs {scale}");
+        // the friction forces' power is negative: they take energy out, never put it in
+        let power: f64 = fr.iter().zip(&fs).zip(&v).map(|((a, b), v)| (a - b).dot(v)).sum();
+        let size: f64 = fr.iter().zip(&fs).map(|(a, b)| (a - b).norm()).sum();
+        assert!(size > 1.0, "friction forces {size}");
+        assert!(power < -0.1 * size, "friction power {power} with forces {size}");
+    }
+}
+
+#[test]
+fn friction_velocity_jacobian_is_the_secant_of_the_law() {
+    // without contact damping, the velocity Jacobian applied to the velocities gives back the
+    // friction forces exactly (D v = F: a viscous force frozen at v), for slow and fast sliding
+    let s = overlapping_grids(3, 3, 0.2, 13);
+    let mut f = with_friction(&s, 2e3, 0.0, 0.4);
+    f.detect(&s.positions).unwrap();
+    let x = s.positions.clone();
+    let n = x.len();
+    let mut rng = Lcg::new(8);
+    for speed in [2e-3, 0.5] {
+        let v: Vec<_> = x.iter().map(|_| rng.vec3(speed)).collect();
+        let (mut kd, mut dd) = (vec![Matrix3::zeros(); n], vec![Matrix3::zeros(); n]);
+        f.add_jacobian_diagonals(&x, &v, &mut kd, &mut dd);
+        let (mut ky, mut dy) = (vec![Vector3::zeros(); n], vec![Vector3::zeros(); n]);
+        f.add_coupling_product(&x, &v, &v, &mut ky, &mut dy);
+        let (fv, f0) = (total_force(&f, &x, &v), total_force(&f, &x, &vec![Vector3::zeros(); n]));
+        let mut friction = 0;
+        for p in 0..n {
+            let d_v = dd[p] * v[p] + dy[p];
+            let want = fv[p] - f0[p];
+            assert!((d_v - want).norm() < 1e-9 * (1.0 + want.norm()), "D v at {p}: {d_v:?} vs {want:?}");
+            friction += (want.norm() > 1e-3) as usize;
+            // -D's diagonal blocks are positive semidefinite
+            assert!(dd[p].symmetric_eigenvalues().iter().all(|&e| e <= 1e-9));
+        }
+        assert!(friction > 10, "{friction}");
+    }
+}

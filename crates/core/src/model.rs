@@ -323,6 +323,19 @@ pub struct CollisionSettings {
     pub self_collisions: bool,
     /// Cell size of the spatial hash [m]; `None`: the average tet edge length.
     pub cell_size: Option<f64>,
+    /// Coulomb friction coefficient `mu` between bodies (regularised as the obstacles'
+    /// friction is: [`crate::forces::obstacle::FRICTION_EPS`]); 0: frictionless. Without it a
+    /// resting stack of bodies is only neutrally stable and drifts sideways.
+    pub friction: f64,
+}
+
+impl Default for CollisionSettings {
+    /// The defaults of `enable_collisions`: `k_c = 1e4`, `c_c = 10`, self-collisions on, the
+    /// cell size from the meshes, and friction 0.5 (the common default of game engines), so
+    /// that bodies dropped on each other come to rest in a stack.
+    fn default() -> Self {
+        Self { stiffness: 1e4, damping: 10.0, self_collisions: true, cell_size: None, friction: 0.5 }
+    }
 }
 
 /// A static closed triangle mesh obstacle, pushing particles out by a penalty force.
@@ -367,12 +380,14 @@ impl ModelBuilder {
     }
 
     /// Turns on collisions between the soft bodies (those with tets): penalty `stiffness`
-    /// [N/m] and `damping` [N s/m] along the consistent penetration direction.
+    /// [N/m] and `damping` [N s/m] along the consistent penetration direction, and Coulomb
+    /// `friction` against the contacts' relative sliding.
     pub fn enable_collisions(&mut self, settings: CollisionSettings) -> Result<()> {
         let bad = |name: &'static str, reason: String| Error::InvalidParameter { name, reason };
         crate::error::non_negative(settings.stiffness, "stiffness")
             .map_err(|r| bad("collision stiffness", r))?;
         crate::error::non_negative(settings.damping, "damping").map_err(|r| bad("collision damping", r))?;
+        crate::error::non_negative(settings.friction, "friction").map_err(|r| bad("collision friction", r))?;
         if let Some(h) = settings.cell_size
             && !(h.is_finite() && h > 0.0)
         {

@@ -235,17 +235,20 @@ impl ModelBuilder {
     /// Teschner's spatial hash finds vertices inside other bodies' tets, Heidelberger's
     /// consistent penetration depth gives each a depth and direction, and a penalty force
     /// `stiffness * depth` plus `damping` along that direction pushes it out (with the equal
-    /// and opposite reaction on the tet it is in). `cell_size` defaults to the mean tet edge.
-    #[pyo3(signature = (stiffness = 1e4, damping = 10.0, self_collisions = true, cell_size = None))]
+    /// and opposite reaction on the tet it is in). `cell_size` defaults to the mean tet edge;
+    /// `friction` is a Coulomb coefficient against the contacts' relative sliding (0: none;
+    /// without it a resting stack is only neutrally stable and drifts sideways).
+    #[pyo3(signature = (stiffness = 1e4, damping = 10.0, self_collisions = true, cell_size = None, friction = 0.5))]
     fn enable_collisions(
         &mut self,
         stiffness: f64,
         damping: f64,
         self_collisions: bool,
         cell_size: Option<f64>,
+        friction: f64,
     ) -> PyResult<()> {
         self.inner
-            .enable_collisions(core::CollisionSettings { stiffness, damping, self_collisions, cell_size })
+            .enable_collisions(core::CollisionSettings { stiffness, damping, self_collisions, cell_size, friction })
             .py()
     }
 
