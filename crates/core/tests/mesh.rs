@@ -4,6 +4,10 @@
 use std::collections::BTreeSet;
 
 use hooke_core::ModelBuilder;
+use hooke_core::mesh::closest::ClosestPoint;
+use hooke_core::mesh::quality::dihedral_angles;
+use hooke_core::mesh::tetrahedralize::LAYER;
+use hooke_core::mesh::winding::WindingNumber;
 use hooke_core::mesh::{Method, TetMesh, TetrahedralizeOptions, TriMesh, embed, shapes, tetrahedralize};
 use nalgebra::Vector3;
 
@@ -53,10 +57,71 @@ fn bcc_tetrahedralisations_of_box_sphere_and_torus_are_sound() {
         let t = tetrahedralize(&s, &opts(h, Method::Bcc)).unwrap();
         eprintln!("bcc {name}: {} tets, {:?}", t.tets.len(), t.quality());
         check(&s, &t, h, 1.0);
-        // the BCC lattice's angles: 60 and 90 degrees only
+        // the BCC lattice's angles (60 and 90 degrees) inside; the conformed layer within the
+        // quality floor that conform keeps (10 to 170 degrees, aspect ratio 0.2)
         let q = t.quality();
-        assert!((q.min_dihedral - 60.0).abs() < 1e-6 && (q.max_dihedral - 90.0).abs() < 1e-6, "{name} {q:?}");
+        assert!(q.poor == 0 && q.min_dihedral >= 10.0 && q.min_aspect >= 0.2, "{name} {q:?}");
+        let regular = t
+            .tets
+            .iter()
+            .filter(|tet| {
+                let a = dihedral_angles(&tet.map(|v| t.vertices[v as usize]));
+                a.iter().all(|x| (x.to_degrees() - 60.0).abs() < 1e-6 || (x.to_degrees() - 90.0).abs() < 1e-6)
+            })
+            .count();
+        assert!(regular > t.tets.len() / 3, "{name}: {regular} of {} tets regular", t.tets.len());
     }
+}
+
+#[test]
+fn the_bcc_layer_follows_the_surface() {
+    // every boundary vertex of the tet mesh lies outside the solid, most at exactly LAYER
+    // spacings from the surface and none much farther (before conforming, up to a whole
+    // spacing, in lattice steps)
+    for (name, s, h) in shapes_to_mesh() {
+        let t = tetrahedralize(&s, &opts(h, Method::Bcc)).unwrap();
+        let near = ClosestPoint::new(&s);
+        let winding = WindingNumber::new(&s);
+        let mut boundary: Vec<u32> = t.boundary_faces().iter().flat_map(|(f, _)| *f).collect();
+        boundary.sort_unstable();
+        boundary.dedup();
+        let (mut far, mut conformed) = (0.0f64, 0);
+        for &v in &boundary {
+            let p = t.vertices[v as usize];
+            let (_, d) = near.closest(&p);
+            assert!(winding.at(&p) < 0.5 || d < 1e-9, "{name}: boundary vertex {v} inside");
+            far = far.max(d);
+            conformed += ((d - LAYER * h).abs() < 1e-9 * h) as usize;
+        }
+        // moves that would spoil a tet or lose a surface vertex are undone, and vertices on the
+        // surface stay (a box's edges on the lattice)
+        let share = conformed as f64 / boundary.len() as f64;
+        eprintln!("{name}: {share:.4} of {} boundary vertices conformed, farthest {far:.4}", boundary.len());
+        assert!(share > 0.5 && far < 1.1 * LAYER * h, "{name}: {share} conformed, farthest {far}");
+    }
+    // a box comes out a box: its bounds are the box's plus the layer, and its faces are flat
+    // (every boundary vertex over a face's interior at the layer)
+    let b = shapes::cuboid([0.2, 0.2, 0.2]).unwrap();
+    let h = 0.05;
+    let t = tetrahedralize(&b, &opts(h, Method::Bcc)).unwrap();
+    let (lo, hi) = t.bounds().unwrap();
+    for a in 0..3 {
+        assert!((hi[a] - 0.1 - LAYER * h).abs() < 1e-9 && (lo[a] + 0.1 + LAYER * h).abs() < 1e-9, "{lo} {hi}");
+    }
+    let mut on_faces = 0;
+    for (face, _) in t.boundary_faces() {
+        for v in face {
+            let p = t.vertices[v as usize];
+            for a in 0..3 {
+                let (b1, b2) = ((a + 1) % 3, (a + 2) % 3);
+                if p[a].abs() > 0.1 && p[b1].abs() < 0.1 - h && p[b2].abs() < 0.1 - h {
+                    assert!((p[a].abs() - 0.1 - LAYER * h).abs() < 1e-12, "{p:?} off the face's layer");
+                    on_faces += 1;
+                }
+            }
+        }
+    }
+    assert!(on_faces > 50, "{on_faces}");
 }
 
 #[test]

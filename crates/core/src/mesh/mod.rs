@@ -15,6 +15,7 @@
 //! Indices are `u32`; coordinates f64. A [`TetMesh`]'s tets are positively oriented:
 //! `(b - a) . ((c - a) x (d - a)) > 0`.
 
+pub mod closest;
 pub mod delaunay;
 pub mod embed;
 pub mod io;

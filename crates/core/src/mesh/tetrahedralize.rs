@@ -10,13 +10,20 @@
 //!
 //! Inside/outside is the generalised winding number ([`super::winding`]), `|w| >= 1/2`, so a
 //! scan with small holes still meshes. Kept: every tet with a vertex inside, and every tet that
-//! contains a surface vertex, so that each surface vertex embeds in the result. Vertices are
-//! renumbered in lattice order; the result is the same for the same input on any thread count.
+//! contains a surface vertex, so that each surface vertex embeds in the result. That layer
+//! reaches up to a spacing past the surface in lattice steps; the outer vertices are then
+//! moved to [`LAYER`] spacings outside their closest surface points (`conform`), as far as
+//! the tets keep their quality (dihedral angles within 10 to 170 degrees) and every surface
+//! vertex stays in a tet, so that the mesh's boundary, which collisions use, follows the
+//! surface: a box's faces come out flat. Vertices are renumbered in lattice order; the result
+//! is the same for the same input on any thread count.
 
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
 use crate::mesh::embed::{INSIDE_TOLERANCE, barycentric, embed};
+use crate::mesh::closest::ClosestPoint;
+use crate::mesh::quality::{aspect_ratio, dihedral_angles};
 use crate::mesh::winding::WindingNumber;
 use crate::mesh::{TetMesh, TriMesh, delaunay::delaunay, tet_volume6};
 
@@ -106,7 +113,7 @@ pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Res
         });
     }
     let winding = WindingNumber::new(surface);
-    let mut mesh = match options.method {
+    let (mut mesh, inside) = match options.method {
         Method::Bcc => bcc(surface, &points, &winding, lo, hi, h)?,
         Method::Delaunay => jittered_delaunay(surface, &points, &winding, lo, hi, h, options.seed)?,
     };
@@ -114,7 +121,9 @@ pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Res
         return Err(Error::Mesh("tetrahedralisation produced no tets".into()));
     }
     // vertices in order of first use by the lattice (deterministic), unused ones dropped
-    compact(&mut mesh);
+    let kept = compact(&mut mesh);
+    let inside: Vec<bool> = kept.iter().map(|&v| inside[v as usize]).collect();
+    conform(&mut mesh, &inside, &points, &ClosestPoint::new(surface), h)?;
     Ok(mesh)
 }
 
@@ -275,7 +284,7 @@ fn bcc(
     lo: Vector3<f64>,
     hi: Vector3<f64>,
     h: f64,
-) -> Result<TetMesh> {
+) -> Result<(TetMesh, Vec<bool>)> {
     let origin = lo - Vector3::repeat(1.5 * h);
     let n = ((hi - origin).map(|e| (e / h).ceil() as usize + 2)).into_owned();
     let (nx, ny, nz) = (n.x, n.y, n.z);
@@ -388,7 +397,7 @@ fn bcc(
             }
         }
     }
-    Ok(TetMesh::from_parts_unchecked(points, tets))
+    Ok((TetMesh::from_parts_unchecked(points, tets), inside))
 }
 
 /// splitmix64: a deterministic hash of the seed and the lattice index.
@@ -407,7 +416,7 @@ fn jittered_delaunay(
     hi: Vector3<f64>,
     h: f64,
     seed: u64,
-) -> Result<TetMesh> {
+) -> Result<(TetMesh, Vec<bool>)> {
     let origin = lo - Vector3::repeat(1.5 * h);
     let n = ((hi - origin).map(|e| (e / h).ceil() as usize + 2)).into_owned();
     let (nx, ny, nz) = (n.x + 1, n.y + 1, n.z + 1);
@@ -470,26 +479,186 @@ fn jittered_delaunay(
         keep[t as usize] = true;
     }
     let tets = full.tets.iter().zip(&keep).filter(|&(_, &k)| k).map(|(t, _)| *t).collect();
-    Ok(TetMesh::from_parts_unchecked(full.vertices, tets))
+    Ok((TetMesh::from_parts_unchecked(full.vertices, tets), point_inside))
 }
 
-/// Drops unused vertices, numbering the rest in their original order.
-fn compact(mesh: &mut TetMesh) {
+/// Drops unused vertices, numbering the rest in their original order; returns the old index of
+/// each kept vertex.
+fn compact(mesh: &mut TetMesh) -> Vec<u32> {
     let mut map = vec![u32::MAX; mesh.vertices.len()];
     for t in &mesh.tets {
         for &v in t {
             map[v as usize] = 0;
         }
     }
-    let mut vertices = Vec::new();
+    let (mut vertices, mut kept) = (Vec::new(), Vec::new());
     for (v, m) in map.iter_mut().enumerate() {
         if *m == 0 {
             *m = vertices.len() as u32;
             vertices.push(mesh.vertices[v]);
+            kept.push(v as u32);
         }
     }
     for t in &mut mesh.tets {
         *t = t.map(|v| map[v as usize]);
     }
     mesh.vertices = vertices;
+    kept
 }
+
+/// How far outside the surface [`conform`] puts the layer's outer vertices, in spacings.
+/// The thinner the layer, the lighter its vertices (mass is lumped by volume) and the smaller
+/// explicit integrators' critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3)
+/// allows 1.24e-4 s unconformed, 7.6e-5 s at 0.7 and 3.6e-5 s at 0.5; at 0.1 the quality
+/// floor refused most moves.
+pub const LAYER: f64 = 0.7;
+/// The dihedral angles [degrees] a tet moved by [`conform`] must keep within
+/// `[MIN_DIHEDRAL, 180 - MIN_DIHEDRAL]`.
+const MIN_DIHEDRAL: f64 = 10.0;
+/// The aspect ratio ([`aspect_ratio`]) a tet moved by [`conform`] must keep.
+const MIN_ASPECT: f64 = 0.2;
+
+/// Evens the layer out: every vertex of the mesh that lies outside the solid (the boundary's
+/// among them) moves to `LAYER` spacings outside its closest surface point, so that the tet
+/// mesh's boundary follows the surface (flat on a box's faces) instead of the lattice's steps
+/// a whole spacing out. A move is undone where it would leave a tet inverted or with a
+/// dihedral angle outside `[MIN_DIHEDRAL, 180 - MIN_DIHEDRAL]` degrees or an aspect ratio below
+/// `MIN_ASPECT` (or worse than it was, for a tet that was worse already), and near any surface
+/// vertex that would no longer lie in a tet; what is left is as valid as the lattice was.
+fn conform(
+    mesh: &mut TetMesh,
+    inside: &[bool],
+    surface_points: &[Vector3<f64>],
+    closest: &ClosestPoint,
+    h: f64,
+) -> Result<()> {
+    use rayon::prelude::*;
+    let original = mesh.vertices.clone();
+    // every vertex outside the solid: the boundary's (the tets beyond a boundary face have no
+    // inside vertex) and any inner one, which the quality floor guards alike
+    let layer = LAYER * h;
+    let moved_to: Vec<Option<Vector3<f64>>> = original
+        .par_iter()
+        .enumerate()
+        .with_min_len(1024)
+        .map(|(v, p)| {
+            if inside[v] {
+                return None;
+            }
+            let (c, d) = closest.closest(p);
+            (d > 0.0 && d.is_finite() && (d - layer).abs() > 1e-9 * layer).then(|| c + (p - c) * (layer / d))
+        })
+        .collect();
+    let mut moved: Vec<bool> = moved_to.iter().map(Option::is_some).collect();
+    for (p, to) in mesh.vertices.iter_mut().zip(&moved_to) {
+        if let Some(to) = to {
+            *p = *to;
+        }
+    }
+    // the tets that a move touches, and a band around them (those sharing a vertex with one):
+    // only there can a surface vertex lose its tet
+    let touched: Vec<usize> =
+        (0..mesh.tets.len()).filter(|&t| mesh.tets[t].iter().any(|&v| moved[v as usize])).collect();
+    let mut near = vec![false; original.len()];
+    for &t in &touched {
+        for v in mesh.tets[t] {
+            near[v as usize] = true;
+        }
+    }
+    let band: Vec<usize> =
+        (0..mesh.tets.len()).filter(|&t| mesh.tets[t].iter().any(|&v| near[v as usize])).collect();
+    // surface vertices in a tet outside the band stay where they are; the others are checked
+    if band.is_empty() {
+        return Ok(());
+    }
+    let band_tets: Vec<[u32; 4]> = band.iter().map(|&t| mesh.tets[t]).collect();
+    let before = embed(surface_points, &TetMesh::from_parts_unchecked(original.clone(), band_tets.clone()))?;
+    let watched: Vec<usize> = (0..surface_points.len())
+        .filter(|&i| before.weights[i].iter().all(|&w| w >= -INSIDE_TOLERANCE))
+        .collect();
+    let watched_points: Vec<Vector3<f64>> = watched.iter().map(|&i| surface_points[i]).collect();
+    // a tet's worst angle: its smallest dihedral angle or 180 degrees less its largest
+    let worst = |q: &[Vector3<f64>; 4]| {
+        if tet_volume6(&q[0], &q[1], &q[2], &q[3]) <= 0.0 {
+            return f64::NEG_INFINITY;
+        }
+        let angle =
+            dihedral_angles(q).iter().map(|&a| a.min(std::f64::consts::PI - a)).fold(f64::INFINITY, f64::min);
+        // an aspect ratio below MIN_ASPECT counts as an angle below MIN_DIHEDRAL
+        let aspect = aspect_ratio(q);
+        if aspect < MIN_ASPECT { angle.min(MIN_DIHEDRAL.to_radians() * aspect / MIN_ASPECT) } else { angle }
+    };
+    // a move may not make a tet worse than MIN_DIHEDRAL, or than it was where it was worse already
+    let floor: Vec<f64> = touched
+        .par_iter()
+        .with_min_len(256)
+        .map(|&t| worst(&mesh.tets[t].map(|v| original[v as usize])).min(MIN_DIHEDRAL.to_radians()))
+        .collect();
+    for _round in 0..64 {
+        // every tet below its floor gives up all its moves (decided on one state: deterministic)
+        let vertices = &mesh.vertices;
+        let tets = &mesh.tets;
+        let bad: Vec<usize> = touched
+            .par_iter()
+            .zip(&floor)
+            .with_min_len(256)
+            .filter(|&(&t, &least)| worst(&tets[t].map(|v| vertices[v as usize])) < least)
+            .map(|(&t, _)| t)
+            .collect();
+        let mut undone = false;
+        for t in bad {
+            for v in mesh.tets[t] {
+                if moved[v as usize] {
+                    moved[v as usize] = false;
+                    mesh.vertices[v as usize] = original[v as usize];
+                    undone = true;
+                }
+            }
+        }
+        if undone {
+            continue;
+        }
+        // every watched surface vertex still in a tet of the band
+        if watched.is_empty() {
+            return Ok(());
+        }
+        let sub = TetMesh::from_parts_unchecked(mesh.vertices.clone(), band_tets.clone());
+        let located = embed(&watched_points, &sub)?;
+        let lost: Vec<usize> = (0..watched.len())
+            .filter(|&k| located.weights[k].iter().any(|&w| w < -INSIDE_TOLERANCE))
+            .collect();
+        if lost.is_empty() {
+            return Ok(());
+        }
+        // first the moves of the tet each lost vertex is nearest to being in, then those near it
+        let mut any_undone = false;
+        for &k in &lost {
+            let mut any = false;
+            for v in sub.tets[located.tet_indices[k] as usize] {
+                if moved[v as usize] {
+                    moved[v as usize] = false;
+                    mesh.vertices[v as usize] = original[v as usize];
+                    any = true;
+                }
+            }
+            if !any {
+                let p = watched_points[k];
+                for v in 0..moved.len() {
+                    if moved[v] && (original[v] - p).norm() < 2.0 * h {
+                        moved[v] = false;
+                        mesh.vertices[v] = original[v];
+                        any = true;
+                    }
+                }
+            }
+            any_undone |= any;
+        }
+        if !any_undone {
+            return Ok(()); // no move is near them: they were no better in the lattice
+        }
+    }
+    // not settled (never seen): the lattice as it was
+    mesh.vertices = original;
+    Ok(())
+}
+
