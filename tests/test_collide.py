@@ -218,3 +218,30 @@ def test_touching_surfaces_are_not_inside_but_internal_faces_are() -> None:
     np.testing.assert_array_equal(hooke.collide.colliding_points(v, t, per_vertex), hits)
     stray = np.vstack([v, [[0.1, 0.1, 0.1]]])
     np.testing.assert_array_equal(hooke.collide.colliding_points(stray, t, np.append(per_vertex, 1)), hits)
+
+
+def test_boxes_from_tetrahedralize_stack_and_rest_with_the_default_friction() -> None:
+    # BCC meshes of two boxes (their layers evened out, so their faces are flat), dropped 4 cm
+    # onto each other with the default contact friction: they come to rest, stacked
+    big = hooke.mesh.tetrahedralize(hooke.mesh.box((0.2, 0.2, 0.2)), spacing=0.05, method="bcc")
+    small = hooke.mesh.tetrahedralize(hooke.mesh.box((0.12, 0.12, 0.12)), spacing=0.04, method="bcc")
+    b = hooke.ModelBuilder()
+    b.add_plane((0, 0, 0), (0, 1, 0), stiffness=1e5, damping=10.0)
+    lo = big.vertices[:, 1].min()
+    bottom = b.add_soft_body(hooke.TetMesh(big.vertices - (0, lo, 0), big.tets), density=300.0, stiffness=5e3,
+                             damping=2.0)
+    lift = big.vertices[:, 1].max() - lo - small.vertices[:, 1].min() + 0.04
+    top = b.add_soft_body(hooke.TetMesh(small.vertices + (0, lift, 0), small.tets), density=300.0, stiffness=5e3,
+                          damping=2.0)
+    b.enable_collisions(stiffness=2e4, damping=10.0, self_collisions=False)
+    sim = hooke.Simulation(b.build(), integrator="implicit_euler", dt=1 / 240)
+    for _ in range(48):
+        sim.step(10)
+        x = sim.positions
+        assert x[top.particles, 1].min() > x[bottom.particles, 1].mean()  # no tunnelling
+    x = sim.positions
+    gap = x[top.particles, 1].min() - x[bottom.particles, 1].max()
+    assert -0.005 < gap < 0.002
+    off = x[top.particles].mean(axis=0) - x[bottom.particles].mean(axis=0)
+    assert abs(off[0]) < 0.03 and abs(off[2]) < 0.03
+    assert np.linalg.norm(sim.velocities, axis=1).max() < 0.05
