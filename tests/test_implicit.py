@@ -100,7 +100,7 @@ def test_solvers_agree_and_report_statistics():
 
     xc, sc = run(hooke.ImplicitEuler(solver="cholesky"))
     assert sc.iterations == 1 and sc.residual < 1e-12
-    for pre in ("none", "jacobi", "block_jacobi"):
+    for pre in ("none", "jacobi", "block_jacobi", "multigrid"):
         xg, sg = run(hooke.ImplicitEuler(solver="cg", tolerance=1e-13, max_iterations=5000, preconditioner=pre))
         np.testing.assert_allclose(xg, xc, atol=1e-8)
         assert sg.iterations > 1 and sg.residual <= 1e-13

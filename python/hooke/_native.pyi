@@ -237,7 +237,7 @@ class ImplicitEuler:
         max_iterations: int = 500,
         newton_iterations: int = 1,
         clamp_compression: bool = True,
-        preconditioner: str = "block_jacobi",
+        preconditioner: str = "multigrid",
     ) -> "ImplicitEuler": ...
     @property
     def solver(self) -> str: ...

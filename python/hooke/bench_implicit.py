@@ -1,4 +1,4 @@
-"""Implicit Euler side by side: hooke's CG and Cholesky against a scipy.sparse reference.
+"""Implicit Euler side by side: hooke's CG (multigrid, block Jacobi) and Cholesky against scipy.sparse.
 
     hooke bench implicit [--sizes 81] [--steps 20] [--stiffness 1e4]
 
@@ -7,15 +7,17 @@ corners pinned, gravity, dt = 1/60 s (81 x 81 is the curtain of Liu et al. 2013)
 reference assembles the same linearised system `(M - h D - h^2 K) dv = h (f + h K v)` with
 numpy (clamped K, free degrees of freedom only) and solves it with
 `scipy.sparse.linalg.cg` (Jacobi preconditioner, the same tolerance) and with `spsolve`.
-Times are medians over the steps; the ratios are measured in the same run.
+Times are medians over the steps (means too, and the iterations' median and range, since the
+cloth's motion makes later steps harder); the ratios are measured in the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
-from typing import Any, Callable, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -109,14 +111,15 @@ class ScipyImplicit:
         x += DT * v
 
 
-def median_time(step: Callable[[], Any], steps: int) -> float:
+def step_times(step: Callable[[], Any], steps: int) -> Tuple[List[float], List[Any]]:
+    """Seconds of each of `steps` calls after one warm-up call, and what each returned."""
     step()  # warm up
-    times = []
+    times, out = [], []
     for _ in range(steps):
         t0 = time.perf_counter()
-        step()
+        out.append(step())
         times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return times, out
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -134,22 +137,31 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ImportError:
         ap.error("the reference needs scipy: pip install scipy")
     print(f"hooke {hooke.__version__}, scipy {scipy.__version__}, dt = 1/60 s, k = {args.stiffness:g} N/m")
-    print(f"{'N':>4} {'solver':>22} {'setup ms':>9} {'ms/step':>9} {'iters':>6} {'vs scipy cg':>12} {'vs spsolve':>11}")
+    print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"{'N':>4} {'solver':>22} {'setup ms':>9} {'ms/step':>9} {'mean ms':>8} {'iters':>11} "
+          f"{'vs scipy cg':>12} {'vs spsolve':>11}")
     for n in args.sizes:
         model = build(n, args.stiffness)
         results: Dict[str, float] = {}
         for name in ("cg", "spsolve"):
             ref = ScipyImplicit(model, name)
-            results[name] = median_time(ref.step, max(3, args.steps // 4))
-            print(f"{n:>4} {'scipy ' + name:>22} {'':>9} {results[name] * 1e3:>9.2f}")
-        for label, integrator in (("hooke cg block_jacobi", hooke.ImplicitEuler(solver="cg", tolerance=TOL)),
-                                  ("hooke cholesky", hooke.ImplicitEuler(solver="cholesky"))):
+            times, _ = step_times(ref.step, max(3, args.steps // 4))
+            results[name] = statistics.median(times)
+            print(f"{n:>4} {'scipy ' + name:>22} {'':>9} {results[name] * 1e3:>9.2f} "
+                  f"{statistics.mean(times) * 1e3:>8.2f}")
+        for label, integrator in (
+            ("hooke cg multigrid", hooke.ImplicitEuler(solver="cg", tolerance=TOL, preconditioner="multigrid")),
+            ("hooke cg block_jacobi", hooke.ImplicitEuler(solver="cg", tolerance=TOL, preconditioner="block_jacobi")),
+            ("hooke cholesky", hooke.ImplicitEuler(solver="cholesky")),
+        ):
             t0 = time.perf_counter()
             sim = hooke.Simulation(model, integrator=integrator, dt=DT)
             setup = time.perf_counter() - t0
-            t = median_time(sim.step, args.steps)
-            print(f"{n:>4} {label:>22} {setup * 1e3:>9.2f} {t * 1e3:>9.2f} {sim.last_step.iterations:>6} "
-                  f"{results['cg'] / t:>11.1f}x {results['spsolve'] / t:>10.1f}x")
+            times, iters = step_times(lambda: (sim.step(), sim.last_step.iterations)[1], args.steps)
+            t = statistics.median(times)
+            its = f"{int(statistics.median(iters))} ({min(iters)}-{max(iters)})"
+            print(f"{n:>4} {label:>22} {setup * 1e3:>9.2f} {t * 1e3:>9.2f} {statistics.mean(times) * 1e3:>8.2f} "
+                  f"{its:>11} {results['cg'] / t:>11.1f}x {results['spsolve'] / t:>10.1f}x")
     return 0
 
 

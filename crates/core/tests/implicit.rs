@@ -139,7 +139,11 @@ fn stiffness_is_symmetric_and_its_columns_sum_to_zero() {
 #[test]
 fn hanging_chain_reaches_the_exact_static_extensions() {
     let (n, m, k, g, l0) = (10usize, 0.1, 1e3, 9.81, 0.1);
-    for solver in [LinearSolver::Cg, LinearSolver::Cholesky] {
+    for (solver, pre) in [
+        (LinearSolver::Cg, Preconditioner::BlockJacobi),
+        (LinearSolver::Cg, Preconditioner::Multigrid),
+        (LinearSolver::Cholesky, Preconditioner::BlockJacobi),
+    ] {
         let mut b = ModelBuilder::new();
         b.set_gravity([0.0, -g, 0.0]).unwrap();
         for p in 0..=n {
@@ -149,14 +153,21 @@ fn hanging_chain_reaches_the_exact_static_extensions() {
             b.add_spring(p, p + 1, k, 2.0, Some(l0)).unwrap();
         }
         b.fix(0).unwrap();
-        let mut sim = Simulation::new(b.build().unwrap(), implicit(solver, 1e-13), 1.0 / 60.0).unwrap();
+        let config = IntegratorConfig::ImplicitEuler(ImplicitOptions {
+            solver,
+            preconditioner: pre,
+            tolerance: 1e-13,
+            max_iterations: 2000,
+            ..Default::default()
+        });
+        let mut sim = Simulation::new(b.build().unwrap(), config, 1.0 / 60.0).unwrap();
         sim.step_n(600).unwrap();
         let x = &sim.state().x;
         for s in 0..n {
             let weight_below = (n - s) as f64 * m * g;
             let ext = (x[s] - x[s + 1]).norm() - l0;
             let exact = weight_below / k;
-            assert!((ext / exact - 1.0).abs() <= 1e-6, "{solver:?} spring {s}: {ext} vs {exact}");
+            assert!((ext / exact - 1.0).abs() <= 1e-6, "{solver:?} {pre:?} spring {s}: {ext} vs {exact}");
         }
     }
 }
@@ -246,11 +257,47 @@ fn cg_and_cholesky_agree() {
     };
     let (xc, stats) = run(LinearSolver::Cholesky, Preconditioner::None);
     assert!(stats.residual < 1e-12, "{stats:?}");
-    for pre in [Preconditioner::None, Preconditioner::Jacobi, Preconditioner::BlockJacobi] {
+    for pre in [Preconditioner::None, Preconditioner::Jacobi, Preconditioner::BlockJacobi, Preconditioner::Multigrid] {
         let (xg, s) = run(LinearSolver::Cg, pre);
         let diff = xg.iter().zip(&xc).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
         assert!(diff < 1e-8, "{pre:?}: {diff:e}");
         assert!(s.iterations > 0 && s.residual <= 1e-14, "{pre:?}: {s:?}");
+    }
+}
+
+/// A 40 x 40 cloth (a multigrid of three levels), 30 steps: at tolerance 1e-8 conjugate
+/// gradients with multigrid take under a tenth of block Jacobi's iterations and give the same
+/// bits on one, two and three threads; at 1e-13 they stay within 1e-8 of Cholesky.
+#[test]
+fn multigrid_agrees_with_cholesky_in_few_iterations_on_any_thread_count() {
+    let model = cloth(40, 1e4);
+    let run = |solver, preconditioner, threads, tolerance| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let config = IntegratorConfig::ImplicitEuler(ImplicitOptions {
+                solver,
+                preconditioner,
+                tolerance,
+                max_iterations: 5000,
+                ..Default::default()
+            });
+            let mut sim = Simulation::new(model.clone(), config, 1.0 / 60.0).unwrap();
+            let iterations: u32 = (0..30).map(|_| sim.step().unwrap().iterations).sum();
+            (sim.state().clone(), iterations)
+        })
+    };
+    let (xc, _) = run(LinearSolver::Cholesky, Preconditioner::None, 1, 1e-8);
+    let (tight, _) = run(LinearSolver::Cg, Preconditioner::Multigrid, 1, 1e-13);
+    let diff = tight.x.iter().zip(&xc.x).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    let (mg, mg_iterations) = run(LinearSolver::Cg, Preconditioner::Multigrid, 1, 1e-8);
+    let (_, bj_iterations) = run(LinearSolver::Cg, Preconditioner::BlockJacobi, 1, 1e-8);
+    eprintln!("30 steps: multigrid {mg_iterations} iterations, block Jacobi {bj_iterations}; |x - x_cholesky| {diff:.1e}");
+    assert!(diff < 1e-8, "{diff:e}");
+    assert!(mg_iterations * 10 < bj_iterations, "{mg_iterations} vs {bj_iterations}");
+    for threads in [2, 3] {
+        let (other, it) = run(LinearSolver::Cg, Preconditioner::Multigrid, threads, 1e-8);
+        assert_eq!(it, mg_iterations);
+        assert!(other.x == mg.x && other.v == mg.v, "{threads} threads differ from 1");
     }
 }
 

@@ -86,7 +86,7 @@ pub struct ImplicitEuler {
 impl ImplicitEuler {
     #[new]
     #[pyo3(signature = (solver = "cg", tolerance = 1e-8, max_iterations = 500, newton_iterations = 1,
-                        clamp_compression = true, preconditioner = "block_jacobi"))]
+                        clamp_compression = true, preconditioner = "multigrid"))]
     fn new(
         solver: &str,
         tolerance: f64,
@@ -131,7 +131,8 @@ impl ImplicitEuler {
     fn clamp_compression(&self) -> bool {
         self.inner.clamp_compression
     }
-    /// "none", "jacobi" or "block_jacobi".
+    /// "none", "jacobi", "block_jacobi" or "multigrid" (smoothed-aggregation algebraic
+    /// multigrid, the default; coupled contacts fall back to block Jacobi).
     #[getter]
     fn preconditioner(&self) -> &'static str {
         self.inner.preconditioner.name()

@@ -12,13 +12,19 @@
 //!
 //! The matrix's sparsity pattern (a 3x3 block for every free particle and for both
 //! orientations of every spring between free particles) is built once, when the simulation
-//! starts; each step refills its values in place. Two solvers from faer work on it:
-//! preconditioned conjugate gradients (none, Jacobi or 3x3 block-Jacobi; warm-started with
-//! the previous step's `dv`) and sparse Cholesky (`L L^T`, the symbolic analysis done once).
+//! starts; each step refills its values in place. Two solvers work on it: preconditioned
+//! conjugate gradients (warm-started with the previous step's `dv`) and faer's sparse
+//! Cholesky (`L L^T`, the symbolic analysis done once). Conjugate gradients apply the system
+//! spring by spring (`block_ops.rs`: each spring's symmetric block stored once, gathered per
+//! free particle) without assembling it, preconditioned by none, Jacobi, 3x3 block Jacobi or
+//! (the default) smoothed-aggregation multigrid on 3x3 blocks (`multigrid.rs`). On the
+//! cloth-81 benchmark multigrid takes about 20 iterations per step at tolerance 1e-8 where
+//! block Jacobi takes about 400, and beats the Cholesky factorisation per step.
 //!
 //! First order, unconditionally stable (on linear springs), with numerical damping that grows
-//! with `h`. The assembly runs on several threads, each block written by one thread summing
-//! its springs in a fixed order; the solvers run on one (`Par::Seq`: faer's parallel
+//! with `h`. The assembly, the spring operator and the multigrid's products run on several
+//! threads, each output written by one task summing in a fixed order (dot products are
+//! sequential); the Cholesky factorisation runs on one (`Par::Seq`: faer's parallel
 //! factorisation measured slower here, 141 ms against 80 ms on cloth-81). The results do not
 //! depend on the thread count.
 
@@ -33,6 +39,8 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{ColMut, ColRef, Conj, MatMut, MatRef, Par, Side};
 use nalgebra::{Matrix3, Vector3};
 
+use super::block_ops::{BlockJacobi, BlockOp, CgEnd, CgWork, SpringOperator, Sym3, block_inverse, pcg};
+use super::multigrid::Multigrid;
 use super::{Integrator, StepStats, zeros};
 use crate::error::{Error, Result};
 use crate::forces::ForceField;
@@ -58,8 +66,12 @@ pub enum Preconditioner {
     /// The inverse of the diagonal.
     Jacobi,
     /// The inverse of each particle's 3x3 diagonal block.
-    #[default]
     BlockJacobi,
+    /// Smoothed-aggregation algebraic multigrid on 3x3 blocks, one V-cycle per iteration
+    /// (`integrate/multigrid.rs`). With external forces that couple particles
+    /// (contacts between bodies) the coupled solve falls back to block Jacobi.
+    #[default]
+    Multigrid,
 }
 
 impl LinearSolver {
@@ -81,16 +93,17 @@ impl LinearSolver {
 }
 
 impl Preconditioner {
-    /// Parses "none", "jacobi" or "block_jacobi".
+    /// Parses "none", "jacobi", "block_jacobi" or "multigrid".
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
             "none" => Ok(Self::None),
             "jacobi" => Ok(Self::Jacobi),
             "block_jacobi" => Ok(Self::BlockJacobi),
+            "multigrid" => Ok(Self::Multigrid),
             _ => Err(Error::UnknownName {
                 what: "preconditioner",
                 name: name.into(),
-                expected: "none, jacobi, block_jacobi",
+                expected: "none, jacobi, block_jacobi, multigrid",
             }),
         }
     }
@@ -100,6 +113,7 @@ impl Preconditioner {
             Self::None => "none",
             Self::Jacobi => "jacobi",
             Self::BlockJacobi => "block_jacobi",
+            Self::Multigrid => "multigrid",
         }
     }
 }
@@ -129,7 +143,7 @@ impl Default for ImplicitOptions {
             max_iterations: 500,
             newton_iterations: 1,
             clamp_compression: true,
-            preconditioner: Preconditioner::BlockJacobi,
+            preconditioner: Preconditioner::Multigrid,
         }
     }
 }
@@ -151,17 +165,12 @@ impl ImplicitOptions {
     }
 }
 
-/// Where the 3x3 blocks of the system live in the CSC value array: entry `(r, c)` of a block
-/// is at `pos[c] + r`.
-type BlockPos = [usize; 3];
-
 /// The sparsity pattern of `M - h D - h^2 K` over the free degrees of freedom, built once.
 #[derive(Debug)]
 struct Pattern {
     /// The particle of each free index.
     particle: Vec<u32>,
     symbolic: SymbolicSparseColMat<usize>,
-    diag: Vec<BlockPos>,
     /// Block rows of each block column (free indices, ascending); block column `a` holds
     /// `9 rows[a].len()` consecutive values.
     rows: Vec<Vec<u32>>,
@@ -213,11 +222,6 @@ impl Pattern {
                 col_ptr.push(row_idx.len());
             }
         }
-        let pos = |q: u32, a: u32| -> BlockPos {
-            let rank = rows[a as usize].binary_search(&q).expect("block in the pattern");
-            std::array::from_fn(|c| col_ptr[3 * a as usize + c] + 3 * rank)
-        };
-        let diag = (0..nf as u32).map(|a| pos(a, a)).collect();
 
         // the springs of every block, column by column, in spring order
         let mut entry_start = Vec::with_capacity(nf + 1);
@@ -258,7 +262,7 @@ impl Pattern {
             anchor_offsets.push(anchors.len() as u32);
         }
         let symbolic = SymbolicSparseColMat::new_checked(3 * nf, 3 * nf, col_ptr, None, row_idx);
-        Self { particle, symbolic, diag, rows, entry_start, offsets, springs, anchor_offsets, anchors }
+        Self { particle, symbolic, rows, entry_start, offsets, springs, anchor_offsets, anchors }
     }
 
     /// The springs of block `e`.
@@ -341,9 +345,18 @@ pub struct ImplicitEuler {
     kv: Vec<Vector3<f64>>,
     /// `K v` per free particle (written in parallel, then spread to `kv`).
     kv_free: Vec<Vector3<f64>>,
-    /// Per spring: `B` and `h C + h^2 B`.
+    /// Per spring: `B`.
     spring_b: Vec<Matrix3<f64>>,
-    spring_on: Vec<Matrix3<f64>>,
+    /// The system spring by spring (each spring's `h C + h^2 B`, each free particle's
+    /// diagonal block): the operator of conjugate gradients.
+    op: SpringOperator,
+    /// The preconditioners of conjugate gradients on `op`.
+    jacobi: BlockJacobi,
+    multigrid: Option<Multigrid>,
+    cg_work: CgWork,
+    /// `rhs` and `dv` as 3-vectors, for conjugate gradients on `op`.
+    rhs3: Vec<Vector3<f64>>,
+    dv3: Vec<Vector3<f64>>,
     /// Per free particle: mass, obstacle and anchor terms of its diagonal block.
     diag_extra: Vec<Matrix3<f64>>,
     /// Per particle: the external forces' (contacts') diagonal blocks of df/dx and df/dv.
@@ -354,8 +367,6 @@ pub struct ImplicitEuler {
     rhs: Vec<f64>,
     /// The unknown of the linear solve (kept between steps: CG's warm start).
     dv: Vec<f64>,
-    /// The last iterate of conjugate gradients (what is left if it breaks down).
-    cg_last: Vec<f64>,
     /// The velocity iterate of Newton's method.
     v1: Vec<Vector3<f64>>,
     x1: Vec<Vector3<f64>>,
@@ -384,6 +395,18 @@ impl ImplicitEuler {
         let ndof = pattern.ndof();
         let values = vec![0.0; pattern.symbolic.row_idx().len()];
         let precond = BlockDiagonal { inverse: vec![Matrix3::identity(); pattern.particle.len()] };
+        let free = {
+            let mut free = vec![u32::MAX; n];
+            for (a, &p) in pattern.particle.iter().enumerate() {
+                free[p as usize] = a as u32;
+            }
+            free
+        };
+        let ends: Vec<[u32; 2]> =
+            model.springs().ends.iter().map(|&[i, j]| [free[i as usize], free[j as usize]]).collect();
+        let op = SpringOperator::new(&ends, nf);
+        let multigrid = (options.solver == LinearSolver::Cg && options.preconditioner == Preconditioner::Multigrid)
+            .then(|| Multigrid::new(&op));
         let (cholesky, buffer) = match options.solver {
             LinearSolver::Cholesky => {
                 let sym = factorize_symbolic_cholesky(
@@ -413,14 +436,18 @@ impl ImplicitEuler {
             kv: zeros(n),
             kv_free: vec![Vector3::zeros(); nf],
             spring_b: vec![Matrix3::zeros(); model.spring_count()],
-            spring_on: vec![Matrix3::zeros(); model.spring_count()],
+            op,
+            jacobi: BlockJacobi { inverse: vec![Matrix3::identity(); nf] },
+            multigrid,
+            cg_work: CgWork::default(),
+            rhs3: vec![Vector3::zeros(); nf],
+            dv3: vec![Vector3::zeros(); nf],
             diag_extra: vec![Matrix3::zeros(); nf],
             ext_k: vec![Matrix3::zeros(); model.particle_count()],
             ext_d: vec![Matrix3::zeros(); model.particle_count()],
             ext_kv: zeros(model.particle_count()),
             rhs: vec![0.0; ndof],
             dv: vec![0.0; ndof],
-            cg_last: vec![0.0; ndof],
             v1: zeros(n),
             x1: zeros(n),
             precond,
@@ -455,7 +482,7 @@ impl ImplicitEuler {
         // 1. per spring: B and the diagonal contribution h C + h^2 B
         self.spring_b
             .par_iter_mut()
-            .zip(self.spring_on.par_iter_mut())
+            .zip(self.op.on.par_iter_mut())
             .enumerate()
             .with_min_len(1024)
             .for_each(|(s, (b_out, on_out))| {
@@ -464,17 +491,18 @@ impl ImplicitEuler {
                 let k = law.effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
                 let (b, c) = spring_blocks(x[i], x[j], v[i], v[j], sp.rest_length[s], k, sp.damping[s], mode);
                 *b_out = b;
-                *on_out = c * h + b * h2;
+                *on_out = Sym3::from_matrix(&(c * h + b * h2));
             });
         // 2. per free particle: mass, obstacles and anchors on the diagonal, and K v
         let p = &self.pattern;
-        let (spring_b, spring_on) = (&self.spring_b, &self.spring_on);
+        let (spring_b, spring_on) = (&self.spring_b, &self.op.on);
         self.diag_extra
             .par_iter_mut()
             .zip(self.kv_free.par_iter_mut())
+            .zip(self.op.diag.par_iter_mut())
             .enumerate()
             .with_min_len(256)
-            .for_each(|(a, (extra, kv))| {
+            .for_each(|(a, ((extra, kv), diag))| {
                 let i = p.particle[a] as usize;
                 let mut block = Matrix3::identity() * model.masses()[i];
                 let mut acc = Vector3::zeros();
@@ -506,16 +534,26 @@ impl ImplicitEuler {
                     acc -= b * v[i];
                 }
                 let diag_entry = p.diag_entry(a);
+                let mut full = block;
                 for &s in p.block_springs(diag_entry) {
                     let [si, sj] = sp.ends[s as usize];
                     let other = if si as usize == i { sj } else { si } as usize;
                     acc += spring_b[s as usize] * (v[other] - v[i]);
+                    full += spring_on[s as usize].to_matrix(); // -h D_ii - h^2 K_ii with K_ii = -B
                 }
                 *extra = block;
                 *kv = acc;
+                *diag = full;
             });
+        for (a, &i) in p.particle.iter().enumerate() {
+            self.kv[i as usize] = self.kv_free[a];
+        }
+        // conjugate gradients on the spring operator need no assembled matrix
+        if self.cholesky.is_none() && !coupled {
+            return;
+        }
         // 3. per block column: every block gathers its springs
-        let diag_extra = &self.diag_extra;
+        let diag_full = &self.op.diag;
         let mut columns = Vec::with_capacity(p.rows.len());
         let mut rest: &mut [f64] = &mut self.values;
         for r in &p.rows {
@@ -527,14 +565,15 @@ impl ImplicitEuler {
             let len = p.rows[a].len();
             for (rank, &q) in p.rows[a].iter().enumerate() {
                 let e = p.entry(a, rank);
-                let mut m = if q as usize == a { diag_extra[a] } else { Matrix3::zeros() };
-                for &s in p.block_springs(e) {
-                    if q as usize == a {
-                        m += spring_on[s as usize]; // -h D_ii - h^2 K_ii with K_ii = -B
-                    } else {
-                        m -= spring_on[s as usize]; // -h D_ij - h^2 K_ij with K_ij = B
+                let m = if q as usize == a {
+                    diag_full[a]
+                } else {
+                    let mut m = Matrix3::zeros();
+                    for &s in p.block_springs(e) {
+                        m -= spring_on[s as usize].to_matrix(); // -h D_ij - h^2 K_ij with K_ij = B
                     }
-                }
+                    m
+                };
                 for c in 0..3 {
                     for r in 0..3 {
                         vals[c * 3 * len + 3 * rank + r] = m[(r, c)];
@@ -542,9 +581,6 @@ impl ImplicitEuler {
                 }
             }
         });
-        for (a, &i) in p.particle.iter().enumerate() {
-            self.kv[i as usize] = self.kv_free[a];
-        }
     }
 
     /// Solves the assembled system for `self.rhs`, writing `self.dv`; returns (iterations,
@@ -568,44 +604,40 @@ impl ImplicitEuler {
         if forces.externals_couple() {
             return self.solve_coupled(forces, x, v, h);
         }
-        let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
-        let params = self.cg_params();
-        match &mut self.cholesky {
-            Some((sym, l)) => {
-                factorize_and_solve(sym, l, a, &self.rhs, &mut self.dv, &mut self.buffer)?;
-                Ok((1, relative_residual(a, &self.dv, &self.rhs, b_norm)))
+        if let Some((sym, l)) = &mut self.cholesky {
+            let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
+            factorize_and_solve(sym, l, a, &self.rhs, &mut self.dv, &mut self.buffer)?;
+            return Ok((1, relative_residual(a, &self.dv, &self.rhs, b_norm)));
+        }
+        // conjugate gradients on the spring operator
+        for (a, (r, d)) in self.rhs3.iter_mut().zip(self.dv3.iter_mut()).enumerate() {
+            *r = Vector3::new(self.rhs[3 * a], self.rhs[3 * a + 1], self.rhs[3 * a + 2]);
+            *d = Vector3::new(self.dv[3 * a], self.dv[3 * a + 1], self.dv[3 * a + 2]);
+        }
+        let pre: &mut dyn super::block_ops::BlockPrecond = match &mut self.multigrid {
+            Some(mg) => {
+                mg.refresh(&self.op).map_err(not_positive_definite)?;
+                mg
             }
-            None => {
-                self.cg_last.copy_from_slice(&self.dv);
-                let out = ColMut::from_slice_mut(&mut self.dv).as_mat_mut();
-                let rhs = ColRef::from_slice(&self.rhs).as_mat();
-                let stack = MemStack::new(&mut self.buffer);
-                let mut count = 0u32;
-                let last = &mut self.cg_last;
-                // keep the last iterate: faer leaves NaN in `out` when it breaks down
-                let keep = |x: MatRef<'_, f64>| {
-                    count += 1;
-                    for (i, l) in last.iter_mut().enumerate() {
-                        *l = *x.get(i, 0);
-                    }
-                };
-                let result = conjugate_gradient(out, &self.precond, a, rhs, params, keep, Par::Seq, stack);
-                match result {
-                    Ok(info) => Ok((info.iter_count as u32, info.rel_residual)),
-                    Err(CgError::NoConvergence { rel_residual, .. }) => Ok((count, rel_residual)),
-                    Err(e) => {
-                        // faer reports a breakdown (p^T A p = 0) when the residual is already at
-                        // rounding level; a truly indefinite matrix leaves a large residual
-                        self.dv.copy_from_slice(&self.cg_last);
-                        let res = relative_residual(a, &self.dv, &self.rhs, b_norm);
-                        if res <= self.options.tolerance.max(1e-10) {
-                            Ok((count, res))
-                        } else {
-                            Err(not_positive_definite(format!(
-                                "conjugate gradients broke down ({e:?}) at relative residual {res:.2e}"
-                            )))
-                        }
-                    }
+            None => &mut self.jacobi,
+        };
+        let (tol, max) = (self.options.tolerance, self.options.max_iterations);
+        let end = pcg(&self.op, pre, &self.rhs3, &mut self.dv3, tol, max, &mut self.cg_work);
+        for (a, d) in self.dv3.iter().enumerate() {
+            self.dv[3 * a..3 * a + 3].copy_from_slice(d.as_slice());
+        }
+        match end {
+            CgEnd::Done(it, res) => Ok((it, res)),
+            CgEnd::Breakdown(it, _) => {
+                // p^T A p = 0 happens when the residual is already at rounding level; a truly
+                // indefinite matrix leaves a large residual
+                let res = operator_residual(&self.op, &self.dv3, &self.rhs3, );
+                if res <= self.options.tolerance.max(1e-10) {
+                    Ok((it, res))
+                } else {
+                    Err(not_positive_definite(format!(
+                        "conjugate gradients broke down at relative residual {res:.2e}"
+                    )))
                 }
             }
         }
@@ -683,20 +715,17 @@ impl ImplicitEuler {
         }
     }
 
+    /// The block-diagonal preconditioners from the diagonal blocks (block Jacobi also stands
+    /// in for multigrid in the coupled solve).
     fn update_preconditioner(&mut self) {
-        let (values, jacobi) = (&self.values, self.options.preconditioner == Preconditioner::Jacobi);
-        let none = self.options.preconditioner == Preconditioner::None;
-        for (inv, pos) in self.precond.inverse.iter_mut().zip(&self.pattern.diag) {
-            let block = Matrix3::from_fn(|r, c| values[pos[c] + r]);
-            *inv = if none {
-                Matrix3::identity()
-            } else if jacobi {
-                Matrix3::from_diagonal(&block.diagonal().map(|d| 1.0 / d))
-            } else {
-                block
-                    .try_inverse()
-                    .unwrap_or_else(|| Matrix3::from_diagonal(&block.diagonal().map(|d| 1.0 / d)))
+        let pre = self.options.preconditioner;
+        for ((inv, inv3), block) in self.precond.inverse.iter_mut().zip(&mut self.jacobi.inverse).zip(&self.op.diag) {
+            *inv = match pre {
+                Preconditioner::None => Matrix3::identity(),
+                Preconditioner::Jacobi => Matrix3::from_diagonal(&block.diagonal().map(|d| 1.0 / d)),
+                Preconditioner::BlockJacobi | Preconditioner::Multigrid => block_inverse(block),
             };
+            *inv3 = *inv;
         }
     }
 }
@@ -824,6 +853,14 @@ fn not_positive_definite(detail: String) -> Error {
     Error::NotPositiveDefinite { detail }
 }
 
+/// `|b - A x| / |b|` of the spring operator.
+fn operator_residual(op: &SpringOperator, x: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
+    let mut ax = vec![Vector3::zeros(); x.len()];
+    op.apply(x, &mut ax);
+    let (num, den) = ax.iter().zip(b).fold((0.0, 0.0), |(n, d), (ax, b)| (n + (b - ax).norm_squared(), d + b.norm_squared()));
+    num.sqrt() / den.sqrt()
+}
+
 fn relative_residual(a: SparseColMatRef<'_, usize, f64>, x: &[f64], b: &[f64], b_norm: f64) -> f64 {
     // r = b - A x, column by column of the CSC matrix
     let mut r = b.to_vec();
@@ -910,12 +947,102 @@ mod tests {
     use super::*;
     use crate::testing::random_network;
 
+    /// The spring operator's product equals the assembled matrix's to rounding, on a
+    /// network with pinned particles, anchors, obstacles, duplicate and crossing springs.
+    #[test]
+    fn spring_operator_equals_the_assembled_matrix() {
+        let (model, state) = random_network(400, 1600, 23, true);
+        let (x, v, h) = (&state.x, &state.v, 1.0 / 60.0);
+        let options = ImplicitOptions { solver: LinearSolver::Cholesky, ..Default::default() };
+        let mut ie = ImplicitEuler::new(&model, options).unwrap();
+        ie.assemble(&model, &ForceField::new(&model), x, v, h);
+        let nf = ie.pattern.particle.len();
+        let y: Vec<Vector3<f64>> =
+            (0..nf).map(|a| Vector3::new((a as f64).sin(), (0.7 * a as f64).cos(), 1.0 - (a % 5) as f64)).collect();
+        let mut got = vec![Vector3::zeros(); nf];
+        ie.op.apply(&y, &mut got);
+        let flat: Vec<f64> = y.iter().flat_map(|p| p.iter().copied()).collect();
+        let mut want = vec![0.0; 3 * nf];
+        let (sym, val) = (ie.pattern.symbolic.as_ref(), &ie.values);
+        for (c, &yc) in flat.iter().enumerate() {
+            for k in sym.col_ptr()[c]..sym.col_ptr()[c + 1] {
+                want[sym.row_idx()[k]] += val[k] * yc;
+            }
+        }
+        let scale = want.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+        for (a, g) in got.iter().enumerate() {
+            for d in 0..3 {
+                let w = want[3 * a + d];
+                assert!((g[d] - w).abs() <= 1e-13 * scale, "row {}: {} vs {w}", 3 * a + d, g[d]);
+            }
+        }
+        // and the same bits on one and three threads
+        let three = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let mut again = vec![Vector3::zeros(); nf];
+        three.install(|| ie.op.apply(&y, &mut again));
+        assert_eq!(got, again);
+    }
+
+    /// Particles without springs: coarsening stalls, the coarsest level is too large for a
+    /// dense factor and is inverted block by block (exact here: one iteration).
+    #[test]
+    fn multigrid_without_springs_falls_back_to_block_jacobi() {
+        use crate::{IntegratorConfig, ModelBuilder, Simulation};
+        let mut b = ModelBuilder::new();
+        for p in 0..1000 {
+            b.add_particle([p as f64, 0.0, 0.0], 1.0, [0.0, 1.0, 0.0]).unwrap();
+        }
+        let model = b.build().unwrap();
+        let options = ImplicitOptions { preconditioner: Preconditioner::Multigrid, ..Default::default() };
+        let ie = ImplicitEuler::new(&model, options).unwrap();
+        assert_eq!(ie.multigrid.as_ref().unwrap().sizes(), vec![1000]);
+        let mut sim = Simulation::new(model, IntegratorConfig::ImplicitEuler(options), 0.01).unwrap();
+        let s = sim.step().unwrap();
+        assert!(s.iterations <= 1 && s.residual <= 1e-8, "{s:?}");
+    }
+
+    /// The benchmark cloth (81 x 81) with each solver: ms per step and iterations.
+    #[test]
+    #[ignore = "timing probe: cargo test --release -p hooke-core --lib -- --ignored --nocapture"]
+    fn probe_cloth_81() {
+        use crate::{ClothSpec, IntegratorConfig, ModelBuilder, Simulation};
+        let n = 81;
+        let mut b = ModelBuilder::new();
+        let spec = ClothSpec { rows: n, cols: n, stiffness: 1e4, damping: 0.1, ..Default::default() };
+        let body = b.add_cloth(&spec).unwrap();
+        b.fix(body.particles[0] as usize).unwrap();
+        b.fix(body.particles[n - 1] as usize).unwrap();
+        let model = b.build().unwrap();
+        let ie = ImplicitEuler::new(&model, ImplicitOptions { preconditioner: Preconditioner::Multigrid, ..Default::default() }).unwrap();
+        eprintln!("levels {:?}", ie.multigrid.as_ref().unwrap().sizes());
+        for (solver, pre) in [
+            (LinearSolver::Cg, Preconditioner::Multigrid),
+            (LinearSolver::Cg, Preconditioner::BlockJacobi),
+            (LinearSolver::Cholesky, Preconditioner::BlockJacobi),
+        ] {
+            let options = ImplicitOptions { solver, preconditioner: pre, ..Default::default() };
+            let mut sim = Simulation::new(model.clone(), IntegratorConfig::ImplicitEuler(options), 1.0 / 60.0).unwrap();
+            let mut times = Vec::new();
+            let mut its = Vec::new();
+            for _ in 0..12 {
+                let t0 = std::time::Instant::now();
+                let s = sim.step().unwrap();
+                times.push(t0.elapsed().as_secs_f64() * 1e3);
+                its.push(s.iterations);
+            }
+            let mut sorted = times.clone();
+            sorted.sort_by(f64::total_cmp);
+            eprintln!("{:?} {:?}: median {:.2} ms, times {:.1?}, iterations {:?}", solver, pre, sorted[6], times, its);
+        }
+    }
+
     #[test]
     fn parallel_assembly_matches_a_dense_reference() {
         // pinned particles, anchors, obstacles with friction, duplicate and crossing springs
         let (model, state) = random_network(400, 1600, 17, true);
         let (x, v, h) = (&state.x, &state.v, 1.0 / 60.0);
-        let mut ie = ImplicitEuler::new(&model, ImplicitOptions::default()).unwrap();
+        let options = ImplicitOptions { solver: LinearSolver::Cholesky, ..Default::default() };
+        let mut ie = ImplicitEuler::new(&model, options).unwrap();
         ie.assemble(&model, &ForceField::new(&model), x, v, h);
         let p = &ie.pattern;
         let nf = p.particle.len();

@@ -15,9 +15,11 @@
 //! buffers but no physics state a user cannot read back. [`Simulation`](crate::Simulation)
 //! checks the result for non-finite values and keeps the last finite state.
 
+pub(crate) mod block_ops;
 pub mod euler;
 pub mod implicit_euler;
 pub mod midpoint;
+pub(crate) mod multigrid;
 pub mod rk4;
 pub mod symplectic_euler;
 pub mod velocity_verlet;

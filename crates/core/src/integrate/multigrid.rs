@@ -1,0 +1,518 @@
+//! Smoothed-aggregation algebraic multigrid on 3x3 blocks: implicit Euler's
+//! `Preconditioner::Multigrid` for conjugate gradients.
+//!
+//! Built once from the free particles' spring graph (the system's sparsity pattern):
+//!
+//! - aggregates: the usual three greedy passes (a particle whose neighbours are all free
+//!   starts an aggregate with them; leftovers join the neighbouring aggregate they touch most;
+//!   what is still left starts aggregates of its own), in index order;
+//! - prolongation: the piecewise-constant (per aggregate, per axis) tentative prolongation
+//!   smoothed by one damped Jacobi step of the graph Laplacian, `P = (I - 2/3 D^-1 L) P0`:
+//!   scalar weights, so `P` is fixed and every coarse block is a weighted sum of fine blocks;
+//! - levels until at most [`COARSEST`] nodes are left, whose matrix is factorised densely
+//!   (or, when coarsening stalls above [`DENSE_LIMIT`] nodes, inverted block by block).
+//!
+//! Every step refreshes the values: the Galerkin coarse matrices `P^T A P` (as `A P`, then
+//! `P^T (A P)`, each output block written by one task in a fixed order), the inverses of the
+//! diagonal blocks, the largest eigenvalue of `D^-1 A` of each level (a few power
+//! iterations) and the dense Cholesky factor of the coarsest level.
+//!
+//! One application is a W-cycle (each coarse level but the last visited twice) with the same
+//! Chebyshev smoother (degree [`DEGREE`], block Jacobi inside, on `[lmax / RATIO, lmax]`)
+//! before and after the coarse correction: a symmetric positive definite preconditioner, as
+//! conjugate gradients needs. On the fine level `lmax = 2`: `x^T A x <= 2 x^T D x` holds when
+//! every spring's block is positive semi-definite (the clamp) and so are the per-particle
+//! terms (mass, obstacles, anchors), since `(a - b)^T B (a - b) <= 2 (a^T B a + b^T B b)`.
+//! Smoothing `[lmax / 6, lmax]` with degree 3, W-cycles and the fine bound measured best on
+//! the cloth-81 benchmark (about 20 iterations at tolerance 1e-8, against ~400 for block
+//! Jacobi); degree 2 or a wider interval `[lmax / 30, lmax]` took 25 to 45.
+
+use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Vector3};
+use rayon::prelude::*;
+
+use super::block_ops::{BlockOp, BlockPrecond, Bsr, SpringOperator, block_inverse, dot};
+
+/// Coarsening stops at this many nodes; that level is solved by dense Cholesky.
+const COARSEST: usize = 64;
+/// A coarsest level larger than this (coarsening stalled: particles without free
+/// neighbours) is solved by block Jacobi instead of dense Cholesky.
+const DENSE_LIMIT: usize = 400;
+/// The degree of the Chebyshev smoother.
+const DEGREE: usize = 3;
+
+/// The smoother damps `D^-1 A`'s eigenvalues in `[lmax / RATIO, lmax]`.
+const RATIO: f64 = 6.0;
+/// Power iterations estimating `lmax`, and the safety factor on the estimate.
+const POWER_ITERATIONS: usize = 10;
+const SAFETY: f64 = 1.1;
+/// Rows per parallel task.
+const ROWS: usize = 128;
+
+/// A node graph: sorted neighbours of each node, itself excluded.
+type Graph = Vec<Vec<u32>>;
+
+/// The prolongation from a coarse level to the next finer one, by rows and by columns.
+#[derive(Debug, Clone, Default)]
+struct Prolong {
+    row_start: Vec<u32>,
+    /// (coarse node, weight), ascending.
+    row: Vec<(u32, f64)>,
+    col_start: Vec<u32>,
+    /// (fine node, weight), ascending.
+    col: Vec<(u32, f64)>,
+}
+
+impl Prolong {
+    fn row(&self, i: usize) -> &[(u32, f64)] {
+        &self.row[self.row_start[i] as usize..self.row_start[i + 1] as usize]
+    }
+    fn col(&self, j: usize) -> &[(u32, f64)] {
+        &self.col[self.col_start[j] as usize..self.col_start[j + 1] as usize]
+    }
+    fn coarse_size(&self) -> usize {
+        self.col_start.len() - 1
+    }
+}
+
+/// `A P` of one level: block rows of the fine level, columns coarse nodes.
+#[derive(Debug, Clone, Default)]
+struct Rect {
+    start: Vec<u32>,
+    col: Vec<u32>,
+    val: Vec<Matrix3<f64>>,
+}
+
+impl Rect {
+    fn row_cols(&self, i: usize) -> &[u32] {
+        &self.col[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+}
+
+/// Work vectors of one level.
+#[derive(Debug, Clone, Default)]
+struct Work {
+    b: Vec<Vector3<f64>>,
+    x: Vec<Vector3<f64>>,
+    r: Vec<Vector3<f64>>,
+    d: Vec<Vector3<f64>>,
+    t: Vec<Vector3<f64>>,
+    /// The W-cycle's copies of `b` and `x`.
+    s: Vec<Vector3<f64>>,
+    u: Vec<Vector3<f64>>,
+}
+
+impl Work {
+    fn new(n: usize) -> Self {
+        let z = vec![Vector3::zeros(); n];
+        Self { b: z.clone(), x: z.clone(), r: z.clone(), d: z.clone(), t: z.clone(), s: z.clone(), u: z }
+    }
+}
+
+/// The hierarchy; level 0 is the fine [`SpringOperator`], held by the caller.
+#[derive(Debug, Clone)]
+pub(crate) struct Multigrid {
+    prolong: Vec<Prolong>,
+    ap: Vec<Rect>,
+    /// The coarse matrices, levels 1 and up.
+    coarse: Vec<Bsr>,
+    /// Per smoothed level (all but the coarsest): inverse diagonal blocks and `lmax`.
+    dinv: Vec<Vec<Matrix3<f64>>>,
+    lmax: Vec<f64>,
+    dense: Option<nalgebra::Cholesky<f64, Dyn>>,
+    dense_rhs: DVector<f64>,
+    /// The coarsest level's inverse diagonal blocks, when it is too large for `dense`.
+    coarsest_dinv: Vec<Matrix3<f64>>,
+    work: Vec<Work>,
+}
+
+impl Multigrid {
+    /// The hierarchy of `fine`'s pattern (values come with [`Multigrid::refresh`]).
+    pub fn new(fine: &SpringOperator) -> Self {
+        let n = fine.size();
+        let mut graph: Graph = (0..n)
+            .map(|a| {
+                let mut g: Vec<u32> = Vec::new();
+                fine.row_blocks(a, &mut |j, _| {
+                    if j != a {
+                        g.push(j as u32)
+                    }
+                });
+                g.sort_unstable();
+                g.dedup();
+                g
+            })
+            .collect();
+        let (mut prolong, mut ap, mut coarse) = (Vec::new(), Vec::new(), Vec::new());
+        let mut work = vec![Work::new(n)];
+        while graph.len() > COARSEST && prolong.len() < 12 {
+            let (agg, count) = aggregate(&graph);
+            if count as f64 > 0.8 * graph.len() as f64 {
+                break; // coarsening stalled
+            }
+            let p = smoothed_prolongation(&graph, &agg, count);
+            // A P: fine row i reaches the coarse nodes of itself and its neighbours
+            let mut rect = Rect { start: vec![0], ..Default::default() };
+            for (i, nb) in graph.iter().enumerate() {
+                let mut cols: Vec<u32> = p.row(i).iter().map(|e| e.0).collect();
+                for &j in nb {
+                    cols.extend(p.row(j as usize).iter().map(|e| e.0));
+                }
+                cols.sort_unstable();
+                cols.dedup();
+                rect.col.extend_from_slice(&cols);
+                rect.start.push(rect.col.len() as u32);
+            }
+            rect.val = vec![Matrix3::zeros(); rect.col.len()];
+            // P^T A P: coarse row J reaches what A P reaches from J's fine nodes
+            let rows: Vec<Vec<u32>> = (0..count)
+                .map(|c| {
+                    let mut cols: Vec<u32> =
+                        p.col(c).iter().flat_map(|&(i, _)| rect.row_cols(i as usize).iter().copied()).collect();
+                    cols.sort_unstable();
+                    cols.dedup();
+                    cols
+                })
+                .collect();
+            graph = rows
+                .iter()
+                .enumerate()
+                .map(|(c, r)| r.iter().copied().filter(|&j| j as usize != c).collect())
+                .collect();
+            coarse.push(Bsr::with_pattern(&rows));
+            work.push(Work::new(count));
+            prolong.push(p);
+            ap.push(rect);
+        }
+        let levels = prolong.len();
+        let dense_rhs = DVector::zeros(if graph.len() > DENSE_LIMIT { 0 } else { 3 * graph.len() });
+        Self {
+            prolong,
+            ap,
+            coarse,
+            dinv: (0..levels).map(|l| vec![Matrix3::zeros(); work[l].b.len()]).collect(),
+            lmax: vec![2.0; levels],
+            dense: None,
+            dense_rhs,
+            coarsest_dinv: Vec::new(),
+            work,
+        }
+    }
+
+    /// The node count of each level, finest first.
+    #[cfg(test)]
+    pub fn sizes(&self) -> Vec<usize> {
+        self.work.iter().map(|w| w.b.len()).collect()
+    }
+
+    /// Recomputes every level's values from `fine`'s; fails when the coarsest matrix is not
+    /// positive definite.
+    pub fn refresh(&mut self, fine: &SpringOperator) -> Result<(), String> {
+        let levels = self.prolong.len();
+        for l in 0..levels {
+            let (done, rest) = self.coarse.split_at_mut(l);
+            let op: &dyn BlockOp = if l == 0 { fine } else { &done[l - 1] };
+            let dinv = &mut self.dinv[l];
+            dinv.par_iter_mut().enumerate().with_min_len(ROWS).for_each(|(i, d)| {
+                *d = block_inverse(&op.diag_block(i));
+            });
+            // the fine level's bound: x^T A x <= 2 x^T D x when every spring block and every
+            // diagonal extra (mass, obstacles, anchors) is positive semi-definite
+            self.lmax[l] = if l == 0 { 2.0 } else { SAFETY * largest_eigenvalue(op, dinv, &mut self.work[l]) };
+            galerkin(op, &self.prolong[l], &mut self.ap[l], &mut rest[0]);
+        }
+        let op: &dyn BlockOp = if levels == 0 { fine } else { &self.coarse[levels - 1] };
+        let n = op.size();
+        if n > DENSE_LIMIT {
+            self.coarsest_dinv = (0..n).map(|i| block_inverse(&op.diag_block(i))).collect();
+            return Ok(());
+        }
+        let mut m = DMatrix::zeros(3 * n, 3 * n);
+        for i in 0..n {
+            op.row_blocks(i, &mut |j, block| {
+                for c in 0..3 {
+                    for r in 0..3 {
+                        m[(3 * i + r, 3 * j + c)] += block[(r, c)];
+                    }
+                }
+            });
+        }
+        self.dense = Some(
+            nalgebra::Cholesky::new(m)
+                .ok_or_else(|| "the coarsest multigrid level is not positive definite".to_string())?,
+        );
+        Ok(())
+    }
+
+    /// One V-cycle at level `l` for `work[l].b`, into `work[l].x`.
+    fn cycle(&mut self, fine: &dyn BlockOp, l: usize) {
+        if l == self.prolong.len() {
+            let w = &mut self.work[l];
+            if self.dense.is_none() {
+                for ((x, b), d) in w.x.iter_mut().zip(&w.b).zip(&self.coarsest_dinv) {
+                    *x = d * b;
+                }
+                return;
+            }
+            for (k, b) in w.b.iter().enumerate() {
+                self.dense_rhs.fixed_rows_mut::<3>(3 * k).copy_from(b);
+            }
+            self.dense.as_ref().expect("refreshed before use").solve_mut(&mut self.dense_rhs);
+            for (k, x) in w.x.iter_mut().enumerate() {
+                *x = self.dense_rhs.fixed_rows::<3>(3 * k).into_owned();
+            }
+            return;
+        }
+        let (here, below) = self.work.split_at_mut(l + 1);
+        let w = &mut here[l];
+        let op: &dyn BlockOp = if l == 0 { fine } else { &self.coarse[l - 1] };
+        let (dinv, lmax) = (&self.dinv[l], self.lmax[l]);
+        chebyshev(op, dinv, lmax, w, true);
+        op.apply(&w.x, &mut w.t);
+        for ((r, b), t) in w.r.iter_mut().zip(&w.b).zip(&w.t) {
+            *r = b - t;
+        }
+        let p = &self.prolong[l];
+        let r = &w.r;
+        below[0].b.par_iter_mut().enumerate().with_min_len(ROWS).for_each(|(c, bc)| {
+            *bc = p.col(c).iter().fold(Vector3::zeros(), |acc, &(i, wt)| acc + r[i as usize] * wt);
+        });
+        self.cycle(fine, l + 1);
+        if l + 1 < self.prolong.len() {
+            // W-cycle: a second coarse cycle for what the first left of the coarse residual
+            let wc = &mut self.work[l + 1];
+            self.coarse[l].apply(&wc.x, &mut wc.t);
+            for (((b, t), keep_b), (x, keep_x)) in
+                wc.b.iter_mut().zip(&wc.t).zip(wc.s.iter_mut()).zip(wc.x.iter().zip(wc.u.iter_mut()))
+            {
+                *keep_b = *b;
+                *keep_x = *x;
+                *b -= t;
+            }
+            self.cycle(fine, l + 1);
+            let wc = &mut self.work[l + 1];
+            for ((x, keep_x), (b, keep_b)) in wc.x.iter_mut().zip(&wc.u).zip(wc.b.iter_mut().zip(&wc.s)) {
+                *x += keep_x;
+                *b = *keep_b;
+            }
+        }
+        let (here, below) = self.work.split_at_mut(l + 1);
+        let (w, xc) = (&mut here[l], &below[0].x);
+        let p = &self.prolong[l];
+        w.x.par_iter_mut().enumerate().with_min_len(ROWS).for_each(|(i, x)| {
+            *x += p.row(i).iter().fold(Vector3::zeros(), |acc, &(c, wt)| acc + xc[c as usize] * wt);
+        });
+        let op: &dyn BlockOp = if l == 0 { fine } else { &self.coarse[l - 1] };
+        chebyshev(op, &self.dinv[l], self.lmax[l], w, false);
+    }
+}
+
+impl BlockPrecond for Multigrid {
+    fn apply(&mut self, op: &dyn BlockOp, r: &[Vector3<f64>], z: &mut [Vector3<f64>]) {
+        self.work[0].b.copy_from_slice(r);
+        self.cycle(op, 0);
+        z.copy_from_slice(&self.work[0].x);
+    }
+}
+
+/// Greedy aggregation of `graph` (in index order): each node's aggregate, and their number.
+fn aggregate(graph: &Graph) -> (Vec<u32>, usize) {
+    let n = graph.len();
+    let none = u32::MAX;
+    let mut agg = vec![none; n];
+    let mut count = 0u32;
+    // 1. a node whose neighbours are all unaggregated starts an aggregate with them
+    for i in 0..n {
+        if agg[i] == none && graph[i].iter().all(|&j| agg[j as usize] == none) {
+            agg[i] = count;
+            for &j in &graph[i] {
+                agg[j as usize] = count;
+            }
+            count += 1;
+        }
+    }
+    // 2. a leftover joins the neighbouring aggregate it touches most (the first on ties)
+    let first = agg.clone();
+    for i in 0..n {
+        if first[i] != none {
+            continue;
+        }
+        let mut best = (0usize, none);
+        for &j in &graph[i] {
+            let a = first[j as usize];
+            if a == none {
+                continue;
+            }
+            let touches = graph[i].iter().filter(|&&k| first[k as usize] == a).count();
+            if touches > best.0 {
+                best = (touches, a);
+            }
+        }
+        agg[i] = best.1;
+    }
+    // 3. what is still left (no aggregated neighbour) starts aggregates of its own
+    for i in 0..n {
+        if agg[i] == none {
+            agg[i] = count;
+            for &j in &graph[i] {
+                if agg[j as usize] == none {
+                    agg[j as usize] = count;
+                }
+            }
+            count += 1;
+        }
+    }
+    (agg, count as usize)
+}
+
+/// `P = (I - 2/3 D^-1 L) P0` of the graph Laplacian `L` (unit weights), `P0` the aggregates'
+/// indicator: row `i` weighs its own aggregate 1/3 and each neighbour's aggregate 2/3 over
+/// its degree (rows sum to one: constants are kept).
+fn smoothed_prolongation(graph: &Graph, agg: &[u32], count: usize) -> Prolong {
+    let mut p = Prolong { row_start: vec![0], ..Default::default() };
+    let mut entries: Vec<(u32, f64)> = Vec::new();
+    for (i, nb) in graph.iter().enumerate() {
+        entries.clear();
+        if nb.is_empty() {
+            entries.push((agg[i], 1.0));
+        } else {
+            entries.push((agg[i], 1.0 / 3.0));
+            let w = 2.0 / 3.0 / nb.len() as f64;
+            for &j in nb {
+                entries.push((agg[j as usize], w));
+            }
+        }
+        entries.sort_by_key(|e| e.0);
+        let start = p.row.len();
+        for &(c, w) in &entries {
+            match p.row[start..].last_mut() {
+                Some(last) if last.0 == c => last.1 += w,
+                _ => p.row.push((c, w)),
+            }
+        }
+        p.row_start.push(p.row.len() as u32);
+    }
+    let mut cols: Vec<Vec<(u32, f64)>> = vec![Vec::new(); count];
+    for i in 0..graph.len() {
+        for &(c, w) in p.row(i) {
+            cols[c as usize].push((i as u32, w));
+        }
+    }
+    p.col_start.push(0);
+    for c in cols {
+        p.col.extend_from_slice(&c);
+        p.col_start.push(p.col.len() as u32);
+    }
+    debug_assert_eq!(p.coarse_size(), count);
+    p
+}
+
+/// `coarse = P^T A P`, through `ap = A P`; each output block summed by one task in a fixed
+/// order.
+fn galerkin(op: &dyn BlockOp, p: &Prolong, ap: &mut Rect, coarse: &mut Bsr) {
+    let mut rows: Vec<&mut [Matrix3<f64>]> = Vec::with_capacity(ap.start.len() - 1);
+    let mut rest: &mut [Matrix3<f64>] = &mut ap.val;
+    for i in 0..ap.start.len() - 1 {
+        let (head, tail) = rest.split_at_mut((ap.start[i + 1] - ap.start[i]) as usize);
+        rows.push(head);
+        rest = tail;
+    }
+    let (ap_start, ap_col) = (&ap.start, &ap.col);
+    rows.into_par_iter().enumerate().with_min_len(ROWS).for_each(|(i, vals)| {
+        let cols = &ap_col[ap_start[i] as usize..ap_start[i + 1] as usize];
+        vals.fill(Matrix3::zeros());
+        op.row_blocks(i, &mut |j, block| {
+            for &(c, w) in p.row(j) {
+                let k = cols.binary_search(&c).expect("A P pattern");
+                vals[k] += block * w;
+            }
+        });
+    });
+    let ap = &*ap;
+    let mut rows: Vec<&mut [Matrix3<f64>]> = Vec::with_capacity(coarse.diag.len());
+    let mut rest: &mut [Matrix3<f64>] = &mut coarse.val;
+    for i in 0..coarse.diag.len() {
+        let (head, tail) = rest.split_at_mut((coarse.start[i + 1] - coarse.start[i]) as usize);
+        rows.push(head);
+        rest = tail;
+    }
+    let (c_start, c_col) = (&coarse.start, &coarse.col);
+    rows.into_par_iter().enumerate().with_min_len(8).for_each(|(c, vals)| {
+        let cols = &c_col[c_start[c] as usize..c_start[c + 1] as usize];
+        vals.fill(Matrix3::zeros());
+        for &(i, w) in p.col(c) {
+            let i = i as usize;
+            for (k, &d) in (ap.start[i] as usize..ap.start[i + 1] as usize).zip(ap.row_cols(i)) {
+                let slot = cols.binary_search(&d).expect("P^T A P pattern");
+                vals[slot] += ap.val[k] * w;
+            }
+        }
+    });
+}
+
+/// The largest eigenvalue of `D^-1 A` by power iteration from a fixed start (the Rayleigh
+/// quotient `x^T A x / x^T D x` of the last iterate).
+fn largest_eigenvalue(op: &dyn BlockOp, dinv: &[Matrix3<f64>], w: &mut Work) -> f64 {
+    for (i, x) in w.d.iter_mut().enumerate() {
+        let s = 1.0 + ((i * 7919) % 17) as f64 / 17.0;
+        *x = Vector3::new(s, -0.6 * s, 0.3 + s * s);
+    }
+    let mut lambda = 1.0;
+    for _ in 0..POWER_ITERATIONS {
+        op.apply(&w.d, &mut w.t);
+        let xax = dot(&w.d, &w.t);
+        let xdx: f64 = w.d.iter().enumerate().map(|(i, x)| x.dot(&(op.diag_block(i) * x))).sum();
+        if xdx > 0.0 && xax.is_finite() {
+            lambda = xax / xdx;
+        }
+        for ((x, t), di) in w.d.iter_mut().zip(&w.t).zip(dinv) {
+            *x = di * t;
+        }
+        let norm = dot(&w.d, &w.d).sqrt();
+        if !(norm > 0.0 && norm.is_finite()) {
+            break;
+        }
+        for x in &mut w.d {
+            *x /= norm;
+        }
+    }
+    lambda
+}
+
+/// Chebyshev smoothing of `A x = b` (`w.b`, `w.x`; from zero when `zero`), preconditioned by
+/// the inverse diagonal blocks, on `[lmax / RATIO, lmax]`.
+fn chebyshev(op: &dyn BlockOp, dinv: &[Matrix3<f64>], lmax: f64, w: &mut Work, zero: bool) {
+    let lmin = lmax / RATIO;
+    let (theta, delta) = ((lmax + lmin) / 2.0, (lmax - lmin) / 2.0);
+    let sigma = theta / delta;
+    let mut rho = 1.0 / sigma;
+    if zero {
+        w.x.fill(Vector3::zeros());
+        w.r.copy_from_slice(&w.b);
+    } else {
+        op.apply(&w.x, &mut w.t);
+        for ((r, b), t) in w.r.iter_mut().zip(&w.b).zip(&w.t) {
+            *r = b - t;
+        }
+    }
+    for ((d, r), di) in w.d.iter_mut().zip(&w.r).zip(dinv) {
+        *d = di * r / theta;
+    }
+    for k in 0..DEGREE {
+        for (x, d) in w.x.iter_mut().zip(&w.d) {
+            *x += d;
+        }
+        if k + 1 == DEGREE {
+            break;
+        }
+        op.apply(&w.d, &mut w.t);
+        for (r, t) in w.r.iter_mut().zip(&w.t) {
+            *r -= t;
+        }
+        let rho_new = 1.0 / (2.0 * sigma - rho);
+        let (a, b) = (rho_new * rho, 2.0 * rho_new / delta);
+        for ((d, r), di) in w.d.iter_mut().zip(&w.r).zip(dinv) {
+            *d = *d * a + di * r * b;
+        }
+        rho = rho_new;
+    }
+}
