@@ -31,8 +31,8 @@ def demo_scene(detail: int = 1) -> Tuple[Model, Dict[str, Any]]:
     b.add_soft_body(mesh.translated(box, (0.0, 0.25, 0.0)), density=300.0, stiffness=4e3, damping=2.0)
     ball_surface = mesh.sphere(0.12, 2 + (detail > 1))
     ball = mesh.tetrahedralize(ball_surface, spacing=0.06 / detail, method="bcc")
-    b.add_soft_body(mesh.translated(ball, (0.04, 0.7, 0.02)), density=300.0, stiffness=3e3, damping=2.0,
-                    surface=mesh.translated(ball_surface, (0.04, 0.7, 0.02)))
+    b.add_soft_body(mesh.translated(ball, (0.0, 0.7, 0.0)), density=300.0, stiffness=3e3, damping=2.0,
+                    surface=mesh.translated(ball_surface, (0.0, 0.7, 0.0)))
     torus_surface = mesh.torus(0.13, 0.05, 32, 16)
     torus = mesh.tetrahedralize(torus_surface, spacing=0.04 / detail, method="bcc")
     b.add_soft_body(mesh.translated(torus, (0.45, 0.5, 0.0)), density=300.0, stiffness=3e3, damping=2.0,
