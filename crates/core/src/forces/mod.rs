@@ -481,14 +481,22 @@ pub fn energy(model: &Model, state: &State) -> Energy {
         e
     };
     let sp = model.springs();
-    let springs = |start: usize| {
+    // One loop per spring law (the law's test hoisted out of it) over the block's slices (no
+    // bounds checks but the positions'); the same operations in the same order as summing
+    // `spring_energy` spring by spring, so the same bits.
+    fn block_sum<const STRAIN: bool>(x: &[Vector3<f64>], ends: &[[u32; 2]], k: &[f64], rest: &[f64]) -> f64 {
         let mut e = 0.0;
-        for s in start..(start + BLOCK).min(sp.len()) {
-            let [i, j] = sp.ends[s];
-            let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
-            e += spring::spring_energy(x[i as usize], x[j as usize], sp.rest_length[s], k);
+        for ((&[i, j], &k), &rest) in ends.iter().zip(k).zip(rest) {
+            let k = if STRAIN { k / rest } else { k };
+            e += spring::spring_energy(x[i as usize], x[j as usize], rest, k);
         }
         e
+    }
+    let strain = model.spring_law() == crate::model::SpringLaw::Strain;
+    let springs = |start: usize| {
+        let r = start..(start + BLOCK).min(sp.len());
+        let (ends, k, rest) = (&sp.ends[r.clone()], &sp.stiffness[r.clone()], &sp.rest_length[r]);
+        if strain { block_sum::<true>(x, ends, k, rest) } else { block_sum::<false>(x, ends, k, rest) }
     };
     let starts = |n: usize| (0..n.div_ceil(BLOCK)).map(|b| b * BLOCK).collect::<Vec<_>>();
     let part: Vec<Energy> = starts(model.particle_count()).into_par_iter().map(particles).collect();
@@ -537,6 +545,30 @@ mod tests {
             f[j] -= fs;
         }
         f
+    }
+
+    #[test]
+    fn spring_energy_is_the_per_block_sum_of_spring_energy_bit_for_bit() {
+        // the energy pass's loop per spring law must add exactly what `spring_energy` with
+        // `effective_stiffness` gives, spring by spring, block by block (4096 springs)
+        for law in [crate::model::SpringLaw::Linear, crate::model::SpringLaw::Strain] {
+            let (mut model, state) = random_network(3000, 3 * 4096 + 5, 7, false);
+            model.law = law;
+            let sp = model.springs();
+            let mut expected = 0.0;
+            for block in (0..sp.len()).collect::<Vec<_>>().chunks(4096) {
+                let mut e = 0.0;
+                for &s in block {
+                    let [i, j] = sp.ends[s];
+                    let k = law.effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
+                    e +=
+                        spring::spring_energy(state.x[i as usize], state.x[j as usize], sp.rest_length[s], k);
+                }
+                expected += e;
+            }
+            let got = energy(&model, &state).spring;
+            assert_eq!(got.to_bits(), expected.to_bits(), "{law:?}: {got} vs {expected}");
+        }
     }
 
     #[test]
