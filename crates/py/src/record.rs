@@ -20,9 +20,9 @@ use std::path::{Path, PathBuf};
 
 use foxglove::Encode;
 use foxglove::schemas::{
-    Color, CubePrimitive, FrameTransform, FrameTransforms, LinePrimitive, PackedElementField, Point3,
-    PointCloud, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp,
-    TriangleListPrimitive, Vector3, line_primitive, packed_element_field,
+    Color, CubePrimitive, FrameTransform, FrameTransforms, LinePrimitive, PackedElementField, PointCloud,
+    Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, TriangleListPrimitive, Vector3,
+    line_primitive, packed_element_field,
 };
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
@@ -121,6 +121,60 @@ fn put_varint(buf: &mut Vec<u8>, mut v: u64) {
     buf.push(v as u8);
 }
 
+/// Wire type 2 (length-delimited) key of field `field`.
+const fn len_key(field: u64) -> u64 {
+    (field << 3) | 2
+}
+
+/// Bytes of `v` as a protobuf varint.
+fn varint_len(v: u64) -> usize {
+    ((64 - (v | 1).leading_zeros() as usize) + 6) / 7
+}
+
+/// Appends the key and the length of a length-delimited field (its bytes come next).
+fn put_len_field(buf: &mut Vec<u8>, field: u64, len: usize) {
+    put_varint(buf, len_key(field));
+    put_varint(buf, len as u64);
+}
+
+/// Encoded size of a `Point3` message (prost leaves out zero coordinates).
+fn point_len(p: &nalgebra::Vector3<f64>) -> usize {
+    9 * ((p.x != 0.0) as usize + (p.y != 0.0) as usize + (p.z != 0.0) as usize)
+}
+
+/// Encoded size of `points` as the repeated `Point3` field (one key and length per point).
+fn points_field_len(points: &[nalgebra::Vector3<f64>]) -> usize {
+    points.iter().map(|p| 2 + point_len(p)).sum()
+}
+
+/// Appends `points` as the repeated `Point3` field `field`, byte for byte as prost does.
+fn put_points(buf: &mut Vec<u8>, field: u64, points: &[nalgebra::Vector3<f64>]) {
+    let key = len_key(field) as u8; // fields below 16: a one-byte key
+    for p in points {
+        buf.push(key);
+        buf.push(point_len(p) as u8); // at most 27: a one-byte length
+        for (tag, c) in [(0x09u8, p.x), (0x11, p.y), (0x19, p.z)] {
+            if c != 0.0 {
+                buf.push(tag);
+                buf.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+    }
+}
+
+/// The packed `fixed32` field `field` of `indices`, encoded once (topology never changes).
+fn indices_field(field: u64, indices: &[u32]) -> Vec<u8> {
+    let mut buf = Vec::with_capacity(16 + 4 * indices.len());
+    if indices.is_empty() {
+        return buf; // prost leaves an empty packed field out
+    }
+    put_len_field(&mut buf, field, 4 * indices.len());
+    for i in indices {
+        buf.extend_from_slice(&i.to_le_bytes());
+    }
+    buf
+}
+
 /// Encodes the `/hooke/particles` message of positions `x` at `stamp` into `buf` (cleared
 /// first, reused from frame to frame), in one pass over `x`: the other fields through prost,
 /// then the `data` field by hand, so the positions go straight into the message instead of
@@ -212,8 +266,8 @@ struct Sink {
     channels: [u16; 4],
     sequence: u32,
     model: Arc<Model>,
-    /// Springs drawn as lines: those not inside a body that has a surface.
-    line_springs: Vec<u32>,
+    /// What the scene updates draw, encoded up to the positions.
+    scene: SceneEncoder,
     buf: Vec<u8>,
     /// Where written frames' position buffers go back to the recorder.
     spare_tx: Sender<Vec<nalgebra::Vector3<f64>>>,
@@ -266,14 +320,14 @@ impl Sink {
             w.add_channel(s_energy, TOPICS[2], "json", &none).map_err(mcap_err)?,
             w.add_channel(s_tf, TOPICS[3], &pb, &none).map_err(mcap_err)?,
         ];
-        let line_springs = line_springs(&model);
+        let scene = SceneEncoder::new(&model);
         Ok(Self {
             path: path.to_path_buf(),
             writer: w,
             channels,
             sequence: 0,
             model,
-            line_springs,
+            scene,
             buf: Vec::new(),
             spare_tx,
         })
@@ -300,8 +354,7 @@ impl Sink {
     fn frame(&mut self, f: Frame) -> Result<(), RecordError> {
         let (stamp, ns) = timestamp(f.t);
         if f.scene {
-            let scene = scene_update(&self.model, &f.positions, stamp, &self.line_springs);
-            self.encode(&scene);
+            self.scene.encode(&mut self.buf, &self.model, &f.positions, stamp);
             self.write(1, ns, None)?;
         }
         let Some(energy) = &f.energy else {
@@ -515,8 +568,9 @@ impl Drop for Recorder {
     }
 }
 
-fn point(p: &nalgebra::Vector3<f64>) -> Point3 {
-    Point3 { x: p.x, y: p.y, z: p.z }
+#[cfg(test)]
+fn point(p: &nalgebra::Vector3<f64>) -> foxglove::schemas::Point3 {
+    foxglove::schemas::Point3 { x: p.x, y: p.y, z: p.z }
 }
 
 /// The springs to draw as lines: those with an end outside every body that has a surface
@@ -536,51 +590,163 @@ fn line_springs(model: &Model) -> Vec<u32> {
         .collect()
 }
 
-/// The scene of one frame: springs, body surfaces, obstacles.
-fn scene_update(
-    model: &Model,
-    x: &[nalgebra::Vector3<f64>],
-    stamp: Timestamp,
-    line_springs: &[u32],
-) -> SceneUpdate {
-    let entity = |id: String| SceneEntity {
+/// What the scene updates draw, with everything that does not change from frame to frame
+/// (styles, poses, the index lists) encoded once: a scene update is then its entities'
+/// headers, the points written straight from the positions, and these bytes. The result is
+/// byte for byte what prost writes for the same `SceneUpdate` (a test compares them), at
+/// about one pass over the points instead of a `Point3` per point, the index lists rebuilt,
+/// and prost's nested length passes.
+struct SceneEncoder {
+    meshes: Vec<MeshEntity>,
+    /// Surface vertices of a body without an embedding (its particles), reused.
+    scratch: Vec<nalgebra::Vector3<f64>>,
+    /// One entity's header, reused.
+    head: Vec<u8>,
+}
+
+/// A scene entity whose one primitive's points move with the particles.
+struct MeshEntity {
+    id: String,
+    /// Its points: all particles (the line list of springs) or a body's surface vertices.
+    body: Option<usize>,
+    /// Field of the primitive in `SceneEntity` (lines 11, triangles 12).
+    entity_field: u64,
+    /// Field of the points in the primitive (lines 5, triangles 2).
+    points_field: u64,
+    /// The primitive's fields before its points (type, pose, thickness, ...).
+    before: Vec<u8>,
+    /// The primitive's fields after its points (colour, indices).
+    after: Vec<u8>,
+}
+
+/// `SceneEntity.lines` and `LinePrimitive.points`, `SceneEntity.triangles` and
+/// `TriangleListPrimitive.points`, `SceneUpdate.entities`, `LinePrimitive.indices`,
+/// `TriangleListPrimitive.indices`.
+const ENTITY_LINES: u64 = 11;
+const LINE_POINTS: u64 = 5;
+const LINE_INDICES: u64 = 8;
+const ENTITY_TRIANGLES: u64 = 12;
+const TRIANGLE_POINTS: u64 = 2;
+const TRIANGLE_INDICES: u64 = 5;
+const UPDATE_ENTITIES: u64 = 2;
+
+/// The style of the springs' line list (its points and indices apart).
+fn springs_line() -> LinePrimitive {
+    LinePrimitive {
+        r#type: line_primitive::Type::LineList as i32,
+        pose: identity_pose(),
+        thickness: 1.5,
+        scale_invariant: true,
+        color: Some(Color { r: 0.3, g: 0.3, b: 0.35, a: 0.8 }),
+        ..Default::default()
+    }
+}
+
+/// A body's triangle list, its points and indices apart.
+fn body_triangles(k: usize) -> TriangleListPrimitive {
+    TriangleListPrimitive { pose: identity_pose(), color: Some(color(k)), ..Default::default() }
+}
+
+fn encoded<M: Encode>(m: &M) -> Vec<u8> {
+    let mut buf = Vec::new();
+    m.encode(&mut buf).expect("encoding into a Vec cannot fail");
+    buf
+}
+
+impl SceneEncoder {
+    fn new(model: &Model) -> Self {
+        let mut meshes = Vec::new();
+        let springs = line_springs(model);
+        if !springs.is_empty() {
+            let style = springs_line();
+            let ends = &model.springs().ends;
+            let indices = springs.iter().flat_map(|&s| ends[s as usize]);
+            let mut after = encoded(&LinePrimitive { color: style.color, ..Default::default() });
+            after.extend(indices_field(LINE_INDICES, &indices.collect::<Vec<_>>()));
+            meshes.push(MeshEntity {
+                id: "springs".into(),
+                body: None,
+                entity_field: ENTITY_LINES,
+                points_field: LINE_POINTS,
+                before: encoded(&LinePrimitive { color: None, ..style }),
+                after,
+            });
+        }
+        for (k, body) in model.bodies().iter().enumerate() {
+            if body.surface_triangles.is_empty() {
+                continue;
+            }
+            let style = body_triangles(k);
+            let mut after = encoded(&TriangleListPrimitive { color: style.color, ..Default::default() });
+            let indices = body.surface_triangles.iter().flat_map(|t| t.iter().copied());
+            after.extend(indices_field(TRIANGLE_INDICES, &indices.collect::<Vec<_>>()));
+            meshes.push(MeshEntity {
+                id: format!("body{k}"),
+                body: Some(k),
+                entity_field: ENTITY_TRIANGLES,
+                points_field: TRIANGLE_POINTS,
+                before: encoded(&TriangleListPrimitive { color: None, ..style }),
+                after,
+            });
+        }
+        Self { meshes, scratch: Vec::new(), head: Vec::new() }
+    }
+
+    /// Encodes the scene update of positions `x` at `stamp` into `buf` (cleared first).
+    fn encode(&mut self, buf: &mut Vec<u8>, model: &Model, x: &[nalgebra::Vector3<f64>], stamp: Timestamp) {
+        buf.clear();
+        for m in &self.meshes {
+            let embedded;
+            let points: &[nalgebra::Vector3<f64>] = match m.body.map(|k| &model.bodies()[k]) {
+                None => x,
+                Some(b) if b.embedding.is_some() => {
+                    embedded = b.surface_vertices(x);
+                    &embedded
+                }
+                Some(b) => {
+                    self.scratch.clear();
+                    self.scratch.extend(b.particles.iter().map(|&p| x[p as usize]));
+                    &self.scratch
+                }
+            };
+            self.head.clear();
+            entity(stamp, m.id.clone()).encode(&mut self.head).expect("encoding into a Vec cannot fail");
+            let primitive = m.before.len() + points_field_len(points) + m.after.len();
+            let entity = self.head.len()
+                + varint_len(len_key(m.entity_field))
+                + varint_len(primitive as u64)
+                + primitive;
+            buf.reserve(entity + 16);
+            put_len_field(buf, UPDATE_ENTITIES, entity);
+            buf.extend_from_slice(&self.head);
+            put_len_field(buf, m.entity_field, primitive);
+            buf.extend_from_slice(&m.before);
+            put_points(buf, m.points_field, points);
+            buf.extend_from_slice(&m.after);
+        }
+        // the obstacles: a few small entities, which prost encodes as they are
+        SceneUpdate { deletions: vec![], entities: obstacle_entities(model, stamp) }
+            .encode(buf)
+            .expect("encoding into a Vec cannot fail");
+    }
+}
+
+/// A scene entity with no primitives yet.
+fn entity(stamp: Timestamp, id: String) -> SceneEntity {
+    SceneEntity {
         timestamp: Some(stamp),
         frame_id: "world".into(),
         id,
         frame_locked: true,
         ..Default::default()
-    };
+    }
+}
+
+/// The obstacles' entities.
+fn obstacle_entities(model: &Model, stamp: Timestamp) -> Vec<SceneEntity> {
     let mut entities = Vec::new();
-    if !line_springs.is_empty() {
-        let mut e = entity("springs".into());
-        e.lines.push(LinePrimitive {
-            r#type: line_primitive::Type::LineList as i32,
-            pose: identity_pose(),
-            thickness: 1.5,
-            scale_invariant: true,
-            points: x.iter().map(point).collect(),
-            color: Some(Color { r: 0.3, g: 0.3, b: 0.35, a: 0.8 }),
-            indices: line_springs.iter().flat_map(|&s| model.springs().ends[s as usize]).collect(),
-            ..Default::default()
-        });
-        entities.push(e);
-    }
-    for (k, body) in model.bodies().iter().enumerate() {
-        if body.surface_triangles.is_empty() {
-            continue;
-        }
-        let mut e = entity(format!("body{k}"));
-        e.triangles.push(TriangleListPrimitive {
-            pose: identity_pose(),
-            points: body.surface_vertices(x).iter().map(point).collect(),
-            color: Some(color(k)),
-            indices: body.surface_triangles.iter().flat_map(|t| t.iter().copied()).collect(),
-            ..Default::default()
-        });
-        entities.push(e);
-    }
     for (k, o) in model.obstacles().iter().enumerate() {
-        let mut e = entity(format!("obstacle{k}"));
+        let mut e = entity(stamp, format!("obstacle{k}"));
         let grey = Some(Color { r: 0.6, g: 0.6, b: 0.6, a: 0.6 });
         match &o.shape {
             Shape::Sphere(s) => e.spheres.push(SpherePrimitive {
@@ -613,6 +779,36 @@ fn scene_update(
         }
         entities.push(e);
     }
+    entities
+}
+
+/// The scene of one frame built as prost messages: what [`SceneEncoder`] must write.
+#[cfg(test)]
+fn scene_update(model: &Model, x: &[nalgebra::Vector3<f64>], stamp: Timestamp) -> SceneUpdate {
+    let mut entities = Vec::new();
+    let springs = line_springs(model);
+    if !springs.is_empty() {
+        let mut e = entity(stamp, "springs".into());
+        e.lines.push(LinePrimitive {
+            points: x.iter().map(point).collect(),
+            indices: springs.iter().flat_map(|&s| model.springs().ends[s as usize]).collect(),
+            ..springs_line()
+        });
+        entities.push(e);
+    }
+    for (k, body) in model.bodies().iter().enumerate() {
+        if body.surface_triangles.is_empty() {
+            continue;
+        }
+        let mut e = entity(stamp, format!("body{k}"));
+        e.triangles.push(TriangleListPrimitive {
+            points: body.surface_vertices(x).iter().map(point).collect(),
+            indices: body.surface_triangles.iter().flat_map(|t| t.iter().copied()).collect(),
+            ..body_triangles(k)
+        });
+        entities.push(e);
+    }
+    entities.extend(obstacle_entities(model, stamp));
     SceneUpdate { deletions: vec![], entities }
 }
 
@@ -730,4 +926,62 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hooke_core::ClothSpec;
+    use hooke_core::mesh::shapes;
+
+    /// A model with every kind of scene entity: loose springs (a rope), a cloth, a soft body
+    /// drawn through an embedded surface, a sphere and a plane.
+    fn model() -> Model {
+        let mut b = hooke_core::ModelBuilder::new();
+        b.add_cloth(&ClothSpec { rows: 5, cols: 4, ..Default::default() }).unwrap();
+        b.add_rope([0.0, 1.5, 0.0], [1.0, 1.5, 0.0], 3, 1.0, 100.0, 0.1).unwrap();
+        let tets = shapes::tet_box([1.0, 1.0, 1.0], [2, 2, 2]).unwrap();
+        let surface = shapes::sphere(0.3, 1).unwrap();
+        b.add_soft_body(&tets, 1000.0, 1e4, 1.0, Some(&surface)).unwrap();
+        b.add_sphere([0.5, 0.6, 0.5], 0.3, 2e3, 2.0, 0.0).unwrap();
+        b.add_plane([0.0, -0.5, 0.0], [0.0, 1.0, 0.0], 1e4, 1.0, 0.0).unwrap();
+        b.build().unwrap()
+    }
+
+    #[test]
+    fn scene_updates_are_byte_for_byte_what_prost_writes() {
+        let model = model();
+        let mut enc = SceneEncoder::new(&model);
+        assert_eq!(enc.meshes.len(), 3, "springs, the cloth and the soft body");
+        let x0 = model.initial_state().x.clone();
+        // the rest pose (with exact zeros, which prost leaves out), a moved one, and odd values
+        let moved: Vec<_> = x0
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p * 1.1 + nalgebra::Vector3::repeat(i as f64 * 1e-3))
+            .collect();
+        let mut odd = x0.clone();
+        odd[0] = nalgebra::Vector3::new(-0.0, f64::NAN, 1e300);
+        odd[1] = nalgebra::Vector3::new(f64::INFINITY, 0.0, -1e-300);
+        let mut buf = Vec::new();
+        for (x, t) in [(&x0, 0.0), (&moved, 0.5), (&odd, 1234.567)] {
+            let (stamp, _) = timestamp(t);
+            enc.encode(&mut buf, &model, x, stamp);
+            let mut reference = Vec::new();
+            scene_update(&model, x, stamp).encode(&mut reference).unwrap();
+            assert_eq!(buf, reference);
+            // and twice in a row: the reused buffers start afresh
+            enc.encode(&mut buf, &model, x, stamp);
+            assert_eq!(buf, reference);
+        }
+    }
+
+    #[test]
+    fn varint_lengths() {
+        for v in [0u64, 1, 127, 128, 16383, 16384, u32::MAX as u64, u64::MAX] {
+            let mut buf = Vec::new();
+            put_varint(&mut buf, v);
+            assert_eq!(varint_len(v), buf.len(), "{v}");
+        }
+    }
 }
