@@ -12,7 +12,7 @@ too: on a machine shared with other work the figures are only as good as it is i
 costs per frame come with each mode, which depend on the load less than the wall times do:
 `log ms`, the median time of `Recorder.log()` on the simulation's thread (the energy pass and
 the copy of the positions), and `writer ms`, the writer thread's CPU time per frame (encoding,
-compression, the file writes; Linux only, from /proc, in clock ticks).
+compression, the file writes, not the metadata written on creation; Linux only, from /proc).
 """
 
 from __future__ import annotations
@@ -36,20 +36,26 @@ Mode = Tuple[Optional[str], int]  # (codec or "none", every); (None, 0) is no re
 
 
 def writer_cpu_seconds() -> float:
-    """CPU time [s] of this process's recorder writer threads so far (NaN without /proc)."""
-    total, found = 0, False
+    """CPU time [s] of this process's recorder writer threads so far (NaN without /proc):
+    from the scheduler's statistics in nanoseconds where the kernel keeps them, else from
+    the clock ticks (10 ms each, coarse next to a frame's cost)."""
+    total, found = 0.0, False
     for task in glob.glob("/proc/self/task/*"):
         try:
             with open(os.path.join(task, "comm")) as f:
                 if not f.read().startswith("hooke-recorder"):
                     continue
-            with open(os.path.join(task, "stat")) as f:
-                fields = f.read().rsplit(")", 1)[1].split()
+            try:
+                with open(os.path.join(task, "schedstat")) as f:
+                    total += int(f.read().split()[0]) * 1e-9  # time on the CPU [ns]
+            except (OSError, ValueError, IndexError):
+                with open(os.path.join(task, "stat")) as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+                total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime
         except OSError:
             continue
-        total += int(fields[11]) + int(fields[12])  # utime, stime
         found = True
-    return total / os.sysconf("SC_CLK_TCK") if found else math.nan
+    return total if found else math.nan
 
 
 def time_run(model: hooke.Model, steps: int, path: Optional[str], codec: Optional[str],
@@ -62,6 +68,8 @@ def time_run(model: hooke.Model, steps: int, path: Optional[str], codec: Optiona
     rec = None
     if path is not None:
         rec = hooke.Recorder(path, sim, every=every, compression=None if codec == "none" else codec)
+    # the writer's CPU from here on: creating the file (the metadata) is not a frame's cost
+    setup = writer_cpu_seconds() if rec is not None else 0.0
     batch = every if every > 0 else 10
     logs: List[float] = []
     writer = math.nan
@@ -76,7 +84,7 @@ def time_run(model: hooke.Model, steps: int, path: Optional[str], codec: Optiona
             rec.log()
             logs.append(time.perf_counter() - a)
     if rec is not None:
-        writer = writer_cpu_seconds()  # before close(), which ends the thread
+        writer = writer_cpu_seconds() - setup  # before close(), which ends the thread
         rec.close()
     wall = time.perf_counter() - t0
     log = statistics.median(logs) if logs else math.nan
