@@ -86,8 +86,9 @@ pub struct Recorder {
     /// Frames to the writer thread (bounded: a slow disk slows the logging, it does not fill
     /// memory).
     frames_tx: Option<SyncSender<Frame>>,
-    /// Position buffers the writer is done with, for the next frames (no allocation per frame).
-    spare_rx: Receiver<Vec<nalgebra::Vector3<f64>>>,
+    /// Point cloud buffers the writer is done with, for the next frames (no allocation per
+    /// frame).
+    spare_rx: Receiver<Vec<u8>>,
     writer: Option<JoinHandle<Result<(), RecordError>>>,
     frames: u64,
     last_logged_step: Option<u64>,
@@ -101,9 +102,11 @@ pub struct Recorder {
 /// One frame for the writer thread.
 struct Frame {
     t: f64,
-    /// The positions: the only copy of the state a frame makes on the simulation's thread (a
-    /// memcpy into a buffer the writer handed back); the writer encodes them.
-    positions: Vec<nalgebra::Vector3<f64>>,
+    /// The positions as the point cloud's `data`, after [`CLOUD_ROOM`] bytes for the
+    /// message's other fields ([`fill_cloud`]): the only copy of the state a frame makes on
+    /// the simulation's thread, into a buffer the writer handed back, and the writer sends
+    /// the message from this buffer without copying the positions again.
+    cloud: Vec<u8>,
     /// The energy message; `None` for a scene-only frame (which writes no point cloud).
     energy: Option<String>,
     scene: bool,
@@ -175,14 +178,44 @@ fn indices_field(field: u64, indices: &[u32]) -> Vec<u8> {
     buf
 }
 
-/// Encodes the `/hooke/particles` message of positions `x` at `stamp` into `buf` (cleared
-/// first, reused from frame to frame), in one pass over `x`: the other fields through prost,
-/// then the `data` field by hand, so the positions go straight into the message instead of
-/// into a `PointCloud` whose data prost then copies. The bytes are those of encoding the
+/// Bytes kept in front of the positions in a frame's buffer for the point cloud's other
+/// fields (which take about 110: [`cloud_header`]).
+const CLOUD_ROOM: usize = 192;
+
+/// Writes positions `x` into `buf` as the `data` of a point cloud message, after
+/// [`CLOUD_ROOM`] bytes. A buffer handed back by the writer already has the size, so nothing
+/// is allocated or zeroed: one pass over `x`.
+fn fill_cloud(buf: &mut Vec<u8>, x: &[nalgebra::Vector3<f64>]) {
+    let len = CLOUD_ROOM + 24 * x.len();
+    if buf.len() != len {
+        buf.clear();
+        buf.resize(len, 0);
+    }
+    for (out, p) in buf[CLOUD_ROOM..].chunks_exact_mut(24).zip(x) {
+        out[..8].copy_from_slice(&p.x.to_le_bytes());
+        out[8..16].copy_from_slice(&p.y.to_le_bytes());
+        out[16..].copy_from_slice(&p.z.to_le_bytes());
+    }
+}
+
+/// The positions of a buffer [`fill_cloud`] wrote, into `out` (cleared first).
+fn cloud_positions(cloud: &[u8], out: &mut Vec<nalgebra::Vector3<f64>>) {
+    let f = |b: &[u8]| f64::from_le_bytes(b.try_into().expect("8 bytes"));
+    out.clear();
+    out.extend(
+        cloud[CLOUD_ROOM..]
+            .chunks_exact(24)
+            .map(|c| nalgebra::Vector3::new(f(&c[..8]), f(&c[8..16]), f(&c[16..]))),
+    );
+}
+
+/// Encodes the fields of the `/hooke/particles` message of `n` points at `stamp` that come
+/// before the positions into `head` (cleared first): the other fields through prost, then the
+/// key and length of `data`. These bytes followed by the positions are those of encoding the
 /// whole `PointCloud` (prost writes fields in field-number order and `data` is the last; a
-/// test checks them against the protobuf library's encoding).
-fn encode_cloud(buf: &mut Vec<u8>, x: &[nalgebra::Vector3<f64>], stamp: Timestamp) {
-    buf.clear();
+/// test checks them against prost and the protobuf library's encoding).
+fn cloud_header(head: &mut Vec<u8>, n: usize, stamp: Timestamp) {
+    head.clear();
     let field = |name: &str, offset| PackedElementField {
         name: name.into(),
         offset,
@@ -196,19 +229,10 @@ fn encode_cloud(buf: &mut Vec<u8>, x: &[nalgebra::Vector3<f64>], stamp: Timestam
         fields: vec![field("x", 0), field("y", 8), field("z", 16)],
         data: Default::default(),
     };
-    header.encode(buf).expect("encoding into a Vec cannot fail");
-    if x.is_empty() {
-        return; // prost leaves an empty `bytes` field out
-    }
-    let len = 24 * x.len();
-    put_varint(buf, (CLOUD_DATA_FIELD << 3) | 2); // wire type 2: length-delimited
-    put_varint(buf, len as u64);
-    let start = buf.len();
-    buf.resize(start + len, 0);
-    for (out, p) in buf[start..].chunks_exact_mut(24).zip(x) {
-        out[..8].copy_from_slice(&p.x.to_le_bytes());
-        out[8..16].copy_from_slice(&p.y.to_le_bytes());
-        out[16..].copy_from_slice(&p.z.to_le_bytes());
+    header.encode(head).expect("encoding into a Vec cannot fail");
+    if n > 0 {
+        // prost leaves an empty `bytes` field out
+        put_len_field(head, CLOUD_DATA_FIELD, 24 * n);
     }
 }
 
@@ -269,8 +293,10 @@ struct Sink {
     /// What the scene updates draw, encoded up to the positions.
     scene: SceneEncoder,
     buf: Vec<u8>,
-    /// Where written frames' position buffers go back to the recorder.
-    spare_tx: Sender<Vec<nalgebra::Vector3<f64>>>,
+    /// Where written frames' buffers go back to the recorder.
+    spare_tx: Sender<Vec<u8>>,
+    /// The positions of a scene update's frame, reused.
+    positions: Vec<nalgebra::Vector3<f64>>,
 }
 
 impl Sink {
@@ -279,7 +305,7 @@ impl Sink {
         compression: Compression,
         metadata: Vec<(String, BTreeMap<String, String>)>,
         model: Arc<Model>,
-        spare_tx: Sender<Vec<nalgebra::Vector3<f64>>>,
+        spare_tx: Sender<Vec<u8>>,
     ) -> Result<Self, RecordError> {
         let io = |e: std::io::Error| RecordError::Io(path.to_path_buf(), e);
         let mcap_err = |e: mcap::McapError| RecordError::Invalid(path.to_path_buf(), e.to_string());
@@ -330,6 +356,7 @@ impl Sink {
             scene,
             buf: Vec::new(),
             spare_tx,
+            positions: Vec::new(),
         })
     }
 
@@ -351,18 +378,22 @@ impl Sink {
         msg.encode(&mut self.buf).expect("encoding into a Vec cannot fail");
     }
 
-    fn frame(&mut self, f: Frame) -> Result<(), RecordError> {
+    fn frame(&mut self, mut f: Frame) -> Result<(), RecordError> {
         let (stamp, ns) = timestamp(f.t);
         if f.scene {
-            self.scene.encode(&mut self.buf, &self.model, &f.positions, stamp);
+            cloud_positions(&f.cloud, &mut self.positions);
+            self.scene.encode(&mut self.buf, &self.model, &self.positions, stamp);
             self.write(1, ns, None)?;
         }
         let Some(energy) = &f.energy else {
-            let _ = self.spare_tx.send(f.positions);
+            let _ = self.spare_tx.send(f.cloud);
             return Ok(());
         };
-        encode_cloud(&mut self.buf, &f.positions, stamp);
-        self.write(0, ns, None)?;
+        // the message's other fields go in front of the positions, in the room left for them
+        cloud_header(&mut self.buf, (f.cloud.len() - CLOUD_ROOM) / 24, stamp);
+        let start = CLOUD_ROOM.checked_sub(self.buf.len()).expect("CLOUD_ROOM holds the cloud's header");
+        f.cloud[start..CLOUD_ROOM].copy_from_slice(&self.buf);
+        self.write(0, ns, Some(&f.cloud[start..]))?;
         self.write(2, ns, Some(energy.as_bytes()))?;
         let tf = FrameTransforms {
             transforms: vec![FrameTransform {
@@ -383,7 +414,7 @@ impl Sink {
         self.write(3, ns, None)?;
         self.sequence += 1;
         // the recorder may be gone (finishing): then the buffer is simply dropped
-        let _ = self.spare_tx.send(f.positions);
+        let _ = self.spare_tx.send(f.cloud);
         Ok(())
     }
 
@@ -435,7 +466,7 @@ impl Recorder {
         // is created on the writer thread, which reports whether that worked before any frame.
         let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), RecordError>>();
         let (frames_tx, frames_rx) = sync_channel::<Frame>(4);
-        let (spare_tx, spare_rx) = channel::<Vec<nalgebra::Vector3<f64>>>();
+        let (spare_tx, spare_rx) = channel::<Vec<u8>>();
         let owned = path.to_path_buf();
         let writer = std::thread::Builder::new()
             .name("hooke-recorder".into())
@@ -505,19 +536,19 @@ impl Recorder {
         Ok(())
     }
 
-    /// A copy of the state's positions, in a buffer the writer is done with if there is one.
-    fn positions(&mut self, sim: &Simulation) -> Vec<nalgebra::Vector3<f64>> {
+    /// A copy of the state's positions ([`fill_cloud`]), in a buffer the writer is done with
+    /// if there is one.
+    fn positions(&mut self, sim: &Simulation) -> Vec<u8> {
         let mut buf = self.spare_rx.try_recv().unwrap_or_default();
-        buf.clear();
-        buf.extend_from_slice(&sim.state().x);
+        fill_cloud(&mut buf, &sim.state().x);
         buf
     }
 
     /// Writes only a scene update of `sim`'s current state (for a final frame logged without one).
     pub fn log_scene(&mut self, sim: &Simulation) -> Result<(), RecordError> {
         let t = sim.state().t;
-        let positions = self.positions(sim);
-        self.send(Frame { t, positions, energy: None, scene: true })?;
+        let cloud = self.positions(sim);
+        self.send(Frame { t, cloud, energy: None, scene: true })?;
         self.last_scene = Some(t);
         Ok(())
     }
@@ -534,8 +565,8 @@ impl Recorder {
             "total": e.total(), "contacts": s.contacts, "iterations": s.iterations, "residual": s.residual,
         })
         .to_string();
-        let positions = self.positions(sim);
-        self.send(Frame { t: state.t, positions, energy: Some(energy), scene })?;
+        let cloud = self.positions(sim);
+        self.send(Frame { t: state.t, cloud, energy: Some(energy), scene })?;
         self.last_frame_time = Some(state.t);
         if scene {
             self.last_scene = Some(state.t);
@@ -973,6 +1004,43 @@ mod tests {
             // and twice in a row: the reused buffers start afresh
             enc.encode(&mut buf, &model, x, stamp);
             assert_eq!(buf, reference);
+        }
+    }
+
+    #[test]
+    fn point_clouds_are_byte_for_byte_what_prost_writes() {
+        let field = |name: &str, offset| PackedElementField {
+            name: name.into(),
+            offset,
+            r#type: packed_element_field::NumericType::Float64 as i32,
+        };
+        let mut cloud = Vec::new();
+        let mut head = Vec::new();
+        for n in [0usize, 1, 5, 1000] {
+            let x: Vec<_> =
+                (0..n).map(|i| nalgebra::Vector3::new(i as f64, -0.0, 1.0 / (i as f64 + 0.3))).collect();
+            for t in [0.0, 1e-4, 4.0e9] {
+                let (stamp, _) = timestamp(t);
+                fill_cloud(&mut cloud, &x);
+                cloud_header(&mut head, n, stamp);
+                assert!(head.len() <= CLOUD_ROOM);
+                let mut ours = head.clone();
+                ours.extend_from_slice(&cloud[CLOUD_ROOM..]);
+                let data: Vec<u8> =
+                    x.iter().flat_map(|p| [p.x, p.y, p.z]).flat_map(f64::to_le_bytes).collect();
+                let reference = encoded(&PointCloud {
+                    timestamp: Some(stamp),
+                    frame_id: "world".into(),
+                    pose: identity_pose(),
+                    point_stride: 24,
+                    fields: vec![field("x", 0), field("y", 8), field("z", 16)],
+                    data: data.into(),
+                });
+                assert_eq!(ours, reference, "{n} points at {t}");
+                let mut back = Vec::new();
+                cloud_positions(&cloud, &mut back);
+                assert_eq!(back, x);
+            }
         }
     }
 
