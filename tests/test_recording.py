@@ -275,6 +275,54 @@ def test_point_cloud_messages_are_the_canonical_protobuf_encoding(tmp_path):
         assert decoded.frame_id == "world" and decoded.point_stride == 24
 
 
+def test_scene_updates_are_the_canonical_protobuf_encoding(tmp_path):
+    # The recorder writes SceneUpdate by hand from the positions, with the styles and index
+    # lists encoded once: the bytes must be what a protobuf library writes for the message,
+    # for loose springs, a cloth, a soft body drawn through its embedded surface and obstacles,
+    # and the points those of the logged frame.
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+    from mcap.reader import make_reader
+
+    b = hooke.ModelBuilder()
+    cloth = b.add_cloth(rows=6, cols=5, mass=0.5, stiffness=500.0, damping=0.05)
+    b.fix(cloth.particles[[0, 4]])
+    b.add_rope((0, 1.5, 0), (1, 1.5, 0), segments=4)
+    tets = hooke.mesh.translated(hooke.mesh.tet_box((0.4, 0.4, 0.4), (2, 2, 2)), (0.5, 2.0, 0.5))
+    surface = hooke.mesh.translated(hooke.mesh.sphere(0.15, 1), (0.5, 2.0, 0.5))
+    soft = b.add_soft_body(tets, density=100.0, stiffness=1e3, damping=1.0, surface=surface)
+    b.add_sphere(center=(0.5, 0.6, 0.5), radius=0.3, stiffness=2e3, damping=2.0)
+    b.add_plane(point=(0, -0.5, 0), normal=(0, 1, 0))
+    model = b.build()
+    sim = hooke.Simulation(model, integrator="symplectic_euler", dt=1e-3)
+    logged = {}
+    with hooke.Recorder(tmp_path / "s.mcap", sim, every=20) as rec:
+        logged[round(sim.time * 1e9)] = sim.positions.copy()
+        for _ in range(4):
+            sim.step(20)  # 20 ms apart: every frame carries a scene update
+            rec.log()
+            logged[round(sim.time * 1e9)] = sim.positions.copy()
+    scenes = 0
+    with open(tmp_path / "s.mcap", "rb") as f:
+        for _, _, message in make_reader(f, validate_crcs=True).iter_messages(topics=["/hooke/scene"]):
+            decoded = SceneUpdate.FromString(message.data)
+            assert decoded.SerializeToString() == message.data
+            x = logged[message.log_time]
+            entities = {e.id: e for e in decoded.entities}
+            assert set(entities) == {"springs", "body0", "body2", "obstacle0", "obstacle1"}
+            springs = entities["springs"].lines[0]
+            assert np.array_equal([(p.x, p.y, p.z) for p in springs.points], x)
+            covered = set(cloth.particles.tolist()) | set(soft.particles.tolist())
+            loose = [s for s in model.springs.tolist() if not (s[0] in covered and s[1] in covered)]
+            assert list(springs.indices) == [k for s in loose for k in s]
+            tri = entities["body0"].triangles[0]
+            assert np.array_equal([(p.x, p.y, p.z) for p in tri.points], x[cloth.particles])
+            tri = entities["body2"].triangles[0]
+            assert np.allclose([(p.x, p.y, p.z) for p in tri.points], soft.surface_vertices(x), rtol=0, atol=1e-12)
+            assert len(tri.indices) == 3 * len(surface.triangles)
+            scenes += 1
+    assert scenes == len(logged) == 5
+
+
 def test_zstd_chunks_are_compressed(tmp_path):
     # The recorder asks mcap for one of zstd's fast (negative) levels through a u32 option; the
     # chunks must still be zstd and smaller than their contents (a cloth at rest compresses well).
