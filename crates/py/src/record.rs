@@ -131,7 +131,7 @@ const fn len_key(field: u64) -> u64 {
 
 /// Bytes of `v` as a protobuf varint.
 fn varint_len(v: u64) -> usize {
-    ((64 - (v | 1).leading_zeros() as usize) + 6) / 7
+    (64 - (v | 1).leading_zeros() as usize).div_ceil(7)
 }
 
 /// Appends the key and the length of a length-delimited field (its bytes come next).
