@@ -141,8 +141,7 @@ fn a_free_collision_of_two_soft_cubes_conserves_momentum() {
     b.set_gravity([0.0; 3]).unwrap();
     let left = b.add_soft_body(&shifted(&c, Vector3::new(-0.2, 0.0, 0.0)), 300.0, 5e3, 0.5, None).unwrap();
     let right = b.add_soft_body(&shifted(&c, Vector3::new(0.2, 0.05, 0.0)), 500.0, 5e3, 0.5, None).unwrap();
-    b.enable_collisions(CollisionSettings { stiffness: 2e4, damping: 5.0, ..Default::default() })
-    .unwrap();
+    b.enable_collisions(CollisionSettings { stiffness: 2e4, damping: 5.0, ..Default::default() }).unwrap();
     let model = b.build().unwrap();
     let mut sim =
         Simulation::new(model, IntegratorConfig::from_name("velocity_verlet").unwrap(), 2e-4).unwrap();

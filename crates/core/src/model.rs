@@ -387,7 +387,8 @@ impl ModelBuilder {
         crate::error::non_negative(settings.stiffness, "stiffness")
             .map_err(|r| bad("collision stiffness", r))?;
         crate::error::non_negative(settings.damping, "damping").map_err(|r| bad("collision damping", r))?;
-        crate::error::non_negative(settings.friction, "friction").map_err(|r| bad("collision friction", r))?;
+        crate::error::non_negative(settings.friction, "friction")
+            .map_err(|r| bad("collision friction", r))?;
         if let Some(h) = settings.cell_size
             && !(h.is_finite() && h > 0.0)
         {

@@ -257,7 +257,9 @@ fn cg_and_cholesky_agree() {
     };
     let (xc, stats) = run(LinearSolver::Cholesky, Preconditioner::None);
     assert!(stats.residual < 1e-12, "{stats:?}");
-    for pre in [Preconditioner::None, Preconditioner::Jacobi, Preconditioner::BlockJacobi, Preconditioner::Multigrid] {
+    for pre in
+        [Preconditioner::None, Preconditioner::Jacobi, Preconditioner::BlockJacobi, Preconditioner::Multigrid]
+    {
         let (xg, s) = run(LinearSolver::Cg, pre);
         let diff = xg.iter().zip(&xc).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
         assert!(diff < 1e-8, "{pre:?}: {diff:e}");
@@ -291,7 +293,9 @@ fn multigrid_agrees_with_cholesky_in_few_iterations_on_any_thread_count() {
     let diff = tight.x.iter().zip(&xc.x).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
     let (mg, mg_iterations) = run(LinearSolver::Cg, Preconditioner::Multigrid, 1, 1e-8);
     let (_, bj_iterations) = run(LinearSolver::Cg, Preconditioner::BlockJacobi, 1, 1e-8);
-    eprintln!("30 steps: multigrid {mg_iterations} iterations, block Jacobi {bj_iterations}; |x - x_cholesky| {diff:.1e}");
+    eprintln!(
+        "30 steps: multigrid {mg_iterations} iterations, block Jacobi {bj_iterations}; |x - x_cholesky| {diff:.1e}"
+    );
     assert!(diff < 1e-8, "{diff:e}");
     assert!(mg_iterations * 10 < bj_iterations, "{mg_iterations} vs {bj_iterations}");
     for threads in [2, 3] {

@@ -106,7 +106,10 @@ fn the_bcc_layer_follows_the_surface() {
     let t = tetrahedralize(&b, &opts(h, Method::Bcc)).unwrap();
     let (lo, hi) = t.bounds().unwrap();
     for a in 0..3 {
-        assert!((hi[a] - 0.1 - LAYER * h).abs() < 1e-9 && (lo[a] + 0.1 + LAYER * h).abs() < 1e-9, "{lo} {hi}");
+        assert!(
+            (hi[a] - 0.1 - LAYER * h).abs() < 1e-9 && (lo[a] + 0.1 + LAYER * h).abs() < 1e-9,
+            "{lo} {hi}"
+        );
     }
     let mut on_faces = 0;
     for (face, _) in t.boundary_faces() {

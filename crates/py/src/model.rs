@@ -248,7 +248,13 @@ impl ModelBuilder {
         friction: f64,
     ) -> PyResult<()> {
         self.inner
-            .enable_collisions(core::CollisionSettings { stiffness, damping, self_collisions, cell_size, friction })
+            .enable_collisions(core::CollisionSettings {
+                stiffness,
+                damping,
+                self_collisions,
+                cell_size,
+                friction,
+            })
             .py()
     }
 

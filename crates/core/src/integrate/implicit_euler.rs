@@ -405,7 +405,8 @@ impl ImplicitEuler {
         let ends: Vec<[u32; 2]> =
             model.springs().ends.iter().map(|&[i, j]| [free[i as usize], free[j as usize]]).collect();
         let op = SpringOperator::new(&ends, nf);
-        let multigrid = (options.solver == LinearSolver::Cg && options.preconditioner == Preconditioner::Multigrid)
+        let multigrid = (options.solver == LinearSolver::Cg
+            && options.preconditioner == Preconditioner::Multigrid)
             .then(|| Multigrid::new(&op));
         let (cholesky, buffer) = match options.solver {
             LinearSolver::Cholesky => {
@@ -480,19 +481,16 @@ impl ImplicitEuler {
         let h2 = h * h;
         let (sp, law) = (model.springs(), model.spring_law());
         // 1. per spring: B and the diagonal contribution h C + h^2 B
-        self.spring_b
-            .par_iter_mut()
-            .zip(self.op.on.par_iter_mut())
-            .enumerate()
-            .with_min_len(1024)
-            .for_each(|(s, (b_out, on_out))| {
+        self.spring_b.par_iter_mut().zip(self.op.on.par_iter_mut()).enumerate().with_min_len(1024).for_each(
+            |(s, (b_out, on_out))| {
                 let [i, j] = sp.ends[s];
                 let (i, j) = (i as usize, j as usize);
                 let k = law.effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
                 let (b, c) = spring_blocks(x[i], x[j], v[i], v[j], sp.rest_length[s], k, sp.damping[s], mode);
                 *b_out = b;
                 *on_out = Sym3::from_matrix(&(c * h + b * h2));
-            });
+            },
+        );
         // 2. per free particle: mass, obstacles and anchors on the diagonal, and K v
         let p = &self.pattern;
         let (spring_b, spring_on) = (&self.spring_b, &self.op.on);
@@ -631,7 +629,7 @@ impl ImplicitEuler {
             CgEnd::Breakdown(it, _) => {
                 // p^T A p = 0 happens when the residual is already at rounding level; a truly
                 // indefinite matrix leaves a large residual
-                let res = operator_residual(&self.op, &self.dv3, &self.rhs3, );
+                let res = operator_residual(&self.op, &self.dv3, &self.rhs3);
                 if res <= self.options.tolerance.max(1e-10) {
                     Ok((it, res))
                 } else {
@@ -719,7 +717,9 @@ impl ImplicitEuler {
     /// in for multigrid in the coupled solve).
     fn update_preconditioner(&mut self) {
         let pre = self.options.preconditioner;
-        for ((inv, inv3), block) in self.precond.inverse.iter_mut().zip(&mut self.jacobi.inverse).zip(&self.op.diag) {
+        for ((inv, inv3), block) in
+            self.precond.inverse.iter_mut().zip(&mut self.jacobi.inverse).zip(&self.op.diag)
+        {
             *inv = match pre {
                 Preconditioner::None => Matrix3::identity(),
                 Preconditioner::Jacobi => Matrix3::from_diagonal(&block.diagonal().map(|d| 1.0 / d)),
@@ -857,7 +857,10 @@ fn not_positive_definite(detail: String) -> Error {
 fn operator_residual(op: &SpringOperator, x: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     let mut ax = vec![Vector3::zeros(); x.len()];
     op.apply(x, &mut ax);
-    let (num, den) = ax.iter().zip(b).fold((0.0, 0.0), |(n, d), (ax, b)| (n + (b - ax).norm_squared(), d + b.norm_squared()));
+    let (num, den) = ax
+        .iter()
+        .zip(b)
+        .fold((0.0, 0.0), |(n, d), (ax, b)| (n + (b - ax).norm_squared(), d + b.norm_squared()));
     num.sqrt() / den.sqrt()
 }
 
@@ -957,8 +960,9 @@ mod tests {
         let mut ie = ImplicitEuler::new(&model, options).unwrap();
         ie.assemble(&model, &ForceField::new(&model), x, v, h);
         let nf = ie.pattern.particle.len();
-        let y: Vec<Vector3<f64>> =
-            (0..nf).map(|a| Vector3::new((a as f64).sin(), (0.7 * a as f64).cos(), 1.0 - (a % 5) as f64)).collect();
+        let y: Vec<Vector3<f64>> = (0..nf)
+            .map(|a| Vector3::new((a as f64).sin(), (0.7 * a as f64).cos(), 1.0 - (a % 5) as f64))
+            .collect();
         let mut got = vec![Vector3::zeros(); nf];
         ie.op.apply(&y, &mut got);
         let flat: Vec<f64> = y.iter().flat_map(|p| p.iter().copied()).collect();
@@ -1013,7 +1017,11 @@ mod tests {
         b.fix(body.particles[0] as usize).unwrap();
         b.fix(body.particles[n - 1] as usize).unwrap();
         let model = b.build().unwrap();
-        let ie = ImplicitEuler::new(&model, ImplicitOptions { preconditioner: Preconditioner::Multigrid, ..Default::default() }).unwrap();
+        let ie = ImplicitEuler::new(
+            &model,
+            ImplicitOptions { preconditioner: Preconditioner::Multigrid, ..Default::default() },
+        )
+        .unwrap();
         eprintln!("levels {:?}", ie.multigrid.as_ref().unwrap().sizes());
         for (solver, pre) in [
             (LinearSolver::Cg, Preconditioner::Multigrid),
@@ -1021,7 +1029,8 @@ mod tests {
             (LinearSolver::Cholesky, Preconditioner::BlockJacobi),
         ] {
             let options = ImplicitOptions { solver, preconditioner: pre, ..Default::default() };
-            let mut sim = Simulation::new(model.clone(), IntegratorConfig::ImplicitEuler(options), 1.0 / 60.0).unwrap();
+            let mut sim =
+                Simulation::new(model.clone(), IntegratorConfig::ImplicitEuler(options), 1.0 / 60.0).unwrap();
             let mut times = Vec::new();
             let mut its = Vec::new();
             for _ in 0..12 {
@@ -1032,7 +1041,10 @@ mod tests {
             }
             let mut sorted = times.clone();
             sorted.sort_by(f64::total_cmp);
-            eprintln!("{:?} {:?}: median {:.2} ms, times {:.1?}, iterations {:?}", solver, pre, sorted[6], times, its);
+            eprintln!(
+                "{:?} {:?}: median {:.2} ms, times {:.1?}, iterations {:?}",
+                solver, pre, sorted[6], times, its
+            );
         }
     }
 

@@ -166,8 +166,11 @@ impl Multigrid {
             // P^T A P: coarse row J reaches what A P reaches from J's fine nodes
             let rows: Vec<Vec<u32>> = (0..count)
                 .map(|c| {
-                    let mut cols: Vec<u32> =
-                        p.col(c).iter().flat_map(|&(i, _)| rect.row_cols(i as usize).iter().copied()).collect();
+                    let mut cols: Vec<u32> = p
+                        .col(c)
+                        .iter()
+                        .flat_map(|&(i, _)| rect.row_cols(i as usize).iter().copied())
+                        .collect();
                     cols.sort_unstable();
                     cols.dedup();
                     cols
@@ -217,7 +220,8 @@ impl Multigrid {
             });
             // the fine level's bound: x^T A x <= 2 x^T D x when every spring block and every
             // diagonal extra (mass, obstacles, anchors) is positive semi-definite
-            self.lmax[l] = if l == 0 { 2.0 } else { SAFETY * largest_eigenvalue(op, dinv, &mut self.work[l]) };
+            self.lmax[l] =
+                if l == 0 { 2.0 } else { SAFETY * largest_eigenvalue(op, dinv, &mut self.work[l]) };
             galerkin(op, &self.prolong[l], &mut self.ap[l], &mut rest[0]);
         }
         let op: &dyn BlockOp = if levels == 0 { fine } else { &self.coarse[levels - 1] };

@@ -21,8 +21,8 @@
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
-use crate::mesh::embed::{INSIDE_TOLERANCE, barycentric, embed};
 use crate::mesh::closest::ClosestPoint;
+use crate::mesh::embed::{INSIDE_TOLERANCE, barycentric, embed};
 use crate::mesh::quality::{aspect_ratio, dihedral_angles};
 use crate::mesh::winding::WindingNumber;
 use crate::mesh::{TetMesh, TriMesh, delaunay::delaunay, tet_volume6};
@@ -661,4 +661,3 @@ fn conform(
     mesh.vertices = original;
     Ok(())
 }
-
