@@ -190,7 +190,7 @@ pub fn colliding_points<'py>(
     cell_size: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray2<i64>>> {
     let arrays = (positions, tets, body_ids);
-    let hits = run(py, arrays, self_collisions, cell_size, |b, c| collide::colliding_points(b, c))?;
+    let hits = run(py, arrays, self_collisions, cell_size, collide::colliding_points)?;
     let rows: Vec<[u32; 2]> = hits.iter().map(|h| [h.vertex, h.tet]).collect();
     Ok(indices_to_numpy(py, &rows))
 }
@@ -208,7 +208,7 @@ pub fn tet_pairs<'py>(
     cell_size: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray2<i64>>> {
     let arrays = (positions, tets, body_ids);
-    let pairs = run(py, arrays, self_collisions, cell_size, |b, c| collide::tet_pairs(b, c))?;
+    let pairs = run(py, arrays, self_collisions, cell_size, collide::tet_pairs)?;
     Ok(indices_to_numpy(py, &pairs))
 }
 
@@ -225,6 +225,6 @@ pub fn penetration(
     cell_size: Option<f64>,
 ) -> PyResult<Contacts> {
     let arrays = (positions, tets, body_ids);
-    let contacts = run(py, arrays, self_collisions, cell_size, |b, c| collide::penetration(b, c))?;
+    let contacts = run(py, arrays, self_collisions, cell_size, collide::penetration)?;
     Ok(Contacts { inner: contacts })
 }
