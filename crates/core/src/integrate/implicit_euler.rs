@@ -1005,49 +1005,6 @@ mod tests {
         assert!(s.iterations <= 1 && s.residual <= 1e-8, "{s:?}");
     }
 
-    /// The benchmark cloth (81 x 81) with each solver: ms per step and iterations.
-    #[test]
-    #[ignore = "timing probe: cargo test --release -p hooke-core --lib -- --ignored --nocapture"]
-    fn probe_cloth_81() {
-        use crate::{ClothSpec, IntegratorConfig, ModelBuilder, Simulation};
-        let n = 81;
-        let mut b = ModelBuilder::new();
-        let spec = ClothSpec { rows: n, cols: n, stiffness: 1e4, damping: 0.1, ..Default::default() };
-        let body = b.add_cloth(&spec).unwrap();
-        b.fix(body.particles[0] as usize).unwrap();
-        b.fix(body.particles[n - 1] as usize).unwrap();
-        let model = b.build().unwrap();
-        let ie = ImplicitEuler::new(
-            &model,
-            ImplicitOptions { preconditioner: Preconditioner::Multigrid, ..Default::default() },
-        )
-        .unwrap();
-        eprintln!("levels {:?}", ie.multigrid.as_ref().unwrap().sizes());
-        for (solver, pre) in [
-            (LinearSolver::Cg, Preconditioner::Multigrid),
-            (LinearSolver::Cg, Preconditioner::BlockJacobi),
-            (LinearSolver::Cholesky, Preconditioner::BlockJacobi),
-        ] {
-            let options = ImplicitOptions { solver, preconditioner: pre, ..Default::default() };
-            let mut sim =
-                Simulation::new(model.clone(), IntegratorConfig::ImplicitEuler(options), 1.0 / 60.0).unwrap();
-            let mut times = Vec::new();
-            let mut its = Vec::new();
-            for _ in 0..12 {
-                let t0 = std::time::Instant::now();
-                let s = sim.step().unwrap();
-                times.push(t0.elapsed().as_secs_f64() * 1e3);
-                its.push(s.iterations);
-            }
-            let mut sorted = times.clone();
-            sorted.sort_by(f64::total_cmp);
-            eprintln!(
-                "{:?} {:?}: median {:.2} ms, times {:.1?}, iterations {:?}",
-                solver, pre, sorted[6], times, its
-            );
-        }
-    }
-
     #[test]
     fn parallel_assembly_matches_a_dense_reference() {
         // pinned particles, anchors, obstacles with friction, duplicate and crossing springs
