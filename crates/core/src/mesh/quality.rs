@@ -26,20 +26,18 @@ pub struct Quality {
 /// The six dihedral angles of a tet [radians], at edges (01, 02, 03, 12, 13, 23).
 pub fn dihedral_angles(p: &[Vector3<f64>; 4]) -> [f64; 6] {
     // Face k is opposite vertex k; its inward normal points towards vertex k.
+    const OTHERS: [[usize; 3]; 4] = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]];
     let normal = |k: usize| {
-        let o: Vec<usize> = (0..4).filter(|&i| i != k).collect();
-        let n = (p[o[1]] - p[o[0]]).cross(&(p[o[2]] - p[o[0]]));
-        let n = if n.dot(&(p[k] - p[o[0]])) < 0.0 { -n } else { n };
+        let [a, b, c] = OTHERS[k];
+        let n = (p[b] - p[a]).cross(&(p[c] - p[a]));
+        let n = if n.dot(&(p[k] - p[a])) < 0.0 { -n } else { n };
         n.normalize()
     };
     let n: [Vector3<f64>; 4] = std::array::from_fn(normal);
     // The edge (i, j) is shared by the faces opposite the other two vertices (k, l); the interior
     // dihedral angle there is pi minus the angle between the inward normals.
-    let pairs = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
-    pairs.map(|(i, j)| {
-        let o: Vec<usize> = (0..4).filter(|&q| q != i && q != j).collect();
-        std::f64::consts::PI - n[o[0]].dot(&n[o[1]]).clamp(-1.0, 1.0).acos()
-    })
+    const OPPOSITE: [(usize, usize); 6] = [(2, 3), (1, 3), (1, 2), (0, 3), (0, 2), (0, 1)];
+    OPPOSITE.map(|(k, l)| std::f64::consts::PI - n[k].dot(&n[l]).clamp(-1.0, 1.0).acos())
 }
 
 /// `3 r_in / r_circ`: 1 for a regular tet, 0 for a degenerate one.

@@ -594,70 +594,119 @@ fn conform(
         .with_min_len(256)
         .map(|&t| worst(&mesh.tets[t].map(|v| original[v as usize])).min(MIN_DIHEDRAL.to_radians()))
         .collect();
-    for _round in 0..64 {
-        // every tet below its floor gives up all its moves (decided on one state: deterministic)
+    // the touched tets of each vertex (positions in `touched`), to re-check only the tets
+    // around the moves undone in a round (undoing restores a vertex, so the others keep their
+    // verdict)
+    let mut starts = vec![0u32; original.len() + 1];
+    for &t in &touched {
+        for v in mesh.tets[t] {
+            starts[v as usize + 1] += 1;
+        }
+    }
+    for v in 0..original.len() {
+        starts[v + 1] += starts[v];
+    }
+    let mut fill = starts.clone();
+    let mut around = vec![0u32; starts[original.len()] as usize];
+    for (k, &t) in touched.iter().enumerate() {
+        for v in mesh.tets[t] {
+            around[fill[v as usize] as usize] = k as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    // each watched vertex's tet of the band, where it is looked for first
+    let band_tets_ref = &band_tets;
+    let mut tet_of: Vec<u32> = watched.iter().map(|&i| before.tet_indices[i]).collect();
+    let mut pending: Vec<usize> = (0..touched.len()).collect();
+    let mut undone_now: Vec<u32> = Vec::new();
+    let undo = |v: usize, moved: &mut [bool], mesh: &mut TetMesh, undone_now: &mut Vec<u32>| {
+        if moved[v] {
+            moved[v] = false;
+            mesh.vertices[v] = original[v];
+            undone_now.push(v as u32);
+            true
+        } else {
+            false
+        }
+    };
+    for _round in 0..10_000 {
+        // every pending tet below its floor gives up all its moves (decided on one state)
         let vertices = &mesh.vertices;
         let tets = &mesh.tets;
-        let bad: Vec<usize> = touched
+        let bad: Vec<usize> = pending
             .par_iter()
-            .zip(&floor)
             .with_min_len(256)
-            .filter(|&(&t, &least)| worst(&tets[t].map(|v| vertices[v as usize])) < least)
-            .map(|(&t, _)| t)
+            .filter(|&&k| worst(&tets[touched[k]].map(|v| vertices[v as usize])) < floor[k])
+            .map(|&k| touched[k])
             .collect();
-        let mut undone = false;
+        undone_now.clear();
         for t in bad {
             for v in mesh.tets[t] {
-                if moved[v as usize] {
-                    moved[v as usize] = false;
-                    mesh.vertices[v as usize] = original[v as usize];
-                    undone = true;
-                }
+                undo(v as usize, &mut moved, mesh, &mut undone_now);
             }
         }
-        if undone {
+        if !undone_now.is_empty() {
+            pending = neighbours(&undone_now, &starts, &around);
             continue;
         }
-        // every watched surface vertex still in a tet of the band
-        if watched.is_empty() {
+        // every watched surface vertex still in a tet of the band: in its last one, or found anew
+        let x = &mesh.vertices;
+        let inside_tet = |k: usize, t: u32| {
+            let q = band_tets_ref[t as usize].map(|v| x[v as usize]);
+            barycentric(&q, &watched_points[k]).is_some_and(|w| w.iter().all(|&w| w >= -INSIDE_TOLERANCE))
+        };
+        let missing: Vec<usize> = (0..watched.len()).filter(|&k| !inside_tet(k, tet_of[k])).collect();
+        if missing.is_empty() {
             return Ok(());
         }
         let sub = TetMesh::from_parts_unchecked(mesh.vertices.clone(), band_tets.clone());
-        let located = embed(&watched_points, &sub)?;
-        let lost: Vec<usize> = (0..watched.len())
-            .filter(|&k| located.weights[k].iter().any(|&w| w < -INSIDE_TOLERANCE))
-            .collect();
+        let points: Vec<Vector3<f64>> = missing.iter().map(|&k| watched_points[k]).collect();
+        let located = embed(&points, &sub)?;
+        let mut lost = Vec::new();
+        for (j, &k) in missing.iter().enumerate() {
+            if located.weights[j].iter().all(|&w| w >= -INSIDE_TOLERANCE) {
+                tet_of[k] = located.tet_indices[j];
+            } else {
+                lost.push((k, located.tet_indices[j]));
+            }
+        }
         if lost.is_empty() {
             return Ok(());
         }
         // first the moves of the tet each lost vertex is nearest to being in, then those near it
-        let mut any_undone = false;
-        for &k in &lost {
+        for &(k, t) in &lost {
             let mut any = false;
-            for v in sub.tets[located.tet_indices[k] as usize] {
-                if moved[v as usize] {
-                    moved[v as usize] = false;
-                    mesh.vertices[v as usize] = original[v as usize];
-                    any = true;
-                }
+            for v in band_tets[t as usize] {
+                any |= undo(v as usize, &mut moved, mesh, &mut undone_now);
             }
             if !any {
                 let p = watched_points[k];
                 for v in 0..moved.len() {
                     if moved[v] && (original[v] - p).norm() < 2.0 * h {
-                        moved[v] = false;
-                        mesh.vertices[v] = original[v];
-                        any = true;
+                        undo(v, &mut moved, mesh, &mut undone_now);
                     }
                 }
             }
-            any_undone |= any;
         }
-        if !any_undone {
+        if undone_now.is_empty() {
             return Ok(()); // no move is near them: they were no better in the lattice
         }
+        pending = neighbours(&undone_now, &starts, &around);
     }
     // not settled (never seen): the lattice as it was
     mesh.vertices = original;
     Ok(())
+}
+
+/// The positions in `touched` of the tets around `vertices` (`around[starts[v]..starts[v + 1]]`),
+/// ascending and once each.
+fn neighbours(vertices: &[u32], starts: &[u32], around: &[u32]) -> Vec<usize> {
+    let mut out: Vec<usize> = vertices
+        .iter()
+        .flat_map(|&v| around[starts[v as usize] as usize..starts[v as usize + 1] as usize].iter())
+        .map(|&k| k as usize)
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
 }
