@@ -16,7 +16,8 @@
 //! ```
 //!
 //! The friction term is the regularised Coulomb law of the obstacles
-//! ([`hooke_core::forces::obstacle::FRICTION_EPS`]); `mu = 0` (the default) leaves it out.
+//! ([`hooke_core::forces::obstacle::FRICTION_EPS`]); `mu = 0` (`ContactParams`' default; the
+//! model's `CollisionSettings` default to 0.5) leaves it out.
 //! Without friction a resting stack is only neutrally stable: the interpolated normals tilt
 //! near the lower body's edges, and nothing stops the sideways drift they cause.
 //!
