@@ -257,3 +257,26 @@ fn tet_mesh_validation_names_the_element() {
     let e = TetMesh::try_new(bad, vec![[0, 1, 2, 3]]).unwrap_err().to_string();
     assert!(e.contains("vertex 2") && e.contains("finite"), "{e}");
 }
+
+#[test]
+fn tetrahedralize_gives_the_same_mesh_on_any_thread_count() {
+    // the winding numbers, the layer's moves and their undoing all run in parallel
+    let s = shapes::torus(0.5, 0.2, 48, 24).unwrap();
+    for method in [Method::Bcc, Method::Delaunay] {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| tetrahedralize(&s, &opts(0.06, method)).unwrap())
+        };
+        let one = run(1);
+        for threads in [2, 3] {
+            let other = run(threads);
+            assert_eq!(one.tets, other.tets, "{method:?} on {threads} threads");
+            let same = one
+                .vertices
+                .iter()
+                .zip(&other.vertices)
+                .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits));
+            assert!(same && one.vertices.len() == other.vertices.len(), "{method:?} on {threads} threads");
+        }
+    }
+}
