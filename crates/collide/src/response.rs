@@ -349,6 +349,32 @@ impl ExternalForce for ContactForces {
         }
     }
 
+    fn coupling_blocks(
+        &self,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        f: &mut hooke_core::forces::external::BlockSink<'_>,
+    ) -> bool {
+        // a_i a_j K_c and a_i a_j D_c for i != j over (p, tet), as add_coupling_product applies
+        for c in &self.contacts {
+            let depth = c.depth(x);
+            if depth <= 0.0 {
+                continue;
+            }
+            let (kc, dc) = contact_blocks(&self.params, c.r, depth, c.rel_velocity(v));
+            let (ends, a) = c.ends();
+            for i in 0..5 {
+                for j in 0..5 {
+                    if i != j {
+                        let w = a[i] * a[j];
+                        f(ends[i], ends[j], &(kc * w), &(dc * w));
+                    }
+                }
+            }
+        }
+        true
+    }
+
     fn couples(&self) -> bool {
         !self.contacts.is_empty()
     }

@@ -278,3 +278,31 @@ fn friction_velocity_jacobian_is_the_secant_of_the_law() {
         assert!(friction > 10, "{friction}");
     }
 }
+
+#[test]
+fn listed_coupling_blocks_give_the_coupling_product() {
+    // the blocks that the Cholesky solver assembles are those the matrix-free product applies
+    let s = overlapping_grids(3, 3, 0.2, 11);
+    let mut f = with_friction(&s, 2e3, 7.0, 0.4);
+    f.detect(&s.positions).unwrap();
+    let n = s.positions.len();
+    let mut rng = Lcg::new(21);
+    let x: Vec<_> = s.positions.iter().map(|p| p + rng.vec3(1e-3)).collect();
+    let v: Vec<_> = x.iter().map(|_| rng.vec3(0.3)).collect();
+    let y: Vec<_> = x.iter().map(|_| rng.vec3(1.0)).collect();
+    let (mut ky, mut dy) = (vec![Vector3::zeros(); n], vec![Vector3::zeros(); n]);
+    f.add_coupling_product(&x, &v, &y, &mut ky, &mut dy);
+    let (mut by_k, mut by_d) = (vec![Vector3::zeros(); n], vec![Vector3::zeros(); n]);
+    let mut blocks = 0;
+    let listed = f.coupling_blocks(&x, &v, &mut |i, j, k, d| {
+        assert_ne!(i, j);
+        by_k[i as usize] += k * y[j as usize];
+        by_d[i as usize] += d * y[j as usize];
+        blocks += 1;
+    });
+    assert!(listed && blocks > 100, "{blocks}");
+    for p in 0..n {
+        assert!((ky[p] - by_k[p]).norm() <= 1e-9 * (1.0 + ky[p].norm()), "K at {p}");
+        assert!((dy[p] - by_d[p]).norm() <= 1e-9 * (1.0 + dy[p].norm()), "D at {p}");
+    }
+}

@@ -168,3 +168,59 @@ fn a_free_collision_of_two_soft_cubes_conserves_momentum() {
         / left.particles.len() as f64;
     assert!(vl < 0.9, "left cube's mean x velocity {vl}");
 }
+
+#[test]
+fn cholesky_factorises_the_coupled_contact_system_exactly() {
+    // with contacts, the Cholesky solver factorises the pattern plus the contact coupling
+    // blocks: one solve with a residual at rounding, the same step as conjugate gradients
+    // iterated to 1e-13 on the same state
+    use hooke_core::{ImplicitOptions, LinearSolver, Preconditioner};
+    let build = |options: ImplicitOptions| {
+        let mut b = ModelBuilder::new();
+        b.add_plane([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], 1e5, 20.0, 0.0).unwrap();
+        b.add_soft_body(&shifted(&cube(0.2), Vector3::new(0.0, 0.1, 0.0)), 300.0, 5e3, 2.0, None).unwrap();
+        b.add_soft_body(&shifted(&cube(0.12), Vector3::new(0.01, 0.26, 0.0)), 300.0, 5e3, 2.0, None).unwrap();
+        b.enable_collisions(CollisionSettings {
+            stiffness: 2e4,
+            damping: 20.0,
+            self_collisions: false,
+            ..Default::default()
+        })
+        .unwrap();
+        let mut sim =
+            Simulation::new(b.build().unwrap(), IntegratorConfig::ImplicitEuler(options), 1.0 / 240.0)
+                .unwrap();
+        hooke_collide::model::attach(&mut sim).unwrap();
+        sim
+    };
+    let direct = ImplicitOptions { solver: LinearSolver::Cholesky, ..Default::default() };
+    let mut a = build(direct);
+    let mut solved = 0;
+    for _ in 0..60 {
+        a.step().unwrap();
+        if a.last_step().contacts > 0 {
+            assert_eq!(a.last_step().iterations, 1);
+            assert!(a.last_step().residual < 1e-12, "residual {}", a.last_step().residual);
+            solved += 1;
+        }
+    }
+    assert!(solved > 20, "{solved} steps with contacts");
+    // one more step from this state, both ways
+    let iterated = ImplicitOptions {
+        solver: LinearSolver::Cg,
+        preconditioner: Preconditioner::BlockJacobi,
+        tolerance: 1e-13,
+        max_iterations: 20_000,
+        ..Default::default()
+    };
+    let mut b = build(iterated);
+    b.set_positions(&a.state().x).unwrap();
+    b.set_velocities(&a.state().v).unwrap();
+    a.step().unwrap();
+    b.step().unwrap();
+    assert!(a.last_step().contacts > 0 && a.last_step().contacts == b.last_step().contacts);
+    let scale = a.state().v.iter().map(|v| v.norm()).fold(0.0, f64::max).max(1e-3);
+    for (p, (va, vb)) in a.state().v.iter().zip(&b.state().v).enumerate() {
+        assert!((va - vb).norm() < 1e-8 * scale, "particle {p}: {va:?} vs {vb:?}");
+    }
+}

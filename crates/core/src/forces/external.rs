@@ -15,6 +15,10 @@ pub struct ExternalStats {
     pub seconds: f64,
 }
 
+/// What [`ExternalForce::coupling_blocks`] calls with each block: `(i, j, df/dx block,
+/// df/dv block)`.
+pub type BlockSink<'a> = dyn FnMut(u32, u32, &Matrix3<f64>, &Matrix3<f64>) + 'a;
+
 /// A force field that is refreshed once per step (collision detection) and then evaluated
 /// at every stage of the integrator.
 ///
@@ -52,6 +56,16 @@ pub trait ExternalForce: Send + Sync + std::fmt::Debug {
         dy: &mut [Vector3<f64>],
     ) {
         let _ = (x, v, y, ky, dy);
+    }
+    /// Calls `f(i, j, k, d)` with the coupling (off-diagonal, `i != j`) blocks of `df/dx` and
+    /// `df/dv` at rows of particle `i` and columns of particle `j`: the blocks that
+    /// [`ExternalForce::add_coupling_product`] applies (a block may come in parts, to be
+    /// summed). Returns whether it listed them; the default lists none and returns `false`.
+    /// Implicit Euler's Cholesky solver factorises the whole coupled system when every
+    /// coupling force lists its blocks, and iterates with conjugate gradients otherwise.
+    fn coupling_blocks(&self, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut BlockSink<'_>) -> bool {
+        let _ = (x, v, f);
+        false
     }
     /// Whether the Jacobians couple particles (off-diagonal blocks), so that implicit Euler must
     /// apply [`ExternalForce::add_coupling_product`] on top of its pattern. Default: no.

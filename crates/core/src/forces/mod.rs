@@ -242,6 +242,17 @@ impl ForceField {
         self.external.iter().any(|e| e.couples())
     }
 
+    /// Calls `f` with the external forces' coupling blocks ([`ExternalForce::coupling_blocks`]);
+    /// returns whether every coupling force listed its blocks.
+    pub fn external_coupling_blocks(
+        &self,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        f: &mut external::BlockSink<'_>,
+    ) -> bool {
+        self.external.iter().filter(|e| e.couples()).all(|e| e.coupling_blocks(x, v, &mut *f))
+    }
+
     /// Sets `ky` and `dy` to the external forces' coupling (off-diagonal) blocks of `K` and
     /// `D` times `y`.
     pub fn external_coupling_product(

@@ -21,6 +21,12 @@
 //! cloth-81 benchmark multigrid takes about 20 iterations per step at tolerance 1e-8 where
 //! block Jacobi takes about 400, and beats the Cholesky factorisation per step.
 //!
+//! External forces that couple particles (contacts between bodies) add blocks the fixed
+//! pattern lacks. Conjugate gradients apply them matrix-free on top of the pattern (with
+//! block Jacobi); Cholesky factorises the pattern plus the blocks the forces list
+//! ([`crate::ExternalForce::coupling_blocks`]), analysed afresh at each such step, since the
+//! contacts change the sparsity.
+//!
 //! First order, unconditionally stable (on linear springs), with numerical damping that grows
 //! with `h`. The assembly, the spring operator and the multigrid's products run on several
 //! threads, each output written by one task summing in a fixed order (dot products are
@@ -35,7 +41,7 @@ use faer::matrix_free::conjugate_gradient::{
 use faer::matrix_free::{InitialGuessStatus, LinOp, Precond};
 use faer::prelude::ReborrowMut;
 use faer::sparse::linalg::cholesky::{SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, Triplet};
 use faer::{ColMut, ColRef, Conj, MatMut, MatRef, Par, Side};
 use nalgebra::{Matrix3, Vector3};
 
@@ -170,6 +176,8 @@ impl ImplicitOptions {
 struct Pattern {
     /// The particle of each free index.
     particle: Vec<u32>,
+    /// The free index of each particle (`u32::MAX` for a fixed one).
+    free: Vec<u32>,
     symbolic: SymbolicSparseColMat<usize>,
     /// Block rows of each block column (free indices, ascending); block column `a` holds
     /// `9 rows[a].len()` consecutive values.
@@ -262,7 +270,7 @@ impl Pattern {
             anchor_offsets.push(anchors.len() as u32);
         }
         let symbolic = SymbolicSparseColMat::new_checked(3 * nf, 3 * nf, col_ptr, None, row_idx);
-        Self { particle, symbolic, rows, entry_start, offsets, springs, anchor_offsets, anchors }
+        Self { particle, free, symbolic, rows, entry_start, offsets, springs, anchor_offsets, anchors }
     }
 
     /// The springs of block `e`.
@@ -653,6 +661,11 @@ impl ImplicitEuler {
         v: &[Vector3<f64>],
         h: f64,
     ) -> Result<(u32, f64)> {
+        if self.cholesky.is_some()
+            && let Some(solved) = self.solve_coupled_directly(forces, x, v, h)?
+        {
+            return Ok(solved);
+        }
         let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
         let op = FullSystem { a, forces, x, v, particle: &self.pattern.particle, h };
         let params = self.cg_params();
@@ -699,6 +712,81 @@ impl ImplicitEuler {
                 "conjugate gradients on the coupled system broke down ({e:?})"
             ))),
         }
+    }
+
+    /// The Cholesky solver with coupling external forces (contacts) that list their blocks:
+    /// the pattern's lower triangle plus the coupling blocks, analysed (AMD) and factorised
+    /// afresh, since the contacts change the sparsity every step. `None` when a coupling force
+    /// does not list its blocks. (Iterating on the coupled system with the pattern's factor as
+    /// the preconditioner took 28 iterations a step on the demo scene with contact friction,
+    /// 4 without.)
+    fn solve_coupled_directly(
+        &mut self,
+        forces: &ForceField,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        h: f64,
+    ) -> Result<Option<(u32, f64)>> {
+        let ndof = self.pattern.ndof();
+        let (col_ptr, row_idx) = (self.pattern.symbolic.col_ptr(), self.pattern.symbolic.row_idx());
+        let mut triplets = Vec::with_capacity(self.values.len() / 2 + ndof);
+        for c in 0..ndof {
+            let range = col_ptr[c]..col_ptr[c + 1];
+            for (&r, &value) in row_idx[range.clone()].iter().zip(&self.values[range]) {
+                if r >= c {
+                    triplets.push(Triplet::new(r, c, value));
+                }
+            }
+        }
+        let (free, h2) = (&self.pattern.free, h * h);
+        let listed = forces.external_coupling_blocks(x, v, &mut |i, j, k, d| {
+            let (a, b) = (free[i as usize], free[j as usize]);
+            if a == u32::MAX || b == u32::MAX {
+                return; // a fixed particle has no unknowns
+            }
+            let m = -(d * h + k * h2);
+            for cc in 0..3 {
+                for rr in 0..3 {
+                    let (row, col) = (3 * a as usize + rr, 3 * b as usize + cc);
+                    if row >= col {
+                        triplets.push(Triplet::new(row, col, m[(rr, cc)]));
+                    }
+                }
+            }
+        });
+        if !listed {
+            return Ok(None);
+        }
+        let lower = SparseColMat::<usize, f64>::try_new_from_triplets(ndof, ndof, &triplets)
+            .map_err(|e| Error::Solver(format!("assembling the coupled system failed: {e:?}")))?;
+        let sym = factorize_symbolic_cholesky(
+            lower.symbolic(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            Default::default(),
+        )
+        .map_err(|e| {
+            Error::Solver(format!("symbolic Cholesky analysis of the coupled system failed: {e:?}"))
+        })?;
+        let mut buffer = MemBuffer::new(StackReq::any_of(&[
+            sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            sym.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]));
+        let mut l = vec![0.0; sym.len_val()];
+        factorize_and_solve(&sym, &mut l, lower.as_ref(), &self.rhs, &mut self.dv, &mut buffer)?;
+        // the residual on the whole system, applied as conjugate gradients would
+        let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
+        let op = FullSystem { a, forces, x, v, particle: &self.pattern.particle, h };
+        let mut ax = vec![0.0; ndof];
+        op.apply(
+            ColMut::from_slice_mut(&mut ax).as_mat_mut(),
+            ColRef::from_slice(&self.dv).as_mat(),
+            Par::Seq,
+            MemStack::new(&mut MemBuffer::new(StackReq::EMPTY)),
+        );
+        let b_norm = self.rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let r = ax.iter().zip(&self.rhs).map(|(a, b)| (b - a) * (b - a)).sum::<f64>().sqrt();
+        Ok(Some((1, r / b_norm)))
     }
 
     /// Conjugate gradients' settings from the options.
