@@ -245,3 +245,41 @@ def test_boxes_from_tetrahedralize_stack_and_rest_with_the_default_friction() ->
     off = x[top.particles].mean(axis=0) - x[bottom.particles].mean(axis=0)
     assert abs(off[0]) < 0.03 and abs(off[2]) < 0.03
     assert np.linalg.norm(sim.velocities, axis=1).max() < 0.05
+
+
+def test_contact_friction_is_validated_and_read_from_scene_files() -> None:
+    from hooke.scene_file import load_scene
+
+    b = hooke.ModelBuilder()
+    with pytest.raises(ValueError, match="collision friction.*-0.1"):
+        b.enable_collisions(friction=-0.1)
+    with pytest.raises(ValueError, match="collision friction"):
+        b.enable_collisions(friction=float("nan"))
+    # a frictionless and a rough pair of cubes sliding across each other: friction slows the
+    # relative sliding (and conserves momentum, with no gravity)
+    def slide(friction: float) -> float:
+        scene = {
+            "model": {"gravity": [0, 0, 0]},
+            "simulation": {"integrator": "implicit_euler", "dt": 1 / 480, "seconds": 0.2},
+            "soft_body": [
+                {"box": {"size": [0.2, 0.2, 0.2], "divisions": [3, 3, 3]}, "density": 300.0, "stiffness": 5e3},
+                {"box": {"size": [0.2, 0.2, 0.2], "divisions": [3, 3, 3]}, "offset": [0, 0.195, 0],
+                 "density": 300.0, "stiffness": 5e3},
+            ],
+            "collisions": {"stiffness": 2e4, "damping": 10.0, "self_collisions": False, "friction": friction},
+        }
+        model, opts = load_scene(scene)
+        sim = hooke.Simulation(model, integrator=opts["integrator"], dt=opts["dt"])
+        v = np.zeros((model.particle_count, 3))
+        top = model.bodies[1].particles
+        v[top] = (0.5, 0, 0)
+        sim.set_velocities(v)
+        p0 = sim.momentum()
+        sim.step(96)
+        scale = float(np.abs(model.masses[:, None] * v).sum())
+        np.testing.assert_allclose(sim.momentum(), p0, rtol=0, atol=1e-7 * scale)
+        x_v = sim.velocities
+        return float(x_v[top, 0].mean() - x_v[model.bodies[0].particles, 0].mean())
+
+    smooth, rough = slide(0.0), slide(0.8)
+    assert smooth > 0.3 and rough < smooth - 0.1, (smooth, rough)
