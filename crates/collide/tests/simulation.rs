@@ -171,9 +171,9 @@ fn a_free_collision_of_two_soft_cubes_conserves_momentum() {
 
 #[test]
 fn cholesky_factorises_the_coupled_contact_system_exactly() {
-    // with contacts, the Cholesky solver factorises the pattern plus the contact coupling
-    // blocks: one solve with a residual at rounding, the same step as conjugate gradients
-    // iterated to 1e-13 on the same state
+    // with contacts, the Cholesky solver (and CG with multigrid, on a small system)
+    // factorises the pattern plus the contact coupling blocks: one solve with a residual at
+    // rounding, the same step as conjugate gradients iterated to 1e-13 on the same state
     use hooke_core::{ImplicitOptions, LinearSolver, Preconditioner};
     let build = |options: ImplicitOptions| {
         let mut b = ModelBuilder::new();
@@ -193,18 +193,28 @@ fn cholesky_factorises_the_coupled_contact_system_exactly() {
         hooke_collide::model::attach(&mut sim).unwrap();
         sim
     };
+    // the Cholesky solver, and the default (CG with multigrid, on a system this small)
     let direct = ImplicitOptions { solver: LinearSolver::Cholesky, ..Default::default() };
-    let mut a = build(direct);
-    let mut solved = 0;
-    for _ in 0..60 {
-        a.step().unwrap();
-        if a.last_step().contacts > 0 {
-            assert_eq!(a.last_step().iterations, 1);
-            assert!(a.last_step().residual < 1e-12, "residual {}", a.last_step().residual);
-            solved += 1;
+    let run = |options: ImplicitOptions| {
+        let mut sim = build(options);
+        let mut solved = 0;
+        for _ in 0..60 {
+            sim.step().unwrap();
+            // contacts between the cubes (last_step's count has the floor's too)
+            if !hooke_collide::model::last_contacts(&sim).unwrap().is_empty() {
+                assert_eq!(sim.last_step().iterations, 1, "{options:?}");
+                assert!(sim.last_step().residual < 1e-12, "residual {}", sim.last_step().residual);
+                solved += 1;
+            }
         }
+        assert!(solved > 20, "{solved} steps with contacts");
+        sim
+    };
+    let default = run(ImplicitOptions::default());
+    let mut a = run(direct);
+    for (va, vd) in a.state().v.iter().zip(&default.state().v) {
+        assert!((va - vd).norm() < 1e-10, "{va:?} vs {vd:?}");
     }
-    assert!(solved > 20, "{solved} steps with contacts");
     // one more step from this state, both ways
     let iterated = ImplicitOptions {
         solver: LinearSolver::Cg,

@@ -54,6 +54,14 @@ use crate::forces::jacobian::{Jacobian, obstacle_blocks, spring_blocks};
 use crate::model::Model;
 use crate::state::State;
 
+/// Up to this many unknowns, conjugate gradients with the multigrid preconditioner solve a
+/// system coupled by contacts with its whole Cholesky factorisation (analysed afresh each
+/// step) rather than with block Jacobi, whose iterations the contacts' friction multiplies:
+/// two soft boxes of 511 particles stacked took 180 block-Jacobi iterations a step, 7.2 s for
+/// 2 s simulated, against 1.8 s factorised. Above it the fill-in of a 3D mesh's factor makes
+/// the factorisation the dearer one.
+pub const DIRECT_COUPLED_MAX_DOF: usize = 12_000;
+
 /// The linear solver of each Newton iteration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LinearSolver {
@@ -74,8 +82,10 @@ pub enum Preconditioner {
     /// The inverse of each particle's 3x3 diagonal block.
     BlockJacobi,
     /// Smoothed-aggregation algebraic multigrid on 3x3 blocks, one V-cycle per iteration
-    /// (`integrate/multigrid.rs`). With external forces that couple particles
-    /// (contacts between bodies) the coupled solve falls back to block Jacobi.
+    /// (`integrate/multigrid.rs`). With external forces that couple particles (contacts
+    /// between bodies), the coupled system is factorised whole instead (its exact inverse as
+    /// the preconditioner: one iteration) up to [`DIRECT_COUPLED_MAX_DOF`] unknowns, and
+    /// preconditioned by block Jacobi above.
     #[default]
     Multigrid,
 }
@@ -661,9 +671,10 @@ impl ImplicitEuler {
         v: &[Vector3<f64>],
         h: f64,
     ) -> Result<(u32, f64)> {
-        if self.cholesky.is_some()
-            && let Some(solved) = self.solve_coupled_directly(forces, x, v, h)?
-        {
+        let direct = self.cholesky.is_some()
+            || (self.options.preconditioner == Preconditioner::Multigrid
+                && self.pattern.ndof() <= DIRECT_COUPLED_MAX_DOF);
+        if direct && let Some(solved) = self.solve_coupled_directly(forces, x, v, h)? {
             return Ok(solved);
         }
         let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
