@@ -4,7 +4,6 @@
 use std::collections::BTreeSet;
 
 use hooke_core::ModelBuilder;
-use hooke_core::mesh::closest::ClosestPoint;
 use hooke_core::mesh::quality::dihedral_angles;
 use hooke_core::mesh::tetrahedralize::LAYER;
 use hooke_core::mesh::winding::WindingNumber;
@@ -80,7 +79,6 @@ fn the_bcc_layer_follows_the_surface() {
     // spacing, in lattice steps)
     for (name, s, h) in shapes_to_mesh() {
         let t = tetrahedralize(&s, &opts(h, Method::Bcc)).unwrap();
-        let near = ClosestPoint::new(&s);
         let winding = WindingNumber::new(&s);
         let mut boundary: Vec<u32> = t.boundary_faces().iter().flat_map(|(f, _)| *f).collect();
         boundary.sort_unstable();
@@ -88,7 +86,7 @@ fn the_bcc_layer_follows_the_surface() {
         let (mut far, mut conformed) = (0.0f64, 0);
         for &v in &boundary {
             let p = t.vertices[v as usize];
-            let (_, d) = near.closest(&p);
+            let (_, d) = winding.closest(&p);
             assert!(winding.at(&p) < 0.5 || d < 1e-9, "{name}: boundary vertex {v} inside");
             far = far.max(d);
             conformed += ((d - LAYER * h).abs() < 1e-9 * h) as usize;

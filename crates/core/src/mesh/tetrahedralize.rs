@@ -21,7 +21,6 @@
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
-use crate::mesh::closest::ClosestPoint;
 use crate::mesh::embed::{INSIDE_TOLERANCE, barycentric, embed};
 use crate::mesh::quality::{aspect_ratio, dihedral_angles};
 use crate::mesh::winding::WindingNumber;
@@ -123,7 +122,7 @@ pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Res
     // vertices in order of first use by the lattice (deterministic), unused ones dropped
     let kept = compact(&mut mesh);
     let inside: Vec<bool> = kept.iter().map(|&v| inside[v as usize]).collect();
-    conform(&mut mesh, &inside, &points, &ClosestPoint::new(surface), h)?;
+    conform(&mut mesh, &inside, &points, &winding, h)?;
     Ok(mesh)
 }
 
@@ -529,7 +528,7 @@ fn conform(
     mesh: &mut TetMesh,
     inside: &[bool],
     surface_points: &[Vector3<f64>],
-    closest: &ClosestPoint,
+    surface: &WindingNumber,
     h: f64,
 ) -> Result<()> {
     use rayon::prelude::*;
@@ -545,7 +544,7 @@ fn conform(
             if inside[v] {
                 return None;
             }
-            let (c, d) = closest.closest(p);
+            let (c, d) = surface.closest(p);
             (d > 0.0 && d.is_finite() && (d - layer).abs() > 1e-9 * layer).then(|| c + (p - c) * (layer / d))
         })
         .collect();

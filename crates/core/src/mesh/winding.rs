@@ -23,6 +23,7 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use crate::mesh::TriMesh;
+use crate::mesh::closest::closest_on_triangle;
 
 /// A cluster is summed as a dipole when the point is farther than `FAR` times its radius.
 pub const FAR: f64 = 2.5;
@@ -104,6 +105,50 @@ impl WindingNumber {
     /// The winding number at every point (in parallel; the same bits on any thread count).
     pub fn at_all(&self, points: &[Vector3<f64>]) -> Vec<f64> {
         points.par_iter().with_min_len(256).map(|p| self.at(p)).collect()
+    }
+
+    /// The closest point of the surface to `p` and its distance (`p` itself and infinity for
+    /// a surface without triangles): the same hierarchy searched branch and bound, a cluster
+    /// skipped when its bounding sphere is farther than the best triangle so far.
+    ///
+    /// ```
+    /// use hooke_core::mesh::{shapes, winding::WindingNumber};
+    /// use nalgebra::Vector3;
+    /// let cube = WindingNumber::new(&shapes::cuboid([2.0, 2.0, 2.0]).unwrap());
+    /// let (c, d) = cube.closest(&Vector3::new(3.0, 0.5, -0.25));
+    /// assert!((c - Vector3::new(1.0, 0.5, -0.25)).norm() < 1e-12 && (d - 2.0).abs() < 1e-12);
+    /// ```
+    pub fn closest(&self, p: &Vector3<f64>) -> (Vector3<f64>, f64) {
+        let (mut best, mut best2) = (*p, f64::INFINITY);
+        if self.nodes.is_empty() {
+            return (best, best2);
+        }
+        // the smallest squared distance from p to a node's bounding sphere
+        let bound = |n: u32| {
+            let node = &self.nodes[n as usize];
+            ((node.centre - p).norm() - node.radius).max(0.0).powi(2)
+        };
+        let mut stack = vec![0u32];
+        while let Some(n) = stack.pop() {
+            if bound(n) >= best2 {
+                continue;
+            }
+            let node = &self.nodes[n as usize];
+            if node.leaf {
+                for t in &self.tris[node.start as usize..node.end as usize] {
+                    let c = closest_on_triangle(p, t);
+                    let d2 = (c - p).norm_squared();
+                    if d2 < best2 {
+                        (best, best2) = (c, d2);
+                    }
+                }
+            } else if bound(node.start) < bound(node.end) {
+                stack.extend([node.end, node.start]); // the nearer child is searched first
+            } else {
+                stack.extend([node.start, node.end]);
+            }
+        }
+        (best, best2.sqrt())
     }
 }
 
