@@ -221,6 +221,24 @@ impl ContactForces {
         &self.last
     }
 
+    /// Every contact still penetrating at `(x, v)`: its particles `(p, j0..j3)`, their
+    /// coefficients `a` and its blocks `(K_c, D_c)` (see the module docs), whose products
+    /// `a_i a_j` make the Jacobians.
+    fn active_blocks<'a>(
+        &'a self,
+        x: &'a [Vector3<f64>],
+        v: &'a [Vector3<f64>],
+    ) -> impl Iterator<Item = ([u32; 5], [f64; 5], Matrix3<f64>, Matrix3<f64>)> + 'a {
+        self.contacts.iter().filter_map(move |c| {
+            let depth = c.depth(x);
+            (depth > 0.0).then(|| {
+                let (kc, dc) = contact_blocks(&self.params, c.r, depth, c.rel_velocity(v));
+                let (ends, a) = c.ends();
+                (ends, a, kc, dc)
+            })
+        })
+    }
+
     /// Runs detection and penetration depth at positions `x` (one per particle) and freezes
     /// the contacts about them.
     pub fn detect(&mut self, x: &[Vector3<f64>]) -> Result<()> {
@@ -306,13 +324,7 @@ impl ExternalForce for ContactForces {
         k: &mut [Matrix3<f64>],
         d: &mut [Matrix3<f64>],
     ) {
-        for c in &self.contacts {
-            let depth = c.depth(x);
-            if depth <= 0.0 {
-                continue;
-            }
-            let (kc, dc) = contact_blocks(&self.params, c.r, depth, c.rel_velocity(v));
-            let (ends, a) = c.ends();
+        for (ends, a, kc, dc) in self.active_blocks(x, v) {
             for i in 0..5 {
                 let a2 = a[i] * a[i];
                 k[ends[i] as usize] += kc * a2;
@@ -332,13 +344,7 @@ impl ExternalForce for ContactForces {
         // K = (a a^T) (x) K_c over (p, tet): its off-diagonal blocks are a_i a_j K_c for
         // i != j, so row i of the coupling product is a_i K_c (sum_j a_j y_j - a_i y_i); the
         // same with D_c. The diagonal blocks are in add_jacobian_diagonals.
-        for c in &self.contacts {
-            let depth = c.depth(x);
-            if depth <= 0.0 {
-                continue;
-            }
-            let (kc, dc) = contact_blocks(&self.params, c.r, depth, c.rel_velocity(v));
-            let (ends, a) = c.ends();
+        for (ends, a, kc, dc) in self.active_blocks(x, v) {
             let sum: Vector3<f64> = (0..5).map(|i| y[ends[i] as usize] * a[i]).sum();
             for i in 0..5 {
                 let e = ends[i] as usize;
@@ -356,13 +362,7 @@ impl ExternalForce for ContactForces {
         f: &mut hooke_core::forces::external::BlockSink<'_>,
     ) -> bool {
         // a_i a_j K_c and a_i a_j D_c for i != j over (p, tet), as add_coupling_product applies
-        for c in &self.contacts {
-            let depth = c.depth(x);
-            if depth <= 0.0 {
-                continue;
-            }
-            let (kc, dc) = contact_blocks(&self.params, c.r, depth, c.rel_velocity(v));
-            let (ends, a) = c.ends();
+        for (ends, a, kc, dc) in self.active_blocks(x, v) {
             for i in 0..5 {
                 for j in 0..5 {
                     if i != j {
