@@ -660,10 +660,12 @@ impl ImplicitEuler {
     }
 
     /// Solves with the whole system matrix when external forces (contacts) couple particles
-    /// that the fixed pattern does not: conjugate gradients on the pattern plus the external
-    /// coupling blocks, preconditioned by the pattern's Cholesky factor (solver "cholesky") or
-    /// its block diagonal (solver "cg"). The pattern already holds the external diagonal
-    /// blocks, so the factor is a close, positive definite approximation.
+    /// that the fixed pattern does not: factorised whole where [`Self::solve_coupled_directly`]
+    /// applies (solver "cholesky", or "cg" with multigrid up to [`DIRECT_COUPLED_MAX_DOF`]
+    /// unknowns), otherwise conjugate gradients on the pattern plus the external coupling
+    /// blocks, preconditioned by the pattern's Cholesky factor (solver "cholesky") or its block
+    /// diagonal (solver "cg"). The pattern already holds the external diagonal blocks, so the
+    /// factor is a close, positive definite approximation.
     fn solve_coupled(
         &mut self,
         forces: &ForceField,
@@ -680,48 +682,14 @@ impl ImplicitEuler {
         let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
         let op = FullSystem { a, forces, x, v, particle: &self.pattern.particle, h };
         let params = self.cg_params();
-        let mut count = 0u32;
-        let result = match &mut self.cholesky {
+        match &mut self.cholesky {
             Some((sym, l)) => {
                 // the factor's own solution is the first guess
                 let llt = factorize_and_solve(sym, l, a, &self.rhs, &mut self.dv, &mut self.buffer)?;
                 let pre = LltPrecond { llt, sym, n: self.dv.len() };
-                let mut buf = MemBuffer::new(conjugate_gradient_scratch(&pre, &op, 1, Par::Seq));
-                let out = ColMut::from_slice_mut(&mut self.dv).as_mat_mut();
-                let rhs = ColRef::from_slice(&self.rhs).as_mat();
-                conjugate_gradient(
-                    out,
-                    &pre,
-                    &op,
-                    rhs,
-                    params,
-                    |_| count += 1,
-                    Par::Seq,
-                    MemStack::new(&mut buf),
-                )
+                coupled_cg(&pre, &op, &self.rhs, &mut self.dv, params)
             }
-            None => {
-                let mut buf = MemBuffer::new(conjugate_gradient_scratch(&self.precond, &op, 1, Par::Seq));
-                let out = ColMut::from_slice_mut(&mut self.dv).as_mat_mut();
-                let rhs = ColRef::from_slice(&self.rhs).as_mat();
-                conjugate_gradient(
-                    out,
-                    &self.precond,
-                    &op,
-                    rhs,
-                    params,
-                    |_| count += 1,
-                    Par::Seq,
-                    MemStack::new(&mut buf),
-                )
-            }
-        };
-        match result {
-            Ok(info) => Ok((info.iter_count as u32, info.rel_residual)),
-            Err(CgError::NoConvergence { rel_residual, .. }) => Ok((count, rel_residual)),
-            Err(e) => Err(not_positive_definite(format!(
-                "conjugate gradients on the coupled system broke down ({e:?})"
-            ))),
+            None => coupled_cg(&self.precond, &op, &self.rhs, &mut self.dv, params),
         }
     }
 
@@ -826,6 +794,36 @@ impl ImplicitEuler {
             };
             *inv3 = *inv;
         }
+    }
+}
+
+/// Conjugate gradients on the coupled system `op` from the guess in `dv`, preconditioned by
+/// `pre`; returns (iterations, relative residual).
+fn coupled_cg(
+    pre: &impl Precond<f64>,
+    op: &FullSystem<'_>,
+    rhs: &[f64],
+    dv: &mut [f64],
+    params: CgParams<f64>,
+) -> Result<(u32, f64)> {
+    let mut buf = MemBuffer::new(conjugate_gradient_scratch(pre, op, 1, Par::Seq));
+    let mut count = 0u32;
+    let result = conjugate_gradient(
+        ColMut::from_slice_mut(dv).as_mat_mut(),
+        pre,
+        op,
+        ColRef::from_slice(rhs).as_mat(),
+        params,
+        |_| count += 1,
+        Par::Seq,
+        MemStack::new(&mut buf),
+    );
+    match result {
+        Ok(info) => Ok((info.iter_count as u32, info.rel_residual)),
+        Err(CgError::NoConvergence { rel_residual, .. }) => Ok((count, rel_residual)),
+        Err(e) => Err(not_positive_definite(format!(
+            "conjugate gradients on the coupled system broke down ({e:?})"
+        ))),
     }
 }
 
