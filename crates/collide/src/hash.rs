@@ -11,9 +11,10 @@
 //! - Pass 2: every tet visits the cells its box covers and tests the vertices listed there.
 //!   A vertex is skipped when it is a vertex of the tet, when it belongs to the tet's body
 //!   (unless [`Config::self_collisions`]; buckets that hold only vertices of the tet's own
-//!   body are not even scanned), and when it lies outside the box (which filters
-//!   hash collisions: vertices of other cells in the same bucket). A bucket that two cells
-//!   of the box share is scanned once, so a vertex is tested at most once per tet. The rest get barycentric coordinates; in the tet means all four
+//!   body are not even scanned), when it lies in another cell than the one whose bucket is
+//!   scanned (hash collisions: each entry keeps its cell's 64-bit key, so a vertex is
+//!   tested at most once per tet, even where two cells of the box share a bucket), and when
+//!   it lies outside the box. The rest get barycentric coordinates; in the tet means all four
 //!   `>= -eps` ([`Config::eps`]). A vertex on the other body's surface (on a boundary face of
 //!   a tet that contains it) is not inside that body.
 //!
@@ -40,7 +41,7 @@ pub struct PointHit {
 
 /// Tets per task of the parallel pass 2 (fixed, so the work split never depends on the
 /// thread count).
-const CHUNK: usize = 256;
+const CHUNK: usize = 44 * GROUP;
 /// Consecutive tets whose cells pass 2 scans together.
 const GROUP: usize = 6;
 /// Marks the end of a bucket's list.
@@ -55,8 +56,13 @@ const NONE: u32 = u32::MAX;
 /// ```
 #[inline]
 pub fn cell_hash(c: [i64; 3], n: usize) -> usize {
-    let h = c[0].wrapping_mul(73_856_093) ^ c[1].wrapping_mul(19_349_663) ^ c[2].wrapping_mul(83_492_791);
-    ((h as u64) % n as u64) as usize
+    (cell_key(c) % n as u64) as usize
+}
+
+/// Teschner's hash of cell `c` before the reduction `mod n`.
+#[inline]
+fn cell_key(c: [i64; 3]) -> u64 {
+    (c[0].wrapping_mul(73_856_093) ^ c[1].wrapping_mul(19_349_663) ^ c[2].wrapping_mul(83_492_791)) as u64
 }
 
 /// The cell of a point: `floor(x / h)` per axis (saturating at the `i64` range).
@@ -153,13 +159,15 @@ fn in_box(p: &Vector3<f64>, b: &[Vector3<f64>; 2]) -> bool {
     (p.x >= b[0].x) & (p.y >= b[0].y) & (p.z >= b[0].z) & (p.x <= b[1].x) & (p.y <= b[1].y) & (p.z <= b[1].z)
 }
 
-/// One hashed vertex: its position (copied, so a bucket's scan reads contiguous memory) and
-/// index.
+/// One hashed vertex: its position (copied, so a bucket's scan reads contiguous memory),
+/// index, body and the key of its cell ([`cell_key`], before the reduction to a bucket), so
+/// that a scan of a bucket from one cell skips the other cells' vertices that share it.
 #[derive(Debug, Clone, Copy)]
 struct Entry {
     x: Vector3<f64>,
     vertex: u32,
     body: u32,
+    key: u64,
 }
 
 /// A bucket of the table: valid when `stamp` is the current frame's.
@@ -190,6 +198,7 @@ pub struct SpatialHash {
     /// Buckets touched this frame, in first-touch order.
     used: Vec<u32>,
     vertex_bucket: Vec<u32>,
+    vertex_key: Vec<u64>,
     entries: Vec<Entry>,
     aabbs: Vec<[Vector3<f64>; 2]>,
     cell: f64,
@@ -260,14 +269,17 @@ impl SpatialHash {
         }
         let stamp = self.stamp;
         self.vertex_bucket.resize(nv, NONE);
+        self.vertex_key.resize(nv, 0);
         self.used.clear();
         for (v, x) in bodies.positions.iter().enumerate() {
             if bodies.vertex_body[v] == NO_BODY {
                 self.vertex_bucket[v] = NONE;
                 continue;
             }
-            let b = cell_hash(cell_of(x, h), n);
+            let key = cell_key(cell_of(x, h));
+            let b = (key % n as u64) as usize;
             self.vertex_bucket[v] = b as u32;
+            self.vertex_key[v] = key;
             let body = bodies.vertex_body[v];
             let bk = &mut self.buckets[b];
             if bk.stamp != stamp {
@@ -286,7 +298,7 @@ impl SpatialHash {
             bk.len = 0;
         }
         self.entries.clear();
-        self.entries.resize(acc as usize, Entry { x: Vector3::zeros(), vertex: NONE, body: NO_BODY });
+        self.entries.resize(acc as usize, Entry { x: Vector3::zeros(), vertex: NONE, body: NO_BODY, key: 0 });
         for (v, x) in bodies.positions.iter().enumerate() {
             let b = self.vertex_bucket[v];
             if b == NONE {
@@ -295,7 +307,8 @@ impl SpatialHash {
             let b = b as usize;
             let body = bodies.vertex_body[v];
             let bk = &mut self.buckets[b];
-            self.entries[(bk.start + bk.len) as usize] = Entry { x: *x, vertex: v as u32, body };
+            let key = self.vertex_key[v];
+            self.entries[(bk.start + bk.len) as usize] = Entry { x: *x, vertex: v as u32, body, key };
             bk.len += 1;
         }
         let eps = config.eps;
@@ -309,10 +322,9 @@ impl SpatialHash {
     }
 
     /// Visits the vertices listed in the cells that `aabb` covers, calling `f(vertex,
-    /// position, body)` for those inside the box and not of body `skip` (`NO_BODY`: skip none). A
-    /// bucket that two of the box's cells share is scanned once, so each vertex is visited at
-    /// most once: a vertex in the box lies in one of its cells, and entries of other cells
-    /// (hash collisions) fail the box test or are found there.
+    /// position, body)` for those inside the box and not of body `skip` (`NO_BODY`: skip none),
+    /// each once: a vertex in the box lies in one of its cells, and a cell takes from its
+    /// bucket only the entries with its own key.
     #[inline]
     fn for_each_vertex_in(
         &self,
@@ -320,7 +332,7 @@ impl SpatialHash {
         skip: u32,
         mut f: impl FnMut(u32, &Vector3<f64>, u32),
     ) {
-        let (h, n, stamp) = (self.cell, self.buckets.len(), self.stamp);
+        let (h, n, stamp) = (self.cell, self.buckets.len() as u64, self.stamp);
         let lo = cell_of(&aabb[0], h);
         let hi = cell_of(&aabb[1], h);
         let span = (0..3).map(|k| hi[k] as f64 - lo[k] as f64 + 1.0).product::<f64>();
@@ -334,37 +346,27 @@ impl SpatialHash {
                     continue;
                 }
                 for e in &self.entries[bk.start as usize..(bk.start + bk.len) as usize] {
-                    if e.body != skip && in_box(&e.x, aabb) {
+                    if (e.body != skip) & in_box(&e.x, aabb) {
                         f(e.vertex, &e.x, e.body);
                     }
                 }
             }
             return;
         }
-        let mut seen = [0u32; 32];
-        let mut nseen = 0;
-        let mut seen_more: Vec<u32> = Vec::new();
+        // Each cell's vertices are taken from its bucket by their cell key: a vertex lies in
+        // one cell, so it is visited at most once (two cells of one box with equal 64-bit
+        // keys would visit theirs twice; `finish` keeps one hit per vertex and body anyway).
         for i in lo[0]..=hi[0] {
             for j in lo[1]..=hi[1] {
                 for k in lo[2]..=hi[2] {
-                    let b = cell_hash([i, j, k], n);
-                    let bk = self.buckets[b];
+                    let key = cell_key([i, j, k]);
+                    let bk = self.buckets[(key % n) as usize];
                     if bk.stamp != stamp || bk.body == skip {
                         continue;
                     }
-                    let b32 = b as u32;
-                    if seen[..nseen].contains(&b32) || seen_more.contains(&b32) {
-                        continue;
-                    }
-                    if nseen < seen.len() {
-                        seen[nseen] = b32;
-                        nseen += 1;
-                    } else {
-                        seen_more.push(b32);
-                    }
                     let (s, l) = (bk.start as usize, bk.len as usize);
                     for e in &self.entries[s..s + l] {
-                        if e.body != skip && in_box(&e.x, aabb) {
+                        if (e.key == key) & (e.body != skip) & in_box(&e.x, aabb) {
                             f(e.vertex, &e.x, e.body);
                         }
                     }
@@ -459,7 +461,7 @@ impl SpatialHash {
                         };
                         this.for_each_vertex_in(&union, common, |v, p, vb| {
                             for (k, b) in boxes.iter().enumerate() {
-                                if vb != skips[k] && in_box(p, b) {
+                                if (vb != skips[k]) & in_box(p, b) {
                                     test(k, v, p);
                                 }
                             }
