@@ -136,6 +136,13 @@ impl TetFrame {
     }
 }
 
+/// Whether all four weights are `>= -eps` (`min4(w) >= -eps` for finite weights, without
+/// `f64::min`'s NaN handling and without branches).
+#[inline]
+pub(crate) fn inside(w: &[f64; 4], eps: f64) -> bool {
+    (w[0] >= -eps) & (w[1] >= -eps) & (w[2] >= -eps) & (w[3] >= -eps)
+}
+
 /// The smallest of four weights.
 #[inline]
 pub(crate) fn min4(w: &[f64; 4]) -> f64 {
@@ -437,7 +444,7 @@ impl SpatialHash {
                             return;
                         };
                         let w = frame.weights(p);
-                        if min4(&w) >= -eps {
+                        if inside(&w, eps) {
                             out.push(PointHit { vertex: v, tet: (first + k) as u32, weights: w });
                         }
                     };
