@@ -535,36 +535,46 @@ pub(crate) fn on_boundary(w: &[f64; 4], mask: u8, eps: f64) -> bool {
 /// dropped for that body. (The surface through a point lies on a face of a tet that contains
 /// the point, so this catches every point on the surface, on faces, edges and corners alike;
 /// a point on a face shared by two tets of the body is inside.)
-pub(crate) fn finish(mut hits: Vec<PointHit>, tet_body: &[u32], mask: &[u8], eps: f64) -> Vec<PointHit> {
-    hits.sort_unstable_by(|a, b| {
-        (a.vertex, tet_body[a.tet as usize])
-            .cmp(&(b.vertex, tet_body[b.tet as usize]))
-            .then(min4(&b.weights).total_cmp(&min4(&a.weights)))
-            .then(a.tet.cmp(&b.tet))
-    });
-    let key = |h: &PointHit| (h.vertex, tet_body[h.tet as usize]);
-    let mut keep = vec![true; hits.len()];
-    let mut i = 0;
-    while i < hits.len() {
-        let mut j = i + 1;
-        while j < hits.len() && key(&hits[j]) == key(&hits[i]) {
-            j += 1;
-        }
-        if hits[i..j].iter().any(|h| on_boundary(&h.weights, mask[h.tet as usize], eps)) {
-            keep[i..j].fill(false);
-        }
-        i = j;
+pub(crate) fn finish(hits: Vec<PointHit>, tet_body: &[u32], mask: &[u8], eps: f64) -> Vec<PointHit> {
+    // the hits of each vertex, in their order (a counting sort by vertex: linear, where a
+    // comparison sort of all hits took a quarter of a frame)
+    let nv = hits.iter().map(|h| h.vertex as usize + 1).max().unwrap_or(0);
+    let mut start = vec![0u32; nv + 1];
+    for h in &hits {
+        start[h.vertex as usize + 1] += 1;
     }
-    let mut k = 0;
-    hits.retain(|_| {
-        k += 1;
-        keep[k - 1]
-    });
-    hits.dedup_by(|later, first| {
-        later.vertex == first.vertex && tet_body[later.tet as usize] == tet_body[first.tet as usize]
-    });
-    hits.sort_unstable_by_key(|h| (h.vertex, h.tet));
-    hits
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut by_vertex = vec![0u32; hits.len()];
+    for (k, h) in hits.iter().enumerate() {
+        let f = &mut fill[h.vertex as usize];
+        by_vertex[*f as usize] = k as u32;
+        *f += 1;
+    }
+    let mut out = Vec::with_capacity(hits.len());
+    for v in 0..nv {
+        let list = &mut by_vertex[start[v] as usize..start[v + 1] as usize];
+        if list.is_empty() {
+            continue;
+        }
+        list.sort_unstable_by_key(|&k| (tet_body[hits[k as usize].tet as usize], k));
+        let first = out.len();
+        for group in list.chunk_by(|&a, &b| tet_body[hits[a as usize].tet as usize] == tet_body[hits[b as usize].tet as usize]) {
+            let group = || group.iter().map(|&k| &hits[k as usize]);
+            if group().any(|h| on_boundary(&h.weights, mask[h.tet as usize], eps)) {
+                continue;
+            }
+            // the largest smallest weight, then the lowest tet, then the first found
+            let best = group()
+                .min_by(|a, b| min4(&b.weights).total_cmp(&min4(&a.weights)).then(a.tet.cmp(&b.tet)))
+                .expect("groups are not empty");
+            out.push(*best);
+        }
+        out[first..].sort_unstable_by_key(|h| h.tet);
+    }
+    out
 }
 
 /// One-shot detection with a fresh [`SpatialHash`]; see [`SpatialHash::detect`].
@@ -627,6 +637,45 @@ mod tests {
         assert_eq!(next_prime(20), 23);
         assert_eq!(next_prime(0), 2);
         assert_eq!(next_prime(97), 97);
+    }
+
+    /// `finish`'s selection, by one comparison sort of all hits (what it did before the
+    /// counting sort by vertex).
+    fn finish_by_sorting(mut hits: Vec<PointHit>, tet_body: &[u32], mask: &[u8], eps: f64) -> Vec<PointHit> {
+        hits.sort_by(|a, b| {
+            (a.vertex, tet_body[a.tet as usize])
+                .cmp(&(b.vertex, tet_body[b.tet as usize]))
+                .then(min4(&b.weights).total_cmp(&min4(&a.weights)))
+                .then(a.tet.cmp(&b.tet))
+        });
+        let key = |h: &PointHit| (h.vertex, tet_body[h.tet as usize]);
+        let mut out = Vec::new();
+        for group in hits.chunk_by(|a, b| key(a) == key(b)) {
+            if !group.iter().any(|h| on_boundary(&h.weights, mask[h.tet as usize], eps)) {
+                out.push(group[0]);
+            }
+        }
+        out.sort_by_key(|h| (h.vertex, h.tet));
+        out
+    }
+
+    #[test]
+    fn finish_keeps_the_deepest_hit_per_vertex_and_body() {
+        let mut rng = Lcg::new(9);
+        let tet_body: Vec<u32> = (0..60).map(|t| (t % 7 / 2) as u32).collect();
+        let mask: Vec<u8> = (0..60).map(|t| if t % 5 == 0 { 0b0100 } else { 0 }).collect();
+        for round in 0..50 {
+            let n = 1 + round * 7;
+            let hits: Vec<PointHit> = (0..n)
+                .map(|_| {
+                    // few vertices, tets and weight levels: many groups, ties and boundary hits
+                    let w = [0, 1, 2, 3].map(|_| (rng.uniform() * 4.0).floor() * 0.25 - 0.25);
+                    PointHit { vertex: (rng.uniform() * 12.0) as u32, tet: (rng.uniform() * 60.0) as u32, weights: w }
+                })
+                .collect();
+            let want = finish_by_sorting(hits.clone(), &tet_body, &mask, 1e-9);
+            assert_eq!(finish(hits, &tet_body, &mask, 1e-9), want, "round {round}");
+        }
     }
 
     #[test]
