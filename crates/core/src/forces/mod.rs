@@ -495,9 +495,29 @@ pub fn energy(model: &Model, state: &State) -> Energy {
     // One loop per spring law (the law's test hoisted out of it) over the block's slices (no
     // bounds checks but the positions'); the same operations in the same order as summing
     // `spring_energy` spring by spring, so the same bits.
+    // The square roots are taken LANES at a time (packed instructions: a scalar square root
+    // per spring made this pass latency-bound), each exactly the one `norm` takes.
     fn block_sum<const STRAIN: bool>(x: &[Vector3<f64>], ends: &[[u32; 2]], k: &[f64], rest: &[f64]) -> f64 {
+        const LANES: usize = 8;
         let mut e = 0.0;
-        for ((&[i, j], &k), &rest) in ends.iter().zip(k).zip(rest) {
+        let whole = ends.len() / LANES * LANES;
+        for ((ends, k), rest) in
+            ends[..whole].chunks_exact(LANES).zip(k.chunks_exact(LANES)).zip(rest.chunks_exact(LANES))
+        {
+            let mut len = [0.0; LANES];
+            for (l, &[i, j]) in len.iter_mut().zip(ends) {
+                *l = (x[j as usize] - x[i as usize]).norm_squared();
+            }
+            for l in &mut len {
+                *l = l.sqrt();
+            }
+            for ((&l, &k), &rest) in len.iter().zip(k).zip(rest) {
+                let k = if STRAIN { k / rest } else { k };
+                let d = l - rest;
+                e += 0.5 * k * d * d;
+            }
+        }
+        for ((&[i, j], &k), &rest) in ends[whole..].iter().zip(&k[whole..]).zip(&rest[whole..]) {
             let k = if STRAIN { k / rest } else { k };
             e += spring::spring_energy(x[i as usize], x[j as usize], rest, k);
         }
