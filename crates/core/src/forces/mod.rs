@@ -529,16 +529,22 @@ pub fn energy(model: &Model, state: &State) -> Energy {
         let (ends, k, rest) = (&sp.ends[r.clone()], &sp.stiffness[r.clone()], &sp.rest_length[r]);
         if strain { block_sum::<true>(x, ends, k, rest) } else { block_sum::<false>(x, ends, k, rest) }
     };
-    let starts = |n: usize| (0..n.div_ceil(BLOCK)).map(|b| b * BLOCK).collect::<Vec<_>>();
-    let part: Vec<Energy> = starts(model.particle_count()).into_par_iter().map(particles).collect();
-    let spr: Vec<f64> = starts(sp.len()).into_par_iter().map(springs).collect();
+    // both kinds of blocks in one parallel pass (one fork-join): particle blocks first
+    let (np, ns) = (model.particle_count().div_ceil(BLOCK), sp.len().div_ceil(BLOCK));
+    let sums: Vec<Energy> = (0..np + ns)
+        .into_par_iter()
+        .map(|b| match b < np {
+            true => particles(b * BLOCK),
+            false => Energy { spring: springs((b - np) * BLOCK), ..Default::default() },
+        })
+        .collect();
     let mut e = Energy::default();
-    for p in &part {
+    for p in &sums[..np] {
         e.kinetic += p.kinetic;
         e.gravity += p.gravity;
         e.contact += p.contact;
     }
-    e.spring = spr.iter().sum();
+    e.spring = sums[np..].iter().map(|s| s.spring).sum();
     for a in model.anchors() {
         e.spring += spring::spring_energy(x[a.particle as usize], a.target, 0.0, a.stiffness);
     }
