@@ -91,7 +91,8 @@ impl SpringOperator {
         Self { diag: vec![Matrix3::zeros(); nf], on: vec![Sym3::default(); ends.len()], adj_start, adj }
     }
 
-    fn neighbours(&self, a: usize) -> &[(u32, u32)] {
+    /// (spring, other free particle) of free particle `a`'s springs to free particles.
+    pub fn neighbours(&self, a: usize) -> &[(u32, u32)] {
         &self.adj[self.adj_start[a] as usize..self.adj_start[a + 1] as usize]
     }
 }

@@ -425,7 +425,7 @@ impl ImplicitEuler {
         let op = SpringOperator::new(&ends, nf);
         let multigrid = (options.solver == LinearSolver::Cg
             && options.preconditioner == Preconditioner::Multigrid)
-            .then(|| Multigrid::new(&op));
+            .then(|| Multigrid::new(&op, Some(super::multigrid::strong_graph(&op, &model.springs().rest_length))));
         let (cholesky, buffer) = match options.solver {
             LinearSolver::Cholesky => {
                 let sym = factorize_symbolic_cholesky(
@@ -1082,6 +1082,42 @@ mod tests {
         let mut again = vec![Vector3::zeros(); nf];
         three.install(|| ie.op.apply(&y, &mut again));
         assert_eq!(got, again);
+    }
+
+    /// The multigrid's fine aggregates follow a cloth's structural and shear springs, not its
+    /// bend springs (twice the structural length); a zero-length spring is strong, and a
+    /// particle keeps its shortest spring however long.
+    #[test]
+    fn strong_graph_drops_a_cloths_bend_springs_only() {
+        use crate::{ClothSpec, ModelBuilder};
+        let mut b = ModelBuilder::new();
+        let spec = ClothSpec { rows: 7, cols: 7, ..Default::default() }; // square cells
+        b.add_cloth(&spec).unwrap();
+        let p = b.add_particle([5.0, 0.0, 0.0], 1.0, [0.0; 3]).unwrap();
+        let q = b.add_particle([5.0, 0.0, 0.0], 1.0, [0.0; 3]).unwrap();
+        let far = b.add_particle([9.0, 0.0, 0.0], 1.0, [0.0; 3]).unwrap();
+        b.add_spring(p, q, 1.0, 0.0, None).unwrap(); // zero length
+        b.add_spring(q, far, 1.0, 0.0, None).unwrap(); // 4 m: the far particle's only spring
+        let model = b.build().unwrap();
+        let ie = ImplicitEuler::new(&model, ImplicitOptions::default()).unwrap();
+        let sp = model.springs();
+        let g = super::super::multigrid::strong_graph(&ie.op, &sp.rest_length);
+        // the cloth's spacing: its shortest spring
+        let h = sp.rest_length.iter().copied().filter(|&l| l > 0.0).fold(f64::INFINITY, f64::min);
+        let mut bend = 0;
+        for (s, &[i, j]) in sp.ends.iter().enumerate() {
+            let (i, j, l) = (i as usize, j as usize, sp.rest_length[s]);
+            let want = if i >= p {
+                // p-q (zero length) and q-far (far's only spring) are strong
+                true
+            } else {
+                bend += usize::from(l > 1.9 * h);
+                l < 1.9 * h // structural (h) and shear (1.41 h), not bend (2 h)
+            };
+            assert_eq!(g[i].contains(&(j as u32)), want, "spring {s} ({i}-{j}, {l} m)");
+            assert_eq!(g[j].contains(&(i as u32)), want, "spring {s} ({j}-{i}, {l} m)");
+        }
+        assert!(bend > 0);
     }
 
     /// Particles without springs: coarsening stalls, the coarsest level is too large for a

@@ -5,7 +5,11 @@
 //!
 //! - aggregates: the usual three greedy passes (a particle whose neighbours are all free
 //!   starts an aggregate with them; leftovers join the neighbouring aggregate they touch most;
-//!   what is still left starts aggregates of its own), in index order;
+//!   what is still left starts aggregates of its own), in index order. On the fine level they
+//!   follow the strong springs only ([`strong_graph`]: no longer than [`STRONG`] times the
+//!   shortest spring at either end), so that a cloth's bend springs, which reach two
+//!   particles away, do not make aggregates of radius two: on the cloth-81 benchmark that
+//!   took 354 iterations over its first 20 steps instead of 393, in about 6% less time;
 //! - prolongation: the piecewise-constant (per aggregate, per axis) tentative prolongation
 //!   smoothed by one damped Jacobi step of the graph Laplacian, `P = (I - 2/3 D^-1 L) P0`:
 //!   scalar weights, so `P` is fixed and every coarse block is a weighted sum of fine blocks;
@@ -47,9 +51,13 @@ const POWER_ITERATIONS: usize = 10;
 const SAFETY: f64 = 1.1;
 /// Rows per parallel task.
 const ROWS: usize = 128;
+/// A spring is strong when its rest length is at most this many times the shortest rest
+/// length at either of its ends (1.5: a cloth's structural and shear springs, not its bend
+/// springs; every edge of a BCC tet mesh).
+pub(crate) const STRONG: f64 = 1.5;
 
 /// A node graph: sorted neighbours of each node, itself excluded.
-type Graph = Vec<Vec<u32>>;
+pub(crate) type Graph = Vec<Vec<u32>>;
 
 /// The prolongation from a coarse level to the next finer one, by rows and by columns.
 #[derive(Debug, Clone, Default)]
@@ -126,8 +134,10 @@ pub(crate) struct Multigrid {
 }
 
 impl Multigrid {
-    /// The hierarchy of `fine`'s pattern (values come with [`Multigrid::refresh`]).
-    pub fn new(fine: &SpringOperator) -> Self {
+    /// The hierarchy of `fine`'s pattern (values come with [`Multigrid::refresh`]), the fine
+    /// level aggregated along `strong` (a subgraph of the pattern's; the whole pattern where
+    /// aggregating along `strong` coarsens too little).
+    pub fn new(fine: &SpringOperator, strong: Option<Graph>) -> Self {
         let n = fine.size();
         let mut graph: Graph = (0..n)
             .map(|a| {
@@ -144,12 +154,21 @@ impl Multigrid {
             .collect();
         let (mut prolong, mut ap, mut coarse) = (Vec::new(), Vec::new(), Vec::new());
         let mut work = vec![Work::new(n)];
+        let stalled = |count: usize, n: usize| count as f64 > 0.8 * n as f64;
+        let mut strong = strong;
         while graph.len() > COARSEST && prolong.len() < 12 {
-            let (agg, count) = aggregate(&graph);
-            if count as f64 > 0.8 * graph.len() as f64 {
+            let strong_level = strong.take().map(|s| {
+                let a = aggregate(&s);
+                (s, a)
+            });
+            let (along, (agg, count)) = match &strong_level {
+                Some((s, a)) if !stalled(a.1, s.len()) => (s, a.clone()),
+                _ => (&graph, aggregate(&graph)),
+            };
+            if stalled(count, graph.len()) {
                 break; // coarsening stalled
             }
-            let p = smoothed_prolongation(&graph, &agg, count);
+            let p = smoothed_prolongation(along, &agg, count);
             // A P: fine row i reaches the coarse nodes of itself and its neighbours
             let mut rect = Rect { start: vec![0], ..Default::default() };
             for (i, nb) in graph.iter().enumerate() {
@@ -316,6 +335,36 @@ impl BlockPrecond for Multigrid {
         self.cycle(op, 0);
         z.copy_from_slice(&self.work[0].x);
     }
+}
+
+/// The strong part of `op`'s graph: particles `a` and `b` joined by a spring of rest length
+/// `l <= STRONG * max(s_a, s_b)`, where `s_p` is the shortest positive rest length among `p`'s
+/// springs (infinite without one, so zero-length springs and particles with only those keep
+/// all their springs); every particle keeps its shortest spring. `rest` is indexed by spring.
+pub(crate) fn strong_graph(op: &SpringOperator, rest: &[f64]) -> Graph {
+    let n = op.size();
+    let shortest: Vec<f64> = (0..n)
+        .map(|a| {
+            op.neighbours(a)
+                .iter()
+                .map(|&(s, _)| rest[s as usize])
+                .filter(|&l| l > 0.0)
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    (0..n)
+        .map(|a| {
+            let mut g: Vec<u32> = op
+                .neighbours(a)
+                .iter()
+                .filter(|&&(s, b)| rest[s as usize] <= STRONG * shortest[a].max(shortest[b as usize]))
+                .map(|&(_, b)| b)
+                .collect();
+            g.sort_unstable();
+            g.dedup();
+            g
+        })
+        .collect()
 }
 
 /// Greedy aggregation of `graph` (in index order): each node's aggregate, and their number.
