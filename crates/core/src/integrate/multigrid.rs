@@ -27,9 +27,12 @@
 //! conjugate gradients needs. On the fine level `lmax = 2`: `x^T A x <= 2 x^T D x` holds when
 //! every spring's block is positive semi-definite (the clamp) and so are the per-particle
 //! terms (mass, obstacles, anchors), since `(a - b)^T B (a - b) <= 2 (a^T B a + b^T B b)`.
-//! Smoothing `[lmax / 6, lmax]` with degree 3, W-cycles and the fine bound measured best on
-//! the cloth-81 benchmark (about 20 iterations at tolerance 1e-8, against ~400 for block
-//! Jacobi); degree 2 or a wider interval `[lmax / 30, lmax]` took 25 to 45.
+//! With the fine aggregates along strong springs, degree 2 on `[lmax / 10, lmax]`, W-cycles
+//! and the fine bound measured best on the cloth-81 benchmark: 400 iterations over its first
+//! 20 steps at tolerance 1e-8 (against ~9 000 for block Jacobi), in 537-591 ms for the 20
+//! steps, against 340 iterations and 624-686 ms with degree 3 (4 alternating runs each; 417
+//! and 354 iterations on `[lmax / 6, lmax]`). Before the strong aggregates, degree 3 on
+//! `[lmax / 6, lmax]` had been best, and degree 2 took 25 to 45 iterations a step.
 
 use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Vector3};
 use rayon::prelude::*;
@@ -42,10 +45,10 @@ const COARSEST: usize = 64;
 /// neighbours) is solved by block Jacobi instead of dense Cholesky.
 const DENSE_LIMIT: usize = 400;
 /// The degree of the Chebyshev smoother.
-const DEGREE: usize = 3;
+const DEGREE: usize = 2;
 
 /// The smoother damps `D^-1 A`'s eigenvalues in `[lmax / RATIO, lmax]`.
-const RATIO: f64 = 6.0;
+const RATIO: f64 = 10.0;
 /// Power iterations estimating `lmax`, and the safety factor on the estimate.
 const POWER_ITERATIONS: usize = 10;
 const SAFETY: f64 = 1.1;
