@@ -212,8 +212,11 @@ fn cholesky_factorises_the_coupled_contact_system_exactly() {
     };
     let default = run(ImplicitOptions::default());
     let mut a = run(direct);
+    // the steps before the cubes touch are solved by CG to its tolerance (1e-8 of each step's
+    // change of velocity, which gravity bounds over the run by g t)
+    let bound = 1e-8 * 9.81 * 60.0 / 240.0;
     for (va, vd) in a.state().v.iter().zip(&default.state().v) {
-        assert!((va - vd).norm() < 1e-10, "{va:?} vs {vd:?}");
+        assert!((va - vd).norm() < bound, "{va:?} vs {vd:?}");
     }
     // one more step from this state, both ways
     let iterated = ImplicitOptions {
