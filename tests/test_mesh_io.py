@@ -85,6 +85,38 @@ def test_bad_files_give_clear_errors(tmp_path: Path) -> None:
         hooke.mesh.load_tets(tmp_path / "x.xyz")
 
 
+def test_degenerate_and_duplicate_triangles_are_refused_or_cleaned(tmp_path: Path) -> None:
+    box = hooke.mesh.box((1.0, 1.0, 1.0))
+    path = tmp_path / "box.obj"
+    hooke.mesh.save(box, path)
+    n = len(box.vertices)
+    t0 = box.triangles[0] + 1
+    with open(path, "a") as f:
+        f.write("v 0.5 -0.5 -0.5\n")  # the midpoint of an edge from (-0.5, -0.5, -0.5)
+        f.write(f"f {t0[0]} {t0[1]} {t0[2]}\n")  # a repeat of triangle 0
+        f.write(f"f {t0[0]} {t0[0]} {t0[1]}\n")  # a repeated vertex
+        corner = 1 + int(np.flatnonzero((box.vertices == -0.5).all(axis=1))[0])
+        other = 1 + int(np.flatnonzero(np.isclose(box.vertices, [0.5, -0.5, -0.5]).all(axis=1))[0])
+        f.write(f"f {corner} {n + 1} {other}\n")  # collinear: zero area
+    with pytest.raises(ValueError, match=r"box\.obj.*triangle 12.*clean=True"):
+        hooke.mesh.load(path)
+    with pytest.warns(UserWarning, match=r"dropped 3 triangles \(1 with a repeated vertex, 1 of zero area, 1 duplicate\)"):
+        cleaned = hooke.mesh.load(path, clean=True)
+    np.testing.assert_array_equal(cleaned.triangles, box.triangles)
+    assert len(cleaned.vertices) == n + 1  # vertices are kept
+    assert cleaned.volume() == pytest.approx(1.0, rel=1e-12)
+    tets = hooke.mesh.tetrahedralize(cleaned, spacing=0.25)
+    assert tets.volumes().sum() > 0.9
+    # a clean file loads the same either way, without a warning
+    hooke.mesh.save(box, tmp_path / "ok.obj")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        again = hooke.mesh.load(tmp_path / "ok.obj", clean=True)
+    np.testing.assert_array_equal(again.triangles, box.triangles)
+
+
 @pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} (the shared test meshes) is not here")
 @pytest.mark.parametrize("name, spacing", [("spot.obj", 0.05), ("stanford-bunny.obj", 0.006)])
 @pytest.mark.parametrize("method", ["bcc", "delaunay"])

@@ -13,6 +13,7 @@ True
 from __future__ import annotations
 
 import os
+import warnings
 from typing import Union
 
 import numpy as np
@@ -99,9 +100,20 @@ def embed(points: npt.ArrayLike, tets: TetMesh) -> Embedding:
     return _native.mesh_embed(np.asarray(points, dtype=np.float64), tets)
 
 
-def load(path: PathLike) -> TriMesh:
-    """Reads a surface: OBJ, STL (ASCII or binary) or PLY (ASCII or binary), by extension."""
-    return _native.mesh_load(os.fspath(path))
+def load(path: PathLike, clean: bool = False) -> TriMesh:
+    """Reads a surface: OBJ, STL (ASCII or binary) or PLY (ASCII or binary), by extension.
+
+    A triangle that repeats a vertex, has zero area or duplicates another raises ``ValueError``
+    naming the file and the triangle (an STL's facet). With ``clean=True`` such triangles are
+    dropped instead (both of a pair with the same vertices in opposite orientations), with a
+    ``UserWarning`` saying how many and why; vertices are kept, so indices keep their meaning.
+    """
+    if not clean:
+        return _native.mesh_load(os.fspath(path))
+    mesh, dropped = _native.mesh_load_cleaned(os.fspath(path))
+    if dropped:
+        warnings.warn(f"{os.fspath(path)}: dropped {dropped}", UserWarning, stacklevel=2)
+    return mesh
 
 
 def save(mesh: TriMesh, path: PathLike) -> None:

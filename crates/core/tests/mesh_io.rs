@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use hooke_core::error::Error;
-use hooke_core::mesh::{TetMesh, TriMesh, io};
+use hooke_core::mesh::{Dropped, TetMesh, TriMesh, io};
 use nalgebra::Vector3;
 
 /// A fresh path in the temp directory, unique to this process and test.
@@ -211,15 +211,19 @@ const TET_FACETS: [[[f32; 3]; 3]; 4] = [
 ];
 
 fn ascii_stl() -> String {
-    let mut s = String::from("solid tet\n");
-    for f in TET_FACETS {
+    ascii_stl_of("tet", &TET_FACETS)
+}
+
+fn ascii_stl_of(name: &str, facets: &[[[f32; 3]; 3]]) -> String {
+    let mut s = format!("solid {name}\n");
+    for f in facets {
         s.push_str("  facet normal 0 0 0\n    outer loop\n");
         for v in f {
             s.push_str(&format!("      vertex {:?} {:?} {:?}\n", v[0], v[1], v[2]));
         }
         s.push_str("    endloop\n  endfacet\n");
     }
-    s + "endsolid tet\n"
+    s + &format!("endsolid {name}\n")
 }
 
 fn binary_stl(header: &[u8]) -> Vec<u8> {
@@ -243,6 +247,47 @@ fn check_stl_tet(m: &TriMesh) {
     assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3], [0, 3, 1], [2, 1, 3]]);
     assert_eq!(m.boundary_edge_count(), 0);
     assert!((m.signed_volume() - 1.0 / 6.0).abs() < 1e-15);
+}
+
+/// The tet's facets with what real exports carry: a facet with two coincident corners, a
+/// collinear (zero-area) facet, a repeated facet, and a facet with its reversed twin.
+fn messy_tet_stl() -> String {
+    let mut facets: Vec<[[f32; 3]; 3]> = TET_FACETS.to_vec();
+    facets.insert(1, [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]); // facet 1: two corners coincide
+    facets.push([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [1.0, 0.0, 0.0]]); // collinear
+    facets.push(TET_FACETS[3]); // a repeat
+    let twin = [[0.0, 0.0, 0.0], [0.0, 0.5, 0.5], [0.0, 1.0, 0.0]];
+    facets.push(twin);
+    facets.push([twin[0], twin[2], twin[1]]); // its reversed twin
+    ascii_stl_of("messy", &facets)
+}
+
+#[test]
+fn stl_with_degenerate_and_duplicate_facets_is_refused_or_cleaned() {
+    let path = write("messy.stl", messy_tet_stl());
+    // strictly: refused at the first bad facet, with a hint
+    assert_mesh_file(io::load_surface(&path), &path, "facet 1", "repeats a vertex");
+    let err = io::load_surface(&path).unwrap_err().to_string();
+    assert!(err.contains("clean=True"), "{err}");
+    // cleaned: the tet's four facets, the rest counted by reason
+    let (m, dropped) = io::load_surface_cleaned(&path).unwrap();
+    assert_eq!(m.triangles.len(), 4);
+    assert_eq!(m.boundary_edge_count(), 0);
+    assert!((m.signed_volume() - 1.0 / 6.0).abs() < 1e-15);
+    let want = Dropped { repeated_vertex: 1, zero_area: 1, duplicate: 1, opposite_pairs: 1 };
+    assert_eq!(dropped, want);
+    assert_eq!(dropped.total(), 5);
+    assert_eq!(
+        dropped.describe(),
+        "5 triangles (1 with a repeated vertex, 1 of zero area, 1 duplicate, 2 in opposite pairs)"
+    );
+    // a file of nothing but bad facets is still an error, naming the file
+    let bad_only = write("bad-only.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n");
+    let err = io::load_surface_cleaned(&bad_only).unwrap_err().to_string();
+    assert!(err.contains("bad-only.obj") && err.contains("no triangle is left"), "{err}");
+    // an index out of range is not cleaned away
+    let out = write("out-of-range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n");
+    assert!(io::load_surface_cleaned(&out).is_err());
 }
 
 #[test]

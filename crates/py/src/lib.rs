@@ -28,6 +28,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mesh::mesh_tet_box, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_embed, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_load, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_load_cleaned, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_save, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_load_tets, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_save_tets, m)?)?;

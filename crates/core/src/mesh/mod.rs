@@ -102,6 +102,49 @@ pub fn tet_volume6(a: &Vector3<f64>, b: &Vector3<f64>, c: &Vector3<f64>, d: &Vec
     (b - a).dot(&(c - a).cross(&(d - a)))
 }
 
+/// Whether a triangle's area is zero up to rounding (relative to its longer edge from `a`).
+fn zero_area(vertices: &[Vector3<f64>], [a, b, c]: [u32; 3]) -> bool {
+    let (a, b, c) = (vertices[a as usize], vertices[b as usize], vertices[c as usize]);
+    let scale = (b - a).norm().max((c - a).norm());
+    (b - a).cross(&(c - a)).norm() <= 1e-14 * scale * scale
+}
+
+/// The triangles [`TriMesh::cleaned`] dropped, by reason.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Dropped {
+    /// Triangles naming a vertex twice (as an STL facet with two coincident corners becomes).
+    pub repeated_vertex: usize,
+    /// Triangles of zero area (collinear corners).
+    pub zero_area: usize,
+    /// Later copies of a triangle with the same vertices and orientation.
+    pub duplicate: usize,
+    /// Pairs of triangles with the same vertices in opposite orientations (both dropped).
+    pub opposite_pairs: usize,
+}
+
+impl Dropped {
+    /// The number of triangles dropped.
+    pub fn total(&self) -> usize {
+        self.repeated_vertex + self.zero_area + self.duplicate + 2 * self.opposite_pairs
+    }
+
+    /// A sentence fragment such as "2 triangles (1 of zero area, 1 duplicate)".
+    pub fn describe(&self) -> String {
+        let parts: Vec<String> = [
+            (self.repeated_vertex, "with a repeated vertex"),
+            (self.zero_area, "of zero area"),
+            (self.duplicate, "duplicate"),
+            (2 * self.opposite_pairs, "in opposite pairs"),
+        ]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, why)| format!("{n} {why}"))
+        .collect();
+        let total = self.total();
+        format!("{total} triangle{} ({})", if total == 1 { "" } else { "s" }, parts.join(", "))
+    }
+}
+
 impl TriMesh {
     /// Validates and wraps: indices in range, no repeated vertex in a triangle, no duplicate
     /// triangle, finite coordinates, no zero-area triangle.
@@ -116,10 +159,8 @@ impl TriMesh {
     pub fn try_new(vertices: Vec<Vector3<f64>>, triangles: Vec<[u32; 3]>) -> Result<Self> {
         check_vertices(&vertices)?;
         check_indices("triangle", &triangles, vertices.len())?;
-        for (t, &[a, b, c]) in triangles.iter().enumerate() {
-            let (a, b, c) = (vertices[a as usize], vertices[b as usize], vertices[c as usize]);
-            let scale = (b - a).norm().max((c - a).norm());
-            if (b - a).cross(&(c - a)).norm() <= 1e-14 * scale * scale {
+        for (t, &tri) in triangles.iter().enumerate() {
+            if zero_area(&vertices, tri) {
                 return Err(Error::InvalidMesh {
                     what: "triangle",
                     index: t,
@@ -128,6 +169,73 @@ impl TriMesh {
             }
         }
         Ok(Self { vertices, triangles })
+    }
+
+    /// [`TriMesh::try_new`] for real files: the triangles it would refuse for their shape are
+    /// dropped instead, and counted. Dropped: a triangle that repeats a vertex, one of zero area
+    /// (the same test as `try_new`'s), a later copy of an earlier triangle with the same
+    /// orientation, and both triangles of a pair with the same vertices in opposite
+    /// orientations (two walls that cancel: they bound nothing). Indices out of range and
+    /// non-finite coordinates are still errors, and so is a surface left without triangles.
+    /// Vertices are kept as they are (unreferenced ones too), so indices keep their meaning.
+    ///
+    /// ```
+    /// use hooke_core::mesh::TriMesh;
+    /// use nalgebra::Vector3;
+    /// let v = vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::x() * 2.0];
+    /// let (m, dropped) = TriMesh::cleaned(v, vec![[0, 1, 2], [0, 1, 3], [1, 2, 0], [2, 2, 1]]).unwrap();
+    /// assert_eq!(m.triangles, vec![[0, 1, 2]]);
+    /// assert_eq!((dropped.zero_area, dropped.duplicate, dropped.repeated_vertex), (1, 1, 1));
+    /// ```
+    pub fn cleaned(vertices: Vec<Vector3<f64>>, triangles: Vec<[u32; 3]>) -> Result<(Self, Dropped)> {
+        check_vertices(&vertices)?;
+        let n = vertices.len();
+        let mut dropped = Dropped::default();
+        // (sorted vertices) -> (index in `kept`, orientation parity), for duplicates
+        let mut seen: std::collections::HashMap<[u32; 3], (usize, bool)> = std::collections::HashMap::new();
+        let mut kept: Vec<Option<[u32; 3]>> = Vec::with_capacity(triangles.len());
+        for (t, tri) in triangles.into_iter().enumerate() {
+            if let Some(&k) = tri.iter().find(|&&k| k as usize >= n) {
+                return Err(Error::InvalidMesh {
+                    what: "triangle",
+                    index: t,
+                    reason: format!("vertex index {k} is out of range (there are {n} vertices)"),
+                });
+            }
+            let [a, b, c] = tri;
+            if a == b || b == c || a == c {
+                dropped.repeated_vertex += 1;
+                continue;
+            }
+            if zero_area(&vertices, tri) {
+                dropped.zero_area += 1;
+                continue;
+            }
+            // the rotation starting at the smallest index: equal for the same orientation
+            let m = if a < b && a < c { 0 } else if b < c { 1 } else { 2 };
+            let r = [tri[m], tri[(m + 1) % 3], tri[(m + 2) % 3]];
+            let (key, parity) = if r[1] < r[2] { ([r[0], r[1], r[2]], true) } else { ([r[0], r[2], r[1]], false) };
+            match seen.get(&key) {
+                Some(&(_, p)) if p == parity => dropped.duplicate += 1,
+                Some(&(i, _)) => {
+                    // opposite walls: drop the earlier one too (once)
+                    if kept[i].take().is_some() {
+                        dropped.opposite_pairs += 1;
+                    } else {
+                        dropped.duplicate += 1;
+                    }
+                }
+                None => {
+                    seen.insert(key, (kept.len(), parity));
+                    kept.push(Some(tri));
+                }
+            }
+        }
+        let triangles: Vec<[u32; 3]> = kept.into_iter().flatten().collect();
+        if triangles.is_empty() {
+            return Err(Error::Mesh(format!("no triangle is left after dropping {}", dropped.describe())));
+        }
+        Ok((Self { vertices, triangles }, dropped))
     }
 
     /// Axis-aligned bounds `(min, max)`; `None` without vertices.

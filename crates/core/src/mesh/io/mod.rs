@@ -56,6 +56,22 @@ pub fn load_surface(path: &Path) -> Result<TriMesh> {
     }
 }
 
+/// Reads a surface like [`load_surface`], dropping the triangles that it would refuse for
+/// their shape ([`TriMesh::cleaned`]: repeated vertices, zero area, duplicates), and says what
+/// it dropped. Real exports and scans often carry a few such triangles; the generalised winding
+/// number that [`tetrahedralize`](crate::mesh::tetrahedralize()) uses is not disturbed by the
+/// cracks their removal can leave.
+pub fn load_surface_cleaned(path: &Path) -> Result<(TriMesh, crate::mesh::Dropped)> {
+    let (vertices, triangles) = match extension(path).as_str() {
+        "obj" => obj::read_raw(path)?,
+        "stl" => stl::read_raw(path)?,
+        "ply" => ply::read_raw(path)?,
+        _ => return Err(unknown_extension(path, "surface file extension", SURFACE_READ_EXTENSIONS)),
+    };
+    let cleaned = TriMesh::cleaned(vertices, triangles).map_err(|e| in_file(path, e));
+    if extension(path) == "stl" { cleaned.map_err(stl::facets) } else { cleaned }
+}
+
 /// Writes a surface (`.obj` as text, `.ply` as binary little endian with double coordinates).
 /// STL is not written: it stores `f32`, so coordinates would not read back exactly. See
 /// [`load_surface`] for an example.
@@ -171,13 +187,29 @@ pub(crate) fn in_file(path: &Path, e: Error) -> Error {
     }
 }
 
+/// A surface as read from a file, before validation: vertices and triangles.
+pub(crate) type RawSurface = (Vec<nalgebra::Vector3<f64>>, Vec<[u32; 3]>);
+
 /// Validates a surface read from `path`.
 pub(crate) fn surface(
     path: &Path,
     vertices: Vec<nalgebra::Vector3<f64>>,
     triangles: Vec<[u32; 3]>,
 ) -> Result<TriMesh> {
-    TriMesh::try_new(vertices, triangles).map_err(|e| in_file(path, e))
+    TriMesh::try_new(vertices, triangles).map_err(|e| match e {
+        // the triangles that loading with cleaning would drop: say so
+        Error::InvalidMesh { what: "triangle", index, reason } if !reason.contains("out of range") => in_file(
+            path,
+            Error::InvalidMesh {
+                what: "triangle",
+                index,
+                reason: format!(
+                    "{reason} (hooke.mesh.load(path, clean=True), or io::load_surface_cleaned, drops such triangles)"
+                ),
+            },
+        ),
+        e => in_file(path, e),
+    })
 }
 
 /// Validates a tet mesh read from `path`.

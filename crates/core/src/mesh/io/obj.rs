@@ -19,6 +19,12 @@ use crate::mesh::TriMesh;
 
 /// Reads an OBJ surface.
 pub fn read(path: &Path) -> Result<TriMesh> {
+    let (vertices, triangles) = read_raw(path)?;
+    surface(path, vertices, triangles)
+}
+
+/// The vertices and triangles of an OBJ file, before validation.
+pub(crate) fn read_raw(path: &Path) -> Result<super::RawSurface> {
     let text = read_text(path)?;
     let mut vertices: Vec<Vector3<f64>> = Vec::new();
     let mut faces: Vec<(usize, Vec<i64>)> = Vec::new();
@@ -79,7 +85,7 @@ pub fn read(path: &Path) -> Result<TriMesh> {
     if triangles.is_empty() {
         return Err(bad(path, "file", "has no faces"));
     }
-    surface(path, vertices, triangles)
+    Ok((vertices, triangles))
 }
 
 /// Writes an OBJ surface.

@@ -20,6 +20,12 @@ use crate::mesh::TriMesh;
 
 /// Reads a PLY surface.
 pub fn read(path: &Path) -> Result<TriMesh> {
+    let (vertices, triangles) = read_raw(path)?;
+    surface(path, vertices, triangles)
+}
+
+/// The vertices and triangles of a PLY file, before validation.
+pub(crate) fn read_raw(path: &Path) -> Result<super::RawSurface> {
     let bytes = read_bytes(path)?;
     let parser = Parser::<DefaultElement>::new();
     let mut reader = Reader::new(Cursor::new(bytes.as_slice()));
@@ -151,7 +157,7 @@ pub fn read(path: &Path) -> Result<TriMesh> {
             triangles.push([list[0] as u32, list[k] as u32, list[k + 1] as u32]);
         }
     }
-    surface(path, vertices, triangles)
+    Ok((vertices, triangles))
 }
 
 fn scalar(p: &Property) -> Option<f64> {

@@ -25,6 +25,22 @@ const RECORD: usize = 50;
 
 /// Reads an STL surface.
 pub fn read(path: &Path) -> Result<TriMesh> {
+    let (vertices, triangles) = read_raw(path)?;
+    surface(path, vertices, triangles).map_err(facets)
+}
+
+/// A validation error located at `triangle N` of an STL file is at its `facet N`.
+pub(crate) fn facets(e: crate::error::Error) -> crate::error::Error {
+    match e {
+        crate::error::Error::MeshFile { path, location, reason } if location.starts_with("triangle ") => {
+            crate::error::Error::MeshFile { path, location: location.replacen("triangle", "facet", 1), reason }
+        }
+        other => other,
+    }
+}
+
+/// The vertices (coincident corners merged) and triangles of an STL file, before validation.
+pub(crate) fn read_raw(path: &Path) -> Result<super::RawSurface> {
     let bytes = read_bytes(path)?;
     let declared = (bytes.len() >= HEADER)
         .then(|| u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize);
@@ -139,14 +155,5 @@ pub fn read(path: &Path) -> Result<TriMesh> {
             triangles.push(ids);
         }
     }
-    surface(path, vertices, triangles).map_err(|e| match e {
-        crate::error::Error::MeshFile { path, location, reason } if location.starts_with("triangle ") => {
-            crate::error::Error::MeshFile {
-                path,
-                location: location.replacen("triangle", "facet", 1),
-                reason,
-            }
-        }
-        other => other,
-    })
+    Ok((vertices, triangles))
 }
