@@ -561,7 +561,9 @@ pub(crate) fn finish(hits: Vec<PointHit>, tet_body: &[u32], mask: &[u8], eps: f6
         }
         list.sort_unstable_by_key(|&k| (tet_body[hits[k as usize].tet as usize], k));
         let first = out.len();
-        for group in list.chunk_by(|&a, &b| tet_body[hits[a as usize].tet as usize] == tet_body[hits[b as usize].tet as usize]) {
+        for group in list.chunk_by(|&a, &b| {
+            tet_body[hits[a as usize].tet as usize] == tet_body[hits[b as usize].tet as usize]
+        }) {
             let group = || group.iter().map(|&k| &hits[k as usize]);
             if group().any(|h| on_boundary(&h.weights, mask[h.tet as usize], eps)) {
                 continue;
@@ -670,7 +672,11 @@ mod tests {
                 .map(|_| {
                     // few vertices, tets and weight levels: many groups, ties and boundary hits
                     let w = [0, 1, 2, 3].map(|_| (rng.uniform() * 4.0).floor() * 0.25 - 0.25);
-                    PointHit { vertex: (rng.uniform() * 12.0) as u32, tet: (rng.uniform() * 60.0) as u32, weights: w }
+                    PointHit {
+                        vertex: (rng.uniform() * 12.0) as u32,
+                        tet: (rng.uniform() * 60.0) as u32,
+                        weights: w,
+                    }
                 })
                 .collect();
             let want = finish_by_sorting(hits.clone(), &tet_body, &mask, 1e-9);

@@ -425,7 +425,9 @@ impl ImplicitEuler {
         let op = SpringOperator::new(&ends, nf);
         let multigrid = (options.solver == LinearSolver::Cg
             && options.preconditioner == Preconditioner::Multigrid)
-            .then(|| Multigrid::new(&op, Some(super::multigrid::strong_graph(&op, &model.springs().rest_length))));
+            .then(|| {
+                Multigrid::new(&op, Some(super::multigrid::strong_graph(&op, &model.springs().rest_length)))
+            });
         let (cholesky, buffer) = match options.solver {
             LinearSolver::Cholesky => {
                 let sym = factorize_symbolic_cholesky(

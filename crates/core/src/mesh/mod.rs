@@ -212,9 +212,16 @@ impl TriMesh {
                 continue;
             }
             // the rotation starting at the smallest index: equal for the same orientation
-            let m = if a < b && a < c { 0 } else if b < c { 1 } else { 2 };
+            let m = if a < b && a < c {
+                0
+            } else if b < c {
+                1
+            } else {
+                2
+            };
             let r = [tri[m], tri[(m + 1) % 3], tri[(m + 2) % 3]];
-            let (key, parity) = if r[1] < r[2] { ([r[0], r[1], r[2]], true) } else { ([r[0], r[2], r[1]], false) };
+            let (key, parity) =
+                if r[1] < r[2] { ([r[0], r[1], r[2]], true) } else { ([r[0], r[2], r[1]], false) };
             match seen.get(&key) {
                 Some(&(_, p)) if p == parity => dropped.duplicate += 1,
                 Some(&(i, _)) => {

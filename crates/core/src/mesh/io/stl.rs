@@ -33,7 +33,11 @@ pub fn read(path: &Path) -> Result<TriMesh> {
 pub(crate) fn facets(e: crate::error::Error) -> crate::error::Error {
     match e {
         crate::error::Error::MeshFile { path, location, reason } if location.starts_with("triangle ") => {
-            crate::error::Error::MeshFile { path, location: location.replacen("triangle", "facet", 1), reason }
+            crate::error::Error::MeshFile {
+                path,
+                location: location.replacen("triangle", "facet", 1),
+                reason,
+            }
         }
         other => other,
     }
