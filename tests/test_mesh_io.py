@@ -40,8 +40,9 @@ def test_meshio_reads_what_hooke_writes(tmp_path: Path, tets: hooke.TetMesh, ext
 @pytest.mark.parametrize(
     "ext, kwargs",
     [(".vtu", {}), (".vtu", {"binary": False}), (".msh", {"file_format": "gmsh22", "binary": False}),
+     (".msh", {"file_format": "gmsh22", "binary": True}),
      (".msh", {"file_format": "gmsh", "binary": False}), (".msh", {"file_format": "gmsh", "binary": True})],
-    ids=["vtu-binary", "vtu-ascii", "msh22", "msh41", "msh41-binary"],
+    ids=["vtu-binary", "vtu-ascii", "msh22", "msh22-binary", "msh41", "msh41-binary"],
 )
 def test_hooke_reads_what_meshio_writes(tmp_path: Path, tets: hooke.TetMesh, ext: str, kwargs: dict) -> None:
     path = tmp_path / f"m{ext}"
@@ -83,6 +84,25 @@ def test_bad_files_give_clear_errors(tmp_path: Path) -> None:
         hooke.mesh.load_tets(node)
     with pytest.raises(ValueError, match="extension"):
         hooke.mesh.load_tets(tmp_path / "x.xyz")
+
+
+def test_binary_msh22_with_other_elements_and_a_cut_off_file(tmp_path: Path, tets: hooke.TetMesh) -> None:
+    # triangles and lines beside the tets, physical tags, as meshio writes them (binary by default)
+    tri = np.array([[0, 1, 2], [1, 2, 3]])
+    mesh = meshio.Mesh(tets.vertices, [("line", np.array([[0, 1]])), ("triangle", tri), ("tetra", tets.tets)],
+                       cell_data={"gmsh:physical": [np.array([7]), np.array([5, 5]), np.full(len(tets.tets), 3)],
+                                  "gmsh:geometrical": [np.array([1]), np.array([2, 2]), np.full(len(tets.tets), 4)]})
+    path = tmp_path / "m.msh"
+    meshio.write(path, mesh, file_format="gmsh22")
+    assert b"2.2 1 8" in path.read_bytes()[:40]
+    back = hooke.mesh.load_tets(path)
+    np.testing.assert_array_equal(back.vertices, tets.vertices)
+    np.testing.assert_array_equal(back.tets, tets.tets)
+    data = path.read_bytes()
+    cut = tmp_path / "cut.msh"
+    cut.write_bytes(data[: len(data) - 200])
+    with pytest.raises(ValueError, match=r"cut\.msh.*byte"):
+        hooke.mesh.load_tets(cut)
 
 
 def test_degenerate_and_duplicate_triangles_are_refused_or_cleaned(tmp_path: Path) -> None:

@@ -122,7 +122,7 @@ def save(mesh: TriMesh, path: PathLike) -> None:
 
 
 def load_tets(path: PathLike) -> TetMesh:
-    """Reads a tet mesh: Gmsh ``.msh`` (2.2 or 4.1), TetGen ``.node``/``.ele``, VTK ``.vtu``."""
+    """Reads a tet mesh: Gmsh ``.msh`` (2.2 or 4.1, ASCII or binary), TetGen ``.node``/``.ele``, VTK ``.vtu``."""
     return _native.mesh_load_tets(os.fspath(path))
 
 

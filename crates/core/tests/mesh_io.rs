@@ -753,8 +753,9 @@ fn bad_msh_files() {
     assert_mesh_file(io::load_tets(&p), &p, "line 2", "version \"3.0\"");
     let p = write("size.msh", MSH41.replace("4.1 0 8", "4.1 1 3"));
     assert_mesh_file(io::load_tets(&p), &p, "line 2", "data size must be 4 or 8");
+    // declared binary, but no binary header follows
     let p = write("binary22.msh", MSH22.replace("2.2 0 8", "2.2 1 8"));
-    assert_mesh_file(io::load_tets(&p), &p, "line 2", "binary MSH 2.x is not supported");
+    assert_mesh_file(io::load_tets(&p), &p, "byte 20", "the binary endianness check value is not 1");
     let p = write(
         "empty41.msh",
         "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n0 0 0 0\n$EndNodes\n$Elements\n0 0 0 0\n$EndElements\n",

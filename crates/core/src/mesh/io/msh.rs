@@ -1,4 +1,4 @@
-//! Gmsh `.msh` tet meshes: ASCII 2.2, ASCII 4.1 and binary 4.1 read; ASCII 4.1 ([`write()`]) and
+//! Gmsh `.msh` tet meshes: ASCII and binary 2.2, ASCII 4.1 and binary 4.1 read; ASCII 4.1 ([`write()`]) and
 //! ASCII 2.2 ([`write_v22`]) written.
 //!
 //! Reading keeps the 4-node tetrahedra (element type 4). Lower-dimensional elements (points,
@@ -71,7 +71,7 @@ struct Raw {
     saw_elements: bool,
 }
 
-/// Reads a Gmsh mesh (ASCII 2.2, ASCII 4.1 or binary 4.1).
+/// Reads a Gmsh mesh (ASCII or binary 2.2, ASCII or binary 4.1).
 pub fn read(path: &Path) -> Result<TetMesh> {
     let bytes = read_bytes(path)?;
     let mut s = Scanner { b: &bytes, pos: 0, binary: None, size_t: 8, path };
@@ -98,7 +98,12 @@ pub fn read(path: &Path) -> Result<TetMesh> {
     let binary = file_type == "1";
     let raw = if version.starts_with("2.") {
         if binary {
-            return Err(s.err_line_before("binary MSH 2.x is not supported; save as ASCII 2.2 or as MSH 4.1"));
+            if words[2] != "8" {
+                return Err(s.err_line_before(format!("data size must be 8, got {:?}", words[2])));
+            }
+            s.binary = Some(s.endianness()?);
+            s.expect_tag("$EndMeshFormat")?;
+            return build(path, read_v2_binary(&mut s)?);
         }
         let text = std::str::from_utf8(&bytes)
             .map_err(|_| bad(path, "file", "an ASCII MSH file must be UTF-8 text"))?;
@@ -110,16 +115,7 @@ pub fn read(path: &Path) -> Result<TetMesh> {
             other => return Err(s.err_line_before(format!("data size must be 4 or 8, got {other:?}"))),
         };
         if binary {
-            let at = s.pos;
-            let one = s.take(4)?;
-            let one = [one[0], one[1], one[2], one[3]];
-            s.binary = Some(if i32::from_le_bytes(one) == 1 {
-                false
-            } else if i32::from_be_bytes(one) == 1 {
-                true
-            } else {
-                return Err(bad(path, format!("byte {at}"), "the binary endianness check value is not 1"));
-            });
+            s.binary = Some(s.endianness()?);
         }
         s.expect_tag("$EndMeshFormat")?;
         read_v41(&mut s)?
@@ -439,6 +435,51 @@ impl Scanner<'_> {
     }
 
     /// Skips whitespace and reads a `$Tag` line.
+    /// The next section's header: its position and its name (after the `$`); `None` at the
+    /// end of the file.
+    fn section(&mut self) -> Result<Option<(usize, String)>> {
+        self.skip_ws();
+        if self.pos >= self.b.len() {
+            return Ok(None);
+        }
+        let at = self.pos;
+        let line = self.line_text();
+        let line = line.trim_end();
+        match line.strip_prefix('$') {
+            Some(name) => Ok(Some((at, name.to_string()))),
+            None => {
+                Err(self.err_at(at, format!("expected a section such as $Nodes, got {:?}", shorten(line))))
+            }
+        }
+    }
+
+    /// The binary header's integer 1: `true` when it reads as big endian.
+    fn endianness(&mut self) -> Result<bool> {
+        let at = self.pos;
+        let one = self.take(4)?;
+        let one = [one[0], one[1], one[2], one[3]];
+        if i32::from_le_bytes(one) == 1 {
+            Ok(false)
+        } else if i32::from_be_bytes(one) == 1 {
+            Ok(true)
+        } else {
+            Err(bad(self.path, format!("byte {at}"), "the binary endianness check value is not 1"))
+        }
+    }
+
+    /// A count written as a text line inside a binary MSH 2.2 file, checked against the bytes
+    /// left (`bytes_each` at least per record).
+    fn text_count(&mut self, what: &str, bytes_each: usize) -> Result<usize> {
+        self.skip_ws();
+        let at = self.pos;
+        let line = self.line_text();
+        let n: u64 = parse_num(line.trim(), what).map_err(|r| self.err_at(at, r))?;
+        if n.saturating_mul(bytes_each as u64) > (self.b.len() - self.pos) as u64 {
+            return Err(self.err_at(at, format!("{what} {n} is more than the rest of the file can hold")));
+        }
+        Ok(n as usize)
+    }
+
     fn expect_tag(&mut self, tag: &str) -> Result<()> {
         self.skip_ws();
         let at = self.pos;
@@ -450,24 +491,109 @@ impl Scanner<'_> {
     }
 }
 
+/// Binary MSH 2.2: the counts as text lines, the records as 4-byte integers and 8-byte
+/// doubles (nodes: tag, x, y, z; elements in blocks of one type: type, count, number of tags,
+/// then per element its tag, its tags and its nodes).
+fn read_v2_binary(s: &mut Scanner) -> Result<Raw> {
+    let mut raw = Raw::default();
+    let path = s.path;
+    while let Some((at, name)) = s.section()? {
+        let end = format!("$End{name}");
+        match name.as_str() {
+            "Nodes" => {
+                let n = s.text_count("number of nodes", 28)?;
+                for _ in 0..n {
+                    let tag_at = s.pos;
+                    let tag = s.int("node tag")?;
+                    if tag < 1 {
+                        return Err(s.err_at(tag_at, format!("node tag must be positive, got {tag}")));
+                    }
+                    let mut p = [0.0; 3];
+                    for c in &mut p {
+                        *c = s.float("coordinate")?;
+                    }
+                    raw.nodes.push((tag as u64, Vector3::new(p[0], p[1], p[2]), s.location(tag_at)));
+                }
+                s.expect_tag(&end)?;
+                raw.saw_nodes = true;
+            }
+            "Elements" => {
+                let n = s.text_count("number of elements", 12)?;
+                let mut done = 0usize;
+                while done < n {
+                    let head_at = s.pos;
+                    let ty = s.int("element type")?;
+                    let follow = s.int("number of elements that follow")?;
+                    let ntags = s.int("number of tags")?;
+                    let Some((nodes, _)) = element_shape(ty) else {
+                        return Err(s.err_at(head_at, format!("unknown element type {ty}")));
+                    };
+                    if follow < 1 || follow as usize > n - done || ntags < 0 {
+                        return Err(s.err_at(
+                            head_at,
+                            format!(
+                                "element block of {follow} elements with {ntags} tags does not fit the {} elements left",
+                                n - done
+                            ),
+                        ));
+                    }
+                    let each = 4 * (1 + ntags as usize + nodes);
+                    if (follow as usize).saturating_mul(each) > s.b.len() - s.pos {
+                        return Err(s.err_at(head_at, "element block runs past the end of the file"));
+                    }
+                    for _ in 0..follow {
+                        let el_at = s.pos;
+                        let tag = s.int("element tag")?;
+                        for _ in 0..ntags {
+                            s.int("element tag value")?;
+                        }
+                        let mut ids = [0u64; 4];
+                        for k in 0..nodes {
+                            let node_at = s.pos;
+                            let v = s.int("node tag")?;
+                            if v < 1 {
+                                return Err(s.err_at(
+                                    node_at,
+                                    format!("element {tag}: node tag {v} is not positive"),
+                                ));
+                            }
+                            if let Some(id) = ids.get_mut(k) {
+                                *id = v as u64;
+                            }
+                        }
+                        if keep_element(path, &s.location(el_at), tag.max(0) as u64, ty)? {
+                            raw.tets.push((ids, tag.max(0) as u64, s.location(el_at)));
+                        }
+                    }
+                    done += follow as usize;
+                }
+                s.expect_tag(&end)?;
+                raw.saw_elements = true;
+            }
+            _ => {
+                // other sections (names, binary data): skip to their closing line
+                let close = format!("\n{end}");
+                let rest = &s.b[s.pos..];
+                match rest.windows(close.len()).position(|w| w == close.as_bytes()) {
+                    Some(k) => {
+                        s.pos += k + 1;
+                        s.line_text();
+                    }
+                    None => return Err(s.err_at(at, format!("section ${name} has no {end}"))),
+                }
+            }
+        }
+    }
+    Ok(raw)
+}
+
 /// MSH 4.1, ASCII or binary.
 fn read_v41(s: &mut Scanner) -> Result<Raw> {
     let mut raw = Raw::default();
     let path = s.path;
     // The smallest number of bytes (binary) or characters (ASCII) a value takes, for count checks.
     let min = |s: &Scanner, bytes: usize| if s.binary.is_some() { bytes } else { 2 };
-    loop {
-        s.skip_ws();
-        if s.pos >= s.b.len() {
-            break;
-        }
-        let at = s.pos;
-        let line = s.line_text();
-        let line = line.trim_end();
-        let Some(name) = line.strip_prefix('$') else {
-            return Err(s.err_at(at, format!("expected a section such as $Nodes, got {:?}", shorten(line))));
-        };
-        let name = name.to_string();
+    while let Some((at, name)) = s.section()? {
         let end = format!("$End{name}");
         match name.as_str() {
             "Nodes" => {
