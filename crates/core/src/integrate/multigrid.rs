@@ -160,14 +160,15 @@ impl Multigrid {
         let stalled = |count: usize, n: usize| count as f64 > 0.8 * n as f64;
         let mut strong = strong;
         while graph.len() > COARSEST && prolong.len() < 12 {
-            let strong_level = strong.take().map(|s| {
+            let strong_level = strong.take().and_then(|s| {
                 let a = aggregate(&s);
-                (s, a)
+                (!stalled(a.1, s.len())).then_some((s, a))
             });
-            let (along, (agg, count)) = match &strong_level {
-                Some((s, a)) if !stalled(a.1, s.len()) => (s, a.clone()),
-                _ => (&graph, aggregate(&graph)),
+            let (along_strong, (agg, count)) = match strong_level {
+                Some((s, a)) => (Some(s), a),
+                None => (None, aggregate(&graph)),
             };
+            let along = along_strong.as_ref().unwrap_or(&graph);
             if stalled(count, graph.len()) {
                 break; // coarsening stalled
             }

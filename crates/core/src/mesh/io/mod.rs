@@ -48,10 +48,16 @@ pub const TET_EXTENSIONS: &str = ".msh, .node, .ele, .vtu";
 /// # std::fs::remove_file(&path).unwrap();
 /// ```
 pub fn load_surface(path: &Path) -> Result<TriMesh> {
+    let (vertices, triangles) = read_surface_raw(path)?;
+    surface(path, vertices, triangles)
+}
+
+/// The vertices and triangles of a surface file, by its extension, before validation.
+fn read_surface_raw(path: &Path) -> Result<RawSurface> {
     match extension(path).as_str() {
-        "obj" => obj::read(path),
-        "stl" => stl::read(path),
-        "ply" => ply::read(path),
+        "obj" => obj::read_raw(path),
+        "stl" => stl::read_raw(path),
+        "ply" => ply::read_raw(path),
         _ => Err(unknown_extension(path, "surface file extension", SURFACE_READ_EXTENSIONS)),
     }
 }
@@ -62,14 +68,8 @@ pub fn load_surface(path: &Path) -> Result<TriMesh> {
 /// number that [`tetrahedralize`](crate::mesh::tetrahedralize()) uses is not disturbed by the
 /// cracks their removal can leave.
 pub fn load_surface_cleaned(path: &Path) -> Result<(TriMesh, crate::mesh::Dropped)> {
-    let (vertices, triangles) = match extension(path).as_str() {
-        "obj" => obj::read_raw(path)?,
-        "stl" => stl::read_raw(path)?,
-        "ply" => ply::read_raw(path)?,
-        _ => return Err(unknown_extension(path, "surface file extension", SURFACE_READ_EXTENSIONS)),
-    };
-    let cleaned = TriMesh::cleaned(vertices, triangles).map_err(|e| in_file(path, e));
-    if extension(path) == "stl" { cleaned.map_err(stl::facets) } else { cleaned }
+    let (vertices, triangles) = read_surface_raw(path)?;
+    TriMesh::cleaned(vertices, triangles).map_err(|e| in_file(path, e))
 }
 
 /// Writes a surface (`.obj` as text, `.ply` as binary little endian with double coordinates).
@@ -178,10 +178,14 @@ pub(crate) fn push_f64(out: &mut String, x: f64) {
     }
 }
 
-/// Wraps a validation error of the mesh built from `path` so that the message names the file.
+/// Wraps a validation error of the mesh built from `path` so that the message names the file
+/// (and an STL file's triangles by their name there, facets).
 pub(crate) fn in_file(path: &Path, e: Error) -> Error {
     match e {
-        Error::InvalidMesh { what, index, reason } => bad(path, format!("{what} {index}"), reason),
+        Error::InvalidMesh { what, index, reason } => {
+            let what = if what == "triangle" && extension(path) == "stl" { "facet" } else { what };
+            bad(path, format!("{what} {index}"), reason)
+        }
         Error::Mesh(reason) => bad(path, "mesh", reason),
         other => other,
     }

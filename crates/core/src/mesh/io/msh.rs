@@ -543,7 +543,7 @@ fn read_v2_binary(s: &mut Scanner) -> Result<Raw> {
                     }
                     for _ in 0..follow {
                         let el_at = s.pos;
-                        let tag = s.int("element tag")?;
+                        let tag = s.int("element tag")?.max(0) as u64;
                         for _ in 0..ntags {
                             s.int("element tag value")?;
                         }
@@ -561,8 +561,9 @@ fn read_v2_binary(s: &mut Scanner) -> Result<Raw> {
                                 *id = v as u64;
                             }
                         }
-                        if keep_element(path, &s.location(el_at), tag.max(0) as u64, ty)? {
-                            raw.tets.push((ids, tag.max(0) as u64, s.location(el_at)));
+                        let location = s.location(el_at);
+                        if keep_element(path, &location, tag, ty)? {
+                            raw.tets.push((ids, tag, location));
                         }
                     }
                     done += follow as usize;

@@ -26,21 +26,7 @@ const RECORD: usize = 50;
 /// Reads an STL surface.
 pub fn read(path: &Path) -> Result<TriMesh> {
     let (vertices, triangles) = read_raw(path)?;
-    surface(path, vertices, triangles).map_err(facets)
-}
-
-/// A validation error located at `triangle N` of an STL file is at its `facet N`.
-pub(crate) fn facets(e: crate::error::Error) -> crate::error::Error {
-    match e {
-        crate::error::Error::MeshFile { path, location, reason } if location.starts_with("triangle ") => {
-            crate::error::Error::MeshFile {
-                path,
-                location: location.replacen("triangle", "facet", 1),
-                reason,
-            }
-        }
-        other => other,
-    }
+    surface(path, vertices, triangles)
 }
 
 /// The vertices (coincident corners merged) and triangles of an STL file, before validation.
