@@ -283,3 +283,45 @@ def test_contact_friction_is_validated_and_read_from_scene_files() -> None:
 
     smooth, rough = slide(0.0), slide(0.8)
     assert smooth > 0.3 and rough < smooth - 0.1, (smooth, rough)
+
+
+def test_contacts_energy_and_forces_are_those_of_the_current_state() -> None:
+    """``contacts()``, ``energy().contact`` and ``forces()`` follow the current positions:
+    before any step, after a step and after ``set_positions``, against ``penetration()`` at
+    the same positions and against the same bodies without collisions once apart."""
+    box = hooke.mesh.tetrahedralize(hooke.mesh.box((0.4, 0.4, 0.4)), spacing=0.2)
+
+    def model(collide: bool):
+        b = hooke.ModelBuilder(gravity=(0, 0, 0))
+        b.add_soft_body(box, density=100.0)
+        other = b.add_soft_body(hooke.TetMesh(box.vertices + [0.3, 0.05, 0.02], box.tets), density=100.0)
+        if collide:
+            b.enable_collisions(stiffness=1e4, damping=0.0)
+        return b.build(), other
+
+    (m, other), (free, _) = model(True), model(False)
+    sim = hooke.Simulation(m, integrator="implicit_euler", dt=1e-3)
+    tets = np.vstack([box.tets, box.tets + len(box.vertices)])
+    body = np.repeat([0, 1], len(box.tets))
+
+    def check_against_penetration() -> int:
+        want = hooke.collide.penetration(sim.positions, tets, body)
+        got = sim.contacts()
+        order_w, order_g = np.lexsort((want.bodies, want.particles)), np.lexsort((got.bodies, got.particles))
+        np.testing.assert_array_equal(got.particles[order_g], want.particles[order_w])
+        np.testing.assert_allclose(got.depths[order_g], want.depths[order_w], rtol=1e-12, atol=1e-15)
+        return len(got.particles)
+
+    assert check_against_penetration() > 0  # overlapping before any step
+    assert sim.energy().contact > 0
+    sim.step(3)
+    assert check_against_penetration() > 0  # after the steps, at the new positions
+    x = sim.positions
+    x[other.particles] += 5.0
+    sim.set_positions(x)
+    assert check_against_penetration() == 0
+    assert sim.energy().contact == 0.0
+    apart = hooke.Simulation(free, integrator="implicit_euler", dt=1e-3)
+    apart.set_positions(x)
+    apart.set_velocities(sim.velocities)
+    np.testing.assert_allclose(sim.forces(), apart.forces(), rtol=0, atol=1e-9)

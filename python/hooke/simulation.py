@@ -42,7 +42,10 @@ class Simulation(_native.Simulation):
 
         The true derivative of ``forces()`` (unclamped; dampers and friction included), with
         pinned particles' rows and columns too. Row ``3 i + a``, column ``3 j + b`` is
-        ``d f_i[a] / d x_j[b]``.
+        ``d f_i[a] / d x_j[b]``. With body collisions, the contacts of the current state count
+        as found there (each contact's direction and tet held fixed: the blocks implicit Euler
+        uses); ``forces()`` finds the contacts afresh at every state, so across a change of the
+        contact set it jumps, where no derivative exists.
 
         >>> import hooke
         >>> b = hooke.ModelBuilder(gravity=(0, 0, 0))

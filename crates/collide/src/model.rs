@@ -81,7 +81,8 @@ pub fn attach(sim: &mut Simulation) -> hooke_core::Result<bool> {
     Ok(any)
 }
 
-/// The contacts found at the start of the last step, if the simulation has a contact force.
+/// The contacts of the last refresh ([`Simulation::refresh_externals`]: at the start of the last
+/// step, or later at the current state), if the simulation has a contact force.
 pub fn last_contacts(sim: &Simulation) -> Option<&crate::Contacts> {
     sim.externals().iter().find_map(|e| e.as_any().downcast_ref::<ContactForces>()).map(|c| c.contacts())
 }

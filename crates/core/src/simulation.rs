@@ -34,6 +34,8 @@ pub struct Simulation {
     steps: u64,
     last: StepStats,
     critical_dt: f64,
+    /// Whether the external forces were refreshed (`begin_step`) at the current state.
+    externals_fresh: bool,
 }
 
 impl Simulation {
@@ -74,6 +76,7 @@ impl Simulation {
             dt,
             steps: 0,
             last: StepStats::default(),
+            externals_fresh: false,
         })
     }
 
@@ -120,7 +123,7 @@ impl Simulation {
     /// Advances one step of `dt`. If the new state is not finite, the last finite state is
     /// kept and [`Error::Divergence`] names the step and the first bad particle.
     pub fn step(&mut self) -> Result<StepStats> {
-        self.forces.begin_step(&self.model, &self.state.x, &self.state.v)?;
+        self.refresh_externals()?;
         let mut stats =
             self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt)?;
         // an integrator that checked its output in its own loop saves a pass; otherwise (or if
@@ -141,6 +144,7 @@ impl Simulation {
             });
         }
         std::mem::swap(&mut self.state, &mut self.next);
+        self.externals_fresh = false;
         self.steps += 1;
         stats.contacts = self.count_contacts();
         for e in self.forces.externals() {
@@ -150,6 +154,30 @@ impl Simulation {
         }
         self.last = stats;
         Ok(stats)
+    }
+
+    /// Refreshes the external forces (collision detection) at the current state, unless that
+    /// was done already: a step does it at its start (reusing a refresh of the same state),
+    /// and [`Self::forces`], [`Self::energy`], [`Self::jacobians`] and the contacts of the
+    /// current state need it after the state changed (a step, `set_positions`,
+    /// `set_velocities`).
+    pub fn refresh_externals(&mut self) -> Result<()> {
+        if !self.externals_fresh {
+            self.forces.begin_step(&self.model, &self.state.x, &self.state.v)?;
+            self.externals_fresh = true;
+        }
+        Ok(())
+    }
+
+    /// Contacts of the current state: particles inside obstacles, and the external forces'
+    /// contacts as of their last refresh (current when [`Self::externals_fresh`]).
+    pub fn contact_count(&self) -> u32 {
+        self.count_contacts() + self.forces.externals().iter().map(|e| e.stats().contacts).sum::<u32>()
+    }
+
+    /// Whether the external forces were refreshed at the current state.
+    pub fn externals_fresh(&self) -> bool {
+        self.externals_fresh
     }
 
     /// Advances `n` steps (stopping at the first error).
@@ -179,6 +207,7 @@ impl Simulation {
     pub fn set_positions(&mut self, x: &[Vector3<f64>]) -> Result<()> {
         check_rows(x, self.model.particle_count(), "positions")?;
         self.state.x.copy_from_slice(x);
+        self.externals_fresh = false;
         self.integrator.reset();
         Ok(())
     }
@@ -189,25 +218,59 @@ impl Simulation {
         for (i, (dst, src)) in self.state.v.iter_mut().zip(v).enumerate() {
             *dst = if self.model.fixed()[i] { Vector3::zeros() } else { *src };
         }
+        self.externals_fresh = false;
         self.integrator.reset();
         Ok(())
     }
 
-    /// The total force on every particle at the current state [N].
-    pub fn forces(&mut self) -> Vec<Vector3<f64>> {
+    /// The total force on every particle at the current state [N], external forces (contacts)
+    /// refreshed at it first.
+    pub fn forces(&mut self) -> Result<Vec<Vector3<f64>>> {
+        self.refresh_externals()?;
         let mut f = vec![Vector3::zeros(); self.model.particle_count()];
         self.forces.eval(&self.model, &self.state.x, &self.state.v, &mut f);
-        f
+        Ok(f)
     }
 
     /// The true `(K, D) = (df/dx, df/dv)` at the current state, as triplets over all `3 N`
-    /// degrees of freedom (unclamped; see [`crate::forces::jacobian::jacobians`]).
-    pub fn jacobians(&self) -> (crate::forces::jacobian::Triplets, crate::forces::jacobian::Triplets) {
-        crate::forces::jacobian::jacobians(&self.model, &self.state.x, &self.state.v)
+    /// degrees of freedom (unclamped; see [`crate::forces::jacobian::jacobians`]), with the
+    /// external forces' blocks (contacts, as found at the current state: refreshed first).
+    pub fn jacobians(
+        &mut self,
+    ) -> Result<(crate::forces::jacobian::Triplets, crate::forces::jacobian::Triplets)> {
+        self.refresh_externals()?;
+        let (x, v) = (&self.state.x, &self.state.v);
+        let (mut k, mut d) = crate::forces::jacobian::jacobians(&self.model, x, v);
+        let n = x.len();
+        let (mut kd, mut dd) = (vec![nalgebra::Matrix3::zeros(); n], vec![nalgebra::Matrix3::zeros(); n]);
+        if self.forces.external_jacobian_diagonals(x, v, &mut kd, &mut dd) {
+            for i in 0..n {
+                k.add_block(i, i, &kd[i]);
+                d.add_block(i, i, &dd[i]);
+            }
+            let listed = self.forces.external_coupling_blocks(x, v, &mut |i, j, kb, db| {
+                k.add_block(i as usize, j as usize, kb);
+                d.add_block(i as usize, j as usize, db);
+            });
+            if !listed {
+                return Err(Error::Unsupported(
+                    "an external force does not list its coupling Jacobian blocks".into(),
+                ));
+            }
+        }
+        Ok((k, d))
     }
 
-    /// Energies of the current state [J] (external forces' energy counts as contact energy).
-    pub fn energy(&self) -> Energy {
+    /// Energies of the current state [J] (external forces' energy counts as contact energy),
+    /// external forces refreshed at it first.
+    pub fn energy(&mut self) -> Result<Energy> {
+        self.refresh_externals()?;
+        Ok(self.energy_as_refreshed())
+    }
+
+    /// Energies of the current state [J], the external forces' as of their last refresh
+    /// (current when [`Self::externals_fresh`]).
+    pub fn energy_as_refreshed(&self) -> Energy {
         let mut e = forces::energy(&self.model, &self.state);
         e.contact += self.forces.external_energy(&self.state.x);
         e

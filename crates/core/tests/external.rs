@@ -77,7 +77,11 @@ fn an_external_force_acts_like_the_same_built_in_force_in_every_integrator() {
         for (a, b) in built_in.state().x.iter().zip(&external.state().x) {
             assert!((a - b).norm() < 1e-9, "{}: {a:?} vs {b:?}", config.name());
         }
-        assert!((built_in.energy().total() - external.energy().total()).abs() < 1e-9, "{}", config.name());
+        assert!(
+            (built_in.energy().unwrap().total() - external.energy().unwrap().total()).abs() < 1e-9,
+            "{}",
+            config.name()
+        );
         // refreshed once per step
         assert_eq!(external.last_step().contacts, 500, "{}", config.name());
     }

@@ -62,7 +62,7 @@ fn jacobians_match_finite_differences_of_the_forces() {
         let n = model.particle_count();
         let mut sim = Simulation::new(model, IntegratorConfig::Rk4, 1e-3).unwrap();
         sim.set_velocities(&v).unwrap();
-        let (kt, dt) = sim.jacobians();
+        let (kt, dt) = sim.jacobians().unwrap();
         let (k, d) = (dense(&kt, 3 * n), dense(&dt, 3 * n));
         let x0 = sim.state().x.clone();
         let v0 = sim.state().v.clone();
@@ -79,7 +79,7 @@ fn jacobians_match_finite_differences_of_the_forces() {
                     } else {
                         sim.set_velocities(&y).unwrap()
                     }
-                    let f = sim.forces();
+                    let f = sim.forces().unwrap();
                     sim.set_positions(&x0).unwrap();
                     sim.set_velocities(&v0).unwrap();
                     f
@@ -123,8 +123,8 @@ fn stiffness_is_symmetric_and_its_columns_sum_to_zero() {
             b.add_spring(i, j, 50.0, 0.0, Some(len * rng.uniform(0.6, 1.4))).unwrap();
         }
     }
-    let sim = Simulation::new(b.build().unwrap(), IntegratorConfig::Rk4, 1e-3).unwrap();
-    let k = dense(&sim.jacobians().0, 30);
+    let mut sim = Simulation::new(b.build().unwrap(), IntegratorConfig::Rk4, 1e-3).unwrap();
+    let k = dense(&sim.jacobians().unwrap().0, 30);
     assert!((&k - k.transpose()).amax() < 1e-12);
     for col in 0..30 {
         for c in 0..3 {
@@ -180,10 +180,10 @@ fn stiff_spring_at_60_hz_is_stable_only_implicitly() {
     let h = 1.0 / 60.0;
     for solver in [LinearSolver::Cg, LinearSolver::Cholesky] {
         let mut sim = Simulation::new(osc.model(), implicit(solver, 1e-12), h).unwrap();
-        let mut e = sim.energy().total();
+        let mut e = sim.energy().unwrap().total();
         for step in 0..300 {
             sim.step().unwrap();
-            let e1 = sim.energy().total();
+            let e1 = sim.energy().unwrap().total();
             assert!(e1 <= e * (1.0 + 1e-12), "{solver:?} step {step}: energy rose from {e} to {e1}");
             assert!(osc.displacement(&sim).abs() <= osc.a);
             e = e1;
@@ -356,7 +356,7 @@ fn newton_iterations_converge_to_backward_euler() {
         let v0 = sim.state().v.clone();
         sim.step().unwrap();
         let v1 = sim.state().v.clone();
-        let f = sim.forces(); // at (x0 + h v1, v1)
+        let f = sim.forces().unwrap(); // at (x0 + h v1, v1)
         (1..v1.len()).map(|i| ((v1[i] - v0[i]) * m - f[i] * h).norm()).fold(0.0, f64::max)
     };
     let r: Vec<f64> = (1..=4).map(residual).collect();

@@ -159,12 +159,12 @@ fn energy_grows_by_the_amplification_factor_every_step() {
             _ => 1.0 - z.powi(6) / 72.0 + z.powi(8) / 576.0,
         };
         let mut sim = osc.sim(config, z);
-        let e0 = sim.energy().total();
+        let e0 = sim.energy().unwrap().total();
         assert!((e0 - 0.5 * osc.k * osc.a * osc.a).abs() <= 1e-12 * e0);
         let mut prev = e0;
         for n in 1..=100 {
             sim.step().unwrap();
-            let e = sim.energy().total();
+            let e = sim.energy().unwrap().total();
             let ratio = e / prev;
             assert!(
                 (ratio / factor - 1.0).abs() <= 1e-9,

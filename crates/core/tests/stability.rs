@@ -27,7 +27,7 @@ fn energies(sim: &mut Simulation, steps: u64) -> Result<Vec<f64>, Error> {
     let mut e = Vec::with_capacity(steps as usize);
     for _ in 0..steps {
         sim.step()?;
-        e.push(sim.energy().total());
+        e.push(sim.energy().unwrap().total());
     }
     Ok(e)
 }
@@ -40,7 +40,7 @@ fn energies(sim: &mut Simulation, steps: u64) -> Result<Vec<f64>, Error> {
 fn assert_unstable(config: IntegratorConfig, z: f64) {
     let osc = Oscillator { a: 1e-4, ..Oscillator::undamped() };
     let mut sim = osc.sim(config, z);
-    let e0 = sim.energy().total();
+    let e0 = sim.energy().unwrap().total();
     for n in 1..=2000 {
         match sim.step() {
             Ok(_) => {}
@@ -50,7 +50,7 @@ fn assert_unstable(config: IntegratorConfig, z: f64) {
             }
             Err(e) => panic!("{}: unexpected error {e}", config.name()),
         }
-        let growth = sim.energy().total() / e0;
+        let growth = sim.energy().unwrap().total() / e0;
         if growth > 1e6 {
             eprintln!("{:>16} at z = {z}: energy x{growth:.2e} after {n} steps", config.name());
             return;
@@ -66,7 +66,7 @@ fn symplectic_schemes_are_stable_below_two_and_unstable_above() {
     let steps = 20_000;
     for config in [IntegratorConfig::SymplecticEuler, verlet(), IntegratorConfig::VelocityVerlet] {
         let mut sim = osc.sim(config, z);
-        let e0 = sim.energy().total();
+        let e0 = sim.energy().unwrap().total();
         let (lo, hi) = match config {
             IntegratorConfig::SymplecticEuler => (1.0 / (1.0 + z / 2.0), 1.0 / (1.0 - z / 2.0)),
             IntegratorConfig::Verlet(_) => (1.0 - z / 2.0, 1.0 + z / 2.0),
@@ -106,7 +106,7 @@ fn rk4_is_stable_below_two_sqrt_two_and_unstable_above() {
     let factor = 1.0 - z.powi(6) / 72.0 + z.powi(8) / 576.0;
     assert!(factor < 1.0);
     let mut sim = osc.sim(IntegratorConfig::Rk4, z);
-    let e0 = sim.energy().total();
+    let e0 = sim.energy().unwrap().total();
     let e = energies(&mut sim, 2000).unwrap();
     // the first steps shrink by exactly |R|^2 (later the energy reaches the rounding floor)
     let mut prev = e0;

@@ -555,21 +555,24 @@ impl Recorder {
 
     /// Logs the current state of `sim` on every channel (the scene only if [`SCENE_RATE`]
     /// allows, or `force_scene`).
-    pub fn log(&mut self, sim: &Simulation, force_scene: bool) -> Result<(), RecordError> {
-        let state = sim.state();
+    pub fn log(&mut self, sim: &mut Simulation, force_scene: bool) -> Result<(), RecordError> {
+        // the contacts and contact energy of this state, not of the last step's start (the next
+        // step reuses the detection)
+        let e = sim.energy().map_err(|e| RecordError::Invalid(self.path.clone(), e.to_string()))?;
+        let contacts = sim.contact_count();
+        let (state, s) = (sim.state(), sim.last_step());
         let scene = force_scene || self.last_scene.is_none_or(|t| state.t - t >= 1.0 / SCENE_RATE - 1e-12);
-        let e = sim.energy();
-        let s = sim.last_step();
         let energy = serde_json::json!({
             "t": state.t, "kinetic": e.kinetic, "spring": e.spring, "gravity": e.gravity, "contact": e.contact,
-            "total": e.total(), "contacts": s.contacts, "iterations": s.iterations, "residual": s.residual,
+            "total": e.total(), "contacts": contacts, "iterations": s.iterations, "residual": s.residual,
         })
         .to_string();
         let cloud = self.positions(sim);
-        self.send(Frame { t: state.t, cloud, energy: Some(energy), scene })?;
-        self.last_frame_time = Some(state.t);
+        let t = sim.state().t;
+        self.send(Frame { t, cloud, energy: Some(energy), scene })?;
+        self.last_frame_time = Some(t);
         if scene {
-            self.last_scene = Some(state.t);
+            self.last_scene = Some(t);
         }
         self.frames += 1;
         self.last_logged_step = Some(sim.steps());

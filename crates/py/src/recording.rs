@@ -37,8 +37,8 @@ impl NativeRecorder {
     /// Logs the simulation's current state (with a scene update if at most 60 per simulated
     /// second allow, or `force_scene`).
     #[pyo3(signature = (sim, force_scene = false))]
-    fn log(&mut self, sim: PyRef<'_, Simulation>, force_scene: bool) -> PyResult<()> {
-        self.inner.log(&sim.inner, force_scene).map_err(to_py)
+    fn log(&mut self, mut sim: PyRefMut<'_, Simulation>, force_scene: bool) -> PyResult<()> {
+        self.inner.log(&mut sim.inner, force_scene).map_err(to_py)
     }
     /// Writes only a scene update of the current state.
     fn log_scene(&mut self, sim: PyRef<'_, Simulation>) -> PyResult<()> {

@@ -358,31 +358,31 @@ impl Simulation {
         self.inner.set_velocities(&v).py()
     }
     /// Total force [N] on every particle at the current state, (N, 3).
-    fn forces<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let f = self.inner.forces();
-        to_numpy3(py, &f)
+    fn forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let f = self.inner.forces().py()?;
+        Ok(to_numpy3(py, &f))
     }
     /// The true Jacobians `(K, D) = (df/dx, df/dv)` at the current state over all 3N degrees
     /// of freedom, unclamped, as `((rows, cols, values), (rows, cols, values))` triplets whose
     /// duplicates sum (`stiffness_matrix()` and `damping_matrix()` wrap them in scipy).
-    fn jacobian_triplets<'py>(&self, py: Python<'py>) -> (Triplets<'py>, Triplets<'py>) {
-        let (k, d) = self.inner.jacobians();
+    fn jacobian_triplets<'py>(&mut self, py: Python<'py>) -> PyResult<(Triplets<'py>, Triplets<'py>)> {
+        let (k, d) = self.inner.jacobians().py()?;
         let conv = |t: hooke_core::forces::jacobian::Triplets| {
             let idx = |v: Vec<usize>| v.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py);
             (idx(t.rows), idx(t.cols), t.values.into_pyarray(py))
         };
-        (conv(k), conv(d))
+        Ok((conv(k), conv(d)))
     }
     /// Kinetic, spring, gravity and contact energy [J] of the current state.
-    fn energy(&self) -> Energy {
-        let e = self.inner.energy();
-        Energy {
+    fn energy(&mut self) -> PyResult<Energy> {
+        let e = self.inner.energy().py()?;
+        Ok(Energy {
             kinetic: e.kinetic,
             spring: e.spring,
             gravity: e.gravity,
             contact: e.contact,
             total: e.total(),
-        }
+        })
     }
     /// Total linear momentum [kg m/s] of the free particles, (3,).
     fn momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -397,13 +397,14 @@ impl Simulation {
     fn critical_dt(&self) -> f64 {
         self.inner.critical_dt()
     }
-    /// The collision contacts found at the start of the last step (empty without collisions):
-    /// one row per (penetrating particle, body it penetrates).
-    fn contacts(&self) -> crate::collide::Contacts {
-        match hooke_collide::model::last_contacts(&self.inner) {
+    /// The collision contacts of the current state (empty without collisions): one row per
+    /// (penetrating particle, body it penetrates).
+    fn contacts(&mut self) -> PyResult<crate::collide::Contacts> {
+        self.inner.refresh_externals().py()?;
+        Ok(match hooke_collide::model::last_contacts(&self.inner) {
             Some(c) => crate::collide::Contacts::from(c),
             None => crate::collide::Contacts::from(&hooke_collide::Contacts::default()),
-        }
+        })
     }
 
     /// Statistics of the last step.

@@ -143,7 +143,8 @@ pub struct Triplets {
 }
 
 impl Triplets {
-    fn add_block(&mut self, i: usize, j: usize, m: &Matrix3<f64>) {
+    /// Adds the nine entries of block `(i, j)`.
+    pub fn add_block(&mut self, i: usize, j: usize, m: &Matrix3<f64>) {
         for c in 0..3 {
             for r in 0..3 {
                 self.rows.push(3 * i + r);
