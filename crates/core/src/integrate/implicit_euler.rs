@@ -1122,6 +1122,54 @@ mod tests {
         assert!(bend > 0);
     }
 
+    /// The fine prolongation is `(I - 2/3 D_f^-1 A_f) P0`, `A_f` the system with only the
+    /// strong springs (the others' blocks moved onto the diagonal), and the first coarse
+    /// matrix is `P^T A P`: against dense products on a stretched, sheared cloth.
+    #[test]
+    fn fine_prolongation_follows_the_strong_springs_matrix() {
+        use crate::{ClothSpec, ModelBuilder};
+        use nalgebra::DMatrix;
+        let mut b = ModelBuilder::new();
+        let body =
+            b.add_cloth(&ClothSpec { rows: 12, cols: 12, stiffness: 1e3, ..Default::default() }).unwrap();
+        b.fix(body.particles[0] as usize).unwrap();
+        let model = b.build().unwrap();
+        let mut rng = crate::testing::Lcg::new(3);
+        let x: Vec<Vector3<f64>> = model.initial().x.iter().map(|p| p * 1.1 + rng.vec3(0.01)).collect();
+        let v: Vec<Vector3<f64>> = x.iter().map(|_| rng.vec3(1.0)).collect();
+        let mut ie = ImplicitEuler::new(&model, ImplicitOptions::default()).unwrap();
+        ie.assemble(&model, &ForceField::new(&model), &x, &v, 1.0 / 60.0);
+        let mg = ie.multigrid.as_mut().unwrap();
+        mg.refresh(&ie.op).unwrap();
+        let (agg, p, coarse) = mg.fine_level_dense();
+        let n = ie.op.size();
+        let strong = super::super::multigrid::strong_graph(&ie.op, &model.springs().rest_length);
+        let (mut a, mut af) = (DMatrix::zeros(3 * n, 3 * n), DMatrix::zeros(3 * n, 3 * n));
+        for (i, strong_i) in strong.iter().enumerate() {
+            ie.op.row_blocks(i, &mut |j, blk| {
+                let mut view = a.fixed_view_mut::<3, 3>(3 * i, 3 * j);
+                view += blk;
+                let col = if j == i || strong_i.contains(&(j as u32)) { j } else { i };
+                let mut view = af.fixed_view_mut::<3, 3>(3 * i, 3 * col);
+                view += blk;
+            });
+        }
+        let m = coarse.nrows() / 3;
+        let mut p0 = DMatrix::zeros(3 * n, 3 * m);
+        let mut dinv = DMatrix::zeros(3 * n, 3 * n);
+        for (i, &c) in agg.iter().enumerate() {
+            p0.fixed_view_mut::<3, 3>(3 * i, 3 * c as usize).copy_from(&Matrix3::identity());
+            let d = af.fixed_view::<3, 3>(3 * i, 3 * i).into_owned().try_inverse().unwrap();
+            dinv.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&d);
+        }
+        let want = (DMatrix::identity(3 * n, 3 * n) - dinv * &af * (2.0 / 3.0)) * &p0;
+        assert!((&p - &want).amax() <= 1e-12 * want.amax(), "P off by {:e}", (&p - &want).amax());
+        // a bend spring moved onto the diagonal: A_f differs from A
+        assert!((&af - &a).amax() > 1e-3 * a.amax());
+        let galerkin = p.transpose() * &a * &p;
+        assert!((&coarse - &galerkin).amax() <= 1e-12 * galerkin.amax());
+    }
+
     /// Particles without springs: coarsening stalls, the coarsest level is too large for a
     /// dense factor and is inverted block by block (exact here: one iteration).
     #[test]

@@ -11,15 +11,23 @@
 //!   particles away, do not make aggregates of radius two: on the cloth-81 benchmark that
 //!   took 354 iterations over its first 20 steps instead of 393, in about 6% less time;
 //! - prolongation: the piecewise-constant (per aggregate, per axis) tentative prolongation
-//!   smoothed by one damped Jacobi step of the graph Laplacian, `P = (I - 2/3 D^-1 L) P0`:
-//!   scalar weights, so `P` is fixed and every coarse block is a weighted sum of fine blocks;
+//!   `P0` smoothed by one damped block-Jacobi step. On the fine level that step follows the
+//!   matrix, refreshed every step: `P = (I - 2/3 D_f^-1 A_f) P0`, `A_f` the system with only
+//!   the strong springs (the others' blocks moved onto the diagonal, so that `P`'s pattern is
+//!   the strong graph's), whose 3x3 blocks follow each spring's direction: on the cloth-81
+//!   benchmark that took 360 iterations over the first 20 steps instead of 400, and 522 ms for
+//!   them against 554 ms with the graph's weights (4 alternating runs each). On the coarse
+//!   levels it is the graph Laplacian's, `P = (I - 2/3 D^-1 L) P0`, scalar weights fixed at
+//!   setup (the matrix's step there took 398 iterations);
 //! - levels until at most [`COARSEST`] nodes are left, whose matrix is factorised densely
 //!   (or, when coarsening stalls above [`DENSE_LIMIT`] nodes, inverted block by block).
 //!
-//! Every step refreshes the values: the Galerkin coarse matrices `P^T A P` (as `A P`, then
-//! `P^T (A P)`, each output block written by one task in a fixed order), the inverses of the
-//! diagonal blocks, the largest eigenvalue of `D^-1 A` of each level (a few power
-//! iterations) and the dense Cholesky factor of the coarsest level.
+//! Every step refreshes the values: the fine prolongation, the Galerkin coarse matrices
+//! `P^T A P` (as `A P`, then `P^T (A P)`, each output block written by one task in a fixed
+//! order), the inverses of the diagonal blocks, the largest eigenvalue of `D^-1 A` of each
+//! level (a few power iterations) and the dense Cholesky factor of the coarsest level. The
+//! smoother's vector updates run in parallel too (fused, one pass per Chebyshev term: the 20
+//! steps took 554 ms against 611 ms with them sequential).
 //!
 //! One application is a W-cycle (each coarse level but the last visited twice) with the same
 //! Chebyshev smoother (degree [`DEGREE`], block Jacobi inside, on `[lmax / RATIO, lmax]`)
@@ -54,6 +62,8 @@ const POWER_ITERATIONS: usize = 10;
 const SAFETY: f64 = 1.1;
 /// Rows per parallel task.
 const ROWS: usize = 128;
+/// Rows per parallel task of the smoother's vector updates.
+const VECTOR_ROWS: usize = 1024;
 /// A spring is strong when its rest length is at most this many times the shortest rest
 /// length at either of its ends (1.5: a cloth's structural and shear springs, not its bend
 /// springs; every edge of a BCC tet mesh).
@@ -62,27 +72,44 @@ pub(crate) const STRONG: f64 = 1.5;
 /// A node graph: sorted neighbours of each node, itself excluded.
 pub(crate) type Graph = Vec<Vec<u32>>;
 
-/// The prolongation from a coarse level to the next finer one, by rows and by columns.
+/// The prolongation from a coarse level to the next finer one, by rows and by columns: 3x3
+/// blocks, scalar multiples of the identity except on the fine level, whose blocks follow the
+/// matrix ([`FineSmoothing`]).
 #[derive(Debug, Clone, Default)]
 struct Prolong {
     row_start: Vec<u32>,
-    /// (coarse node, weight), ascending.
-    row: Vec<(u32, f64)>,
+    /// (coarse node, block), ascending.
+    row: Vec<(u32, Matrix3<f64>)>,
     col_start: Vec<u32>,
-    /// (fine node, weight), ascending.
-    col: Vec<(u32, f64)>,
+    /// (fine node, index of the block in `row`), ascending.
+    col: Vec<(u32, u32)>,
 }
 
 impl Prolong {
-    fn row(&self, i: usize) -> &[(u32, f64)] {
+    fn row(&self, i: usize) -> &[(u32, Matrix3<f64>)] {
         &self.row[self.row_start[i] as usize..self.row_start[i + 1] as usize]
     }
-    fn col(&self, j: usize) -> &[(u32, f64)] {
+    fn col(&self, j: usize) -> &[(u32, u32)] {
         &self.col[self.col_start[j] as usize..self.col_start[j + 1] as usize]
     }
     fn coarse_size(&self) -> usize {
         self.col_start.len() - 1
     }
+}
+
+/// What refreshes a level's prolongation blocks from its matrix: `P = (I - w D_f^-1 A_f) P0`
+/// of the filtered matrix `A_f`: the level's matrix with only the blocks between neighbours
+/// that the aggregation followed (on the fine level, the strong springs), the dropped blocks
+/// added to the diagonal so that row sums stay.
+#[derive(Debug, Clone, Default)]
+struct Smoothing {
+    /// Each node's aggregate.
+    agg: Vec<u32>,
+    /// Per off-diagonal block of each row, in `row_blocks` order (rows one after another):
+    /// whether it is kept in `A_f`; empty when all are.
+    kept: Vec<bool>,
+    /// Where each row's flags start in `kept`.
+    kept_start: Vec<u32>,
 }
 
 /// `A P` of one level: block rows of the fine level, columns coarse nodes.
@@ -123,6 +150,8 @@ impl Work {
 #[derive(Debug, Clone)]
 pub(crate) struct Multigrid {
     prolong: Vec<Prolong>,
+    /// Per level: how its prolongation follows the matrix (`None`: fixed, from the graph).
+    smoothing: Vec<Option<Smoothing>>,
     ap: Vec<Rect>,
     /// The coarse matrices, levels 1 and up.
     coarse: Vec<Bsr>,
@@ -159,6 +188,7 @@ impl Multigrid {
         let mut work = vec![Work::new(n)];
         let stalled = |count: usize, n: usize| count as f64 > 0.8 * n as f64;
         let mut strong = strong;
+        let mut smoothing = Vec::new();
         while graph.len() > COARSEST && prolong.len() < 12 {
             let strong_level = strong.take().and_then(|s| {
                 let a = aggregate(&s);
@@ -173,6 +203,20 @@ impl Multigrid {
                 break; // coarsening stalled
             }
             let p = smoothed_prolongation(along, &agg, count);
+            smoothing.push(prolong.is_empty().then(|| {
+                let (mut kept, mut kept_start) = (Vec::new(), vec![0u32]);
+                if along_strong.is_some() {
+                    for (a, nb) in along.iter().enumerate() {
+                        fine.row_blocks(a, &mut |b, _| {
+                            if b != a {
+                                kept.push(nb.binary_search(&(b as u32)).is_ok());
+                            }
+                        });
+                        kept_start.push(kept.len() as u32);
+                    }
+                }
+                Smoothing { agg: agg.clone(), kept, kept_start }
+            }));
             // A P: fine row i reaches the coarse nodes of itself and its neighbours
             let mut rect = Rect { start: vec![0], ..Default::default() };
             for (i, nb) in graph.iter().enumerate() {
@@ -213,6 +257,7 @@ impl Multigrid {
         let dense_rhs = DVector::zeros(if graph.len() > DENSE_LIMIT { 0 } else { 3 * graph.len() });
         Self {
             prolong,
+            smoothing,
             ap,
             coarse,
             dinv: (0..levels).map(|l| vec![Matrix3::zeros(); work[l].b.len()]).collect(),
@@ -230,6 +275,26 @@ impl Multigrid {
         self.work.iter().map(|w| w.b.len()).collect()
     }
 
+    /// The fine level's aggregates, prolongation and first coarse matrix, dense (3n x 3m,
+    /// 3m x 3m).
+    #[cfg(test)]
+    pub fn fine_level_dense(&self) -> (Vec<u32>, DMatrix<f64>, DMatrix<f64>) {
+        let p = &self.prolong[0];
+        let (n, m) = (p.row_start.len() - 1, p.coarse_size());
+        let mut pd = DMatrix::zeros(3 * n, 3 * m);
+        for i in 0..n {
+            for (c, b) in p.row(i) {
+                pd.fixed_view_mut::<3, 3>(3 * i, 3 * *c as usize).copy_from(b);
+            }
+        }
+        let mut ad = DMatrix::zeros(3 * m, 3 * m);
+        for i in 0..m {
+            self.coarse[0].row_blocks(i, &mut |j, b| ad.fixed_view_mut::<3, 3>(3 * i, 3 * j).copy_from(&b));
+        }
+        let agg = self.smoothing[0].as_ref().expect("the fine level follows the matrix").agg.clone();
+        (agg, pd, ad)
+    }
+
     /// Recomputes every level's values from `fine`'s; fails when the coarsest matrix is not
     /// positive definite.
     pub fn refresh(&mut self, fine: &SpringOperator) -> Result<(), String> {
@@ -245,6 +310,9 @@ impl Multigrid {
             // diagonal extra (mass, obstacles, anchors) is positive semi-definite
             self.lmax[l] =
                 if l == 0 { 2.0 } else { SAFETY * largest_eigenvalue(op, dinv, &mut self.work[l]) };
+            if let Some(sm) = &self.smoothing[l] {
+                smooth_from_matrix(op, sm, 4.0 / (3.0 * self.lmax[l]), &mut self.prolong[l]);
+            }
             galerkin(op, &self.prolong[l], &mut self.ap[l], &mut rest[0]);
         }
         let op: &dyn BlockOp = if levels == 0 { fine } else { &self.coarse[levels - 1] };
@@ -301,7 +369,10 @@ impl Multigrid {
         let p = &self.prolong[l];
         let r = &w.r;
         below[0].b.par_iter_mut().enumerate().with_min_len(ROWS).for_each(|(c, bc)| {
-            *bc = p.col(c).iter().fold(Vector3::zeros(), |acc, &(i, wt)| acc + r[i as usize] * wt);
+            *bc = p
+                .col(c)
+                .iter()
+                .fold(Vector3::zeros(), |acc, &(i, k)| acc + p.row[k as usize].1.tr_mul(&r[i as usize]));
         });
         self.cycle(fine, l + 1);
         if l + 1 < self.prolong.len() {
@@ -326,7 +397,7 @@ impl Multigrid {
         let (w, xc) = (&mut here[l], &below[0].x);
         let p = &self.prolong[l];
         w.x.par_iter_mut().enumerate().with_min_len(ROWS).for_each(|(i, x)| {
-            *x += p.row(i).iter().fold(Vector3::zeros(), |acc, &(c, wt)| acc + xc[c as usize] * wt);
+            *x += p.row(i).iter().fold(Vector3::zeros(), |acc, &(c, wt)| acc + wt * xc[c as usize]);
         });
         let op: &dyn BlockOp = if l == 0 { fine } else { &self.coarse[l - 1] };
         chebyshev(op, &self.dinv[l], self.lmax[l], w, false);
@@ -442,16 +513,16 @@ fn smoothed_prolongation(graph: &Graph, agg: &[u32], count: usize) -> Prolong {
         let start = p.row.len();
         for &(c, w) in &entries {
             match p.row[start..].last_mut() {
-                Some(last) if last.0 == c => last.1 += w,
-                _ => p.row.push((c, w)),
+                Some(last) if last.0 == c => last.1 += Matrix3::from_diagonal_element(w),
+                _ => p.row.push((c, Matrix3::from_diagonal_element(w))),
             }
         }
         p.row_start.push(p.row.len() as u32);
     }
-    let mut cols: Vec<Vec<(u32, f64)>> = vec![Vec::new(); count];
+    let mut cols: Vec<Vec<(u32, u32)>> = vec![Vec::new(); count];
     for i in 0..graph.len() {
-        for &(c, w) in p.row(i) {
-            cols[c as usize].push((i as u32, w));
+        for k in p.row_start[i]..p.row_start[i + 1] {
+            cols[p.row[k as usize].0 as usize].push((i as u32, k));
         }
     }
     p.col_start.push(0);
@@ -461,6 +532,51 @@ fn smoothed_prolongation(graph: &Graph, agg: &[u32], count: usize) -> Prolong {
     }
     debug_assert_eq!(p.coarse_size(), count);
     p
+}
+
+/// A level's prolongation blocks `P = (I - omega D_f^-1 A_f) P0` ([`Smoothing`]): row `i` of
+/// `A_f P0` sums, per aggregate, `A_f`'s blocks of row `i` whose columns are in it.
+fn smooth_from_matrix(op: &dyn BlockOp, sm: &Smoothing, omega: f64, p: &mut Prolong) {
+    let mut rows: Vec<&mut [(u32, Matrix3<f64>)]> = Vec::with_capacity(p.row_start.len() - 1);
+    let mut rest: &mut [(u32, Matrix3<f64>)] = &mut p.row;
+    for i in 0..p.row_start.len() - 1 {
+        let (head, tail) = rest.split_at_mut((p.row_start[i + 1] - p.row_start[i]) as usize);
+        rows.push(head);
+        rest = tail;
+    }
+    rows.into_par_iter().enumerate().with_min_len(ROWS).for_each(|(i, row)| {
+        let kept = if sm.kept.is_empty() {
+            &[][..]
+        } else {
+            &sm.kept[sm.kept_start[i] as usize..sm.kept_start[i + 1] as usize]
+        };
+        for e in row.iter_mut() {
+            e.1 = Matrix3::zeros();
+        }
+        let slot =
+            |row: &[(u32, Matrix3<f64>)], c: u32| row.binary_search_by_key(&c, |e| e.0).expect("P pattern");
+        let own = slot(row, sm.agg[i]);
+        let mut diag = Matrix3::zeros();
+        let mut k = 0;
+        op.row_blocks(i, &mut |j, block| {
+            if j == i {
+                diag += block;
+                return;
+            }
+            if kept.is_empty() || kept[k] {
+                row[slot(row, sm.agg[j])].1 += block;
+            } else {
+                diag += block;
+            }
+            k += 1;
+        });
+        row[own].1 += diag;
+        let inv = block_inverse(&diag) * omega;
+        for e in row.iter_mut() {
+            e.1 = -(inv * e.1);
+        }
+        row[own].1 += Matrix3::identity();
+    });
 }
 
 /// `coarse = P^T A P`, through `ap = A P`; each output block summed by one task in a fixed
@@ -478,8 +594,8 @@ fn galerkin(op: &dyn BlockOp, p: &Prolong, ap: &mut Rect, coarse: &mut Bsr) {
         let cols = &ap_col[ap_start[i] as usize..ap_start[i + 1] as usize];
         vals.fill(Matrix3::zeros());
         op.row_blocks(i, &mut |j, block| {
-            for &(c, w) in p.row(j) {
-                let k = cols.binary_search(&c).expect("A P pattern");
+            for (c, w) in p.row(j) {
+                let k = cols.binary_search(c).expect("A P pattern");
                 vals[k] += block * w;
             }
         });
@@ -496,11 +612,11 @@ fn galerkin(op: &dyn BlockOp, p: &Prolong, ap: &mut Rect, coarse: &mut Bsr) {
     rows.into_par_iter().enumerate().with_min_len(8).for_each(|(c, vals)| {
         let cols = &c_col[c_start[c] as usize..c_start[c + 1] as usize];
         vals.fill(Matrix3::zeros());
-        for &(i, w) in p.col(c) {
-            let i = i as usize;
+        for &(i, e) in p.col(c) {
+            let (i, w) = (i as usize, &p.row[e as usize].1);
             for (k, &d) in (ap.start[i] as usize..ap.start[i + 1] as usize).zip(ap.row_cols(i)) {
                 let slot = cols.binary_search(&d).expect("P^T A P pattern");
-                vals[slot] += ap.val[k] * w;
+                vals[slot] += w.tr_mul(&ap.val[k]);
             }
         }
     });
@@ -542,34 +658,29 @@ fn chebyshev(op: &dyn BlockOp, dinv: &[Matrix3<f64>], lmax: f64, w: &mut Work, z
     let (theta, delta) = ((lmax + lmin) / 2.0, (lmax - lmin) / 2.0);
     let sigma = theta / delta;
     let mut rho = 1.0 / sigma;
-    if zero {
-        w.x.fill(Vector3::zeros());
-        w.r.copy_from_slice(&w.b);
-    } else {
+    if !zero {
         op.apply(&w.x, &mut w.t);
-        for ((r, b), t) in w.r.iter_mut().zip(&w.b).zip(&w.t) {
-            *r = b - t;
-        }
     }
-    for ((d, r), di) in w.d.iter_mut().zip(&w.r).zip(dinv) {
-        *d = di * r / theta;
-    }
-    for k in 0..DEGREE {
-        for (x, d) in w.x.iter_mut().zip(&w.d) {
-            *x += d;
-        }
-        if k + 1 == DEGREE {
-            break;
-        }
+    // r = b - A x (b from zero), d = D^-1 r / theta, x += d
+    let first = 1.0 / theta;
+    (&mut w.r, &mut w.d, &mut w.x, &w.b, &w.t, dinv).into_par_iter().with_min_len(VECTOR_ROWS).for_each(
+        |(r, d, x, b, t, di)| {
+            *r = if zero { *b } else { b - t };
+            *d = di * *r * first;
+            *x = if zero { *d } else { *x + *d };
+        },
+    );
+    for _ in 1..DEGREE {
         op.apply(&w.d, &mut w.t);
-        for (r, t) in w.r.iter_mut().zip(&w.t) {
-            *r -= t;
-        }
         let rho_new = 1.0 / (2.0 * sigma - rho);
         let (a, b) = (rho_new * rho, 2.0 * rho_new / delta);
-        for ((d, r), di) in w.d.iter_mut().zip(&w.r).zip(dinv) {
-            *d = *d * a + di * r * b;
-        }
+        (&mut w.r, &mut w.d, &mut w.x, &w.t, dinv).into_par_iter().with_min_len(VECTOR_ROWS).for_each(
+            |(r, d, x, t, di)| {
+                *r -= t;
+                *d = *d * a + di * *r * b;
+                *x += *d;
+            },
+        );
         rho = rho_new;
     }
 }
