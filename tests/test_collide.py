@@ -102,8 +102,10 @@ def test_a_small_soft_cube_stacks_on_a_big_one_with_implicit_euler() -> None:
         assert x[top.particles, 1].min() > x[bottom.particles, 1].mean()  # no tunnelling
     assert seen > 0 and sim.last_step.collision_seconds > 0
     x = sim.positions
+    # the lowest vertex of the top against the highest of the bottom: a few of the faces'
+    # vertices stay where conforming them would spoil a tet, up to a spacing (4 and 5 cm) out
     gap = x[top.particles, 1].min() - x[bottom.particles, 1].max()
-    assert -0.005 < gap < 0.002
+    assert -0.012 < gap < 0.002
     assert np.linalg.norm(sim.velocities, axis=1).max() < 0.05
     c = sim.contacts()
     assert len(c) > 0 and set(c.bodies.tolist()) <= {0, 1}
@@ -221,7 +223,7 @@ def test_touching_surfaces_are_not_inside_but_internal_faces_are() -> None:
 
 
 def test_boxes_from_tetrahedralize_stack_and_rest_with_the_default_friction() -> None:
-    # BCC meshes of two boxes (their layers evened out, so their faces are flat), dropped 4 cm
+    # BCC meshes of two boxes (their layers evened out, so their faces are nearly flat), dropped 4 cm
     # onto each other with the default contact friction: they come to rest, stacked
     big = hooke.mesh.tetrahedralize(hooke.mesh.box((0.2, 0.2, 0.2)), spacing=0.05, method="bcc")
     small = hooke.mesh.tetrahedralize(hooke.mesh.box((0.12, 0.12, 0.12)), spacing=0.04, method="bcc")
@@ -240,8 +242,10 @@ def test_boxes_from_tetrahedralize_stack_and_rest_with_the_default_friction() ->
         x = sim.positions
         assert x[top.particles, 1].min() > x[bottom.particles, 1].mean()  # no tunnelling
     x = sim.positions
+    # the lowest vertex of the top against the highest of the bottom: a few of the faces'
+    # vertices stay where conforming them would spoil a tet, up to a spacing (4 and 5 cm) out
     gap = x[top.particles, 1].min() - x[bottom.particles, 1].max()
-    assert -0.005 < gap < 0.002
+    assert -0.012 < gap < 0.002
     off = x[top.particles].mean(axis=0) - x[bottom.particles].mean(axis=0)
     assert abs(off[0]) < 0.03 and abs(off[2]) < 0.03
     assert np.linalg.norm(sim.velocities, axis=1).max() < 0.05

@@ -88,9 +88,11 @@ def tetrahedralize(surface: TriMesh, spacing: float, method: str = "bcc", seed: 
     ``method="bcc"``: a body-centred cubic lattice (dihedral angles 60 and 90 degrees);
     ``method="delaunay"``: jittered lattice points (deterministic for ``seed``) joined by an
     exact-predicate Delaunay triangulation. Inside is decided by the generalised winding number,
-    so scans with small holes mesh; kept are the tets with a vertex inside plus those holding a
-    surface vertex, so every surface vertex embeds. A surface that encloses no volume raises
-    ``ValueError``.
+    so scans with small holes mesh; kept are the tets inside (all vertices, or some and the
+    centroid) plus those holding a surface vertex, so every surface vertex embeds, and the
+    outer vertices are moved to 0.3 spacings outside the surface where the tets' quality
+    allows: the volume (and a soft body's mass) comes within that layer's volume of the
+    solid's. A surface that encloses no volume raises ``ValueError``.
     """
     return _native.mesh_tetrahedralize(surface, spacing, method, seed)
 

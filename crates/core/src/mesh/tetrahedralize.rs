@@ -9,13 +9,13 @@
 //!   triangulation of [`super::delaunay`].
 //!
 //! Inside/outside is the generalised winding number ([`super::winding`]), `|w| >= 1/2`, so a
-//! scan with small holes still meshes. Kept: every tet with a vertex inside, and every tet that
-//! contains a surface vertex, so that each surface vertex embeds in the result. That layer
-//! reaches up to a spacing past the surface in lattice steps; the outer vertices are then
-//! moved to [`LAYER`] spacings outside their closest surface points (`conform`), as far as
-//! the tets keep their quality (dihedral angles within 10 to 170 degrees) and every surface
-//! vertex stays in a tet, so that the mesh's boundary, which collisions use, follows the
-//! surface: a box's faces come out flat. Vertices are renumbered in lattice order; the result
+//! scan with small holes still meshes. Kept: every tet inside (all its vertices, or some and
+//! its centroid: `solid_tet`), and every tet that contains a surface vertex, so that each
+//! surface vertex embeds in the result. That layer reaches up to a spacing past the surface in
+//! lattice steps; the outer vertices are then moved to [`LAYER`] spacings outside their
+//! closest surface points (`conform`), as far as the tets keep their quality (dihedral angles
+//! within 10 to 170 degrees) and every surface vertex stays in a tet, so that the mesh's
+//! boundary, which collisions use, follows the surface: a box's faces come out nearly flat. Vertices are renumbered in lattice order; the result
 //! is the same for the same input on any thread count.
 
 use nalgebra::Vector3;
@@ -74,7 +74,7 @@ const AMBIGUOUS: f64 = 0.3;
 /// use hooke_core::mesh::{shapes, tetrahedralize, Method, TetrahedralizeOptions};
 /// let s = shapes::cuboid([1.0, 1.0, 1.0]).unwrap();
 /// let t = tetrahedralize(&s, &TetrahedralizeOptions { spacing: 0.25, method: Method::Bcc, seed: 0 }).unwrap();
-/// assert!(t.volume() >= 1.0 && t.volume() < 2.5);
+/// assert!(t.volume() > 0.95 && t.volume() < 1.1); // the unit box, and a thin layer
 /// assert_eq!(t.quality().inverted, 0);
 /// ```
 pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Result<TetMesh> {
@@ -284,7 +284,11 @@ fn bcc(
     hi: Vector3<f64>,
     h: f64,
 ) -> Result<(TetMesh, Vec<bool>)> {
-    let origin = lo - Vector3::repeat(1.5 * h);
+    // shifted off the bounds by fractions of a spacing, so that the lattice's planes (of
+    // corners and of centres) miss axis-aligned faces: a point on the surface has a winding
+    // number of 1/2, on the edge of either side, and tets by the centroid rule would follow
+    // rounding
+    let origin = lo - Vector3::new(1.5 - 0.2371, 1.5 - 0.3119, 1.5 - 0.2693) * h;
     let n = ((hi - origin).map(|e| (e / h).ceil() as usize + 2)).into_owned();
     let (nx, ny, nz) = (n.x, n.y, n.z);
     let corner = |i: usize, j: usize, k: usize| (i + (nx + 1) * (j + (ny + 1) * k)) as u32;
@@ -339,7 +343,8 @@ fn bcc(
                 for i in 0..nx {
                     for m in 0..4 {
                         if let Some(t) = tet_of(a, i, j, k, m) {
-                            keep[id(a, i, j, k, m)] = t.iter().any(|&v| inside[v as usize]);
+                            let q = t.map(|v| points[v as usize]);
+                            keep[id(a, i, j, k, m)] = solid_tet(&t.map(|v| inside[v as usize]), &q, winding);
                         }
                     }
                 }
@@ -467,7 +472,13 @@ fn jittered_delaunay(
         })
         .collect();
     let full = TetMesh::from_parts_unchecked(points, sound);
-    let mut keep: Vec<bool> = full.tets.iter().map(|t| t.iter().any(|&v| point_inside[v as usize])).collect();
+    let mut keep: Vec<bool> = full
+        .tets
+        .iter()
+        .map(|t| {
+            solid_tet(&t.map(|v| point_inside[v as usize]), &t.map(|v| full.vertices[v as usize]), winding)
+        })
+        .collect();
     let located = embed(surface_points, &full)?;
     if let Some(&s) = located.outside.first() {
         return Err(Error::Mesh(format!(
@@ -479,6 +490,17 @@ fn jittered_delaunay(
     }
     let tets = full.tets.iter().zip(&keep).filter(|&(_, &k)| k).map(|(t, _)| *t).collect();
     Ok((TetMesh::from_parts_unchecked(full.vertices, tets), point_inside))
+}
+
+/// Whether a lattice tet belongs to the solid: all its vertices inside, or some and its
+/// centroid (`|w| >= 1/2`). Keeping every tet with a vertex inside, as before, made a tet mesh
+/// a layer of up to a spacing larger than its surface all round: a unit box at spacing 0.05
+/// came out 22% too large (and so, with masses lumped by volume, too heavy), a sphere of
+/// radius 0.5 at spacing 0.1 41%; by centroids, with the layer conformed to [`LAYER`], 1% and
+/// 7% (bcc; 2% under and 9% over with delaunay).
+fn solid_tet(inside: &[bool; 4], q: &[Vector3<f64>; 4], winding: &WindingNumber) -> bool {
+    let n = inside.iter().filter(|&&i| i).count();
+    n == 4 || (n > 0 && winding.at(&((q[0] + q[1] + q[2] + q[3]) / 4.0)).abs() >= 0.5)
 }
 
 /// Drops unused vertices, numbering the rest in their original order; returns the old index of
@@ -505,12 +527,14 @@ fn compact(mesh: &mut TetMesh) -> Vec<u32> {
     kept
 }
 
-/// How far outside the surface [`conform`] puts the layer's outer vertices, in spacings.
-/// The thinner the layer, the lighter its vertices (mass is lumped by volume) and the smaller
-/// explicit integrators' critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3)
-/// allows 1.24e-4 s unconformed, 7.6e-5 s at 0.7 and 3.6e-5 s at 0.5; at 0.1 the quality
-/// floor refused most moves.
-pub const LAYER: f64 = 0.7;
+/// How far outside the surface [`conform`] puts the layer's outer vertices, in spacings: the
+/// tets' volume exceeds the solid's by up to about this layer's. The thinner the layer, the
+/// lighter its vertices (mass is lumped by volume) and the smaller explicit integrators'
+/// critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3) comes out 4% over its
+/// volume with a critical step of 6.3e-5 s at 0.3; 0.5 gave 14% over for a sphere of radius
+/// 0.5 at spacing 0.1, where 0.3 gives 7%. (Before tets were kept by their centroids, the layer
+/// was 0.7: that box came out 68% over, at 1.3e-4 s.)
+pub const LAYER: f64 = 0.3;
 /// The dihedral angles [degrees] a tet moved by [`conform`] must keep within
 /// `[MIN_DIHEDRAL, 180 - MIN_DIHEDRAL]`.
 const MIN_DIHEDRAL: f64 = 10.0;
@@ -545,7 +569,9 @@ fn conform(
                 return None;
             }
             let (c, d) = surface.closest(p);
-            (d > 0.0 && d.is_finite() && (d - layer).abs() > 1e-9 * layer).then(|| c + (p - c) * (layer / d))
+            // (a vertex on the surface stays: its outward direction is not defined)
+            (d > 1e-9 * h && d.is_finite() && (d - layer).abs() > 1e-9 * layer)
+                .then(|| c + (p - c) * (layer / d))
         })
         .collect();
     let mut moved: Vec<bool> = moved_to.iter().map(Option::is_some).collect();
