@@ -135,3 +135,25 @@ def test_no_warning_below_critical_dt(spring_pair):
         hooke.Simulation(m, integrator="rk4", dt=0.27)  # RK4 is stable up to 2 sqrt(2) / w
     with pytest.warns(RuntimeWarning):
         hooke.Simulation(m, integrator="rk4", dt=0.29)
+
+
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda: hooke.ImplicitEuler(max_iterations=-5), "max_iterations"),
+        (lambda: hooke.ImplicitEuler(newton_iterations=-1), "newton_iterations"),
+        (lambda: hooke.Verlet(constraint_iterations=-1), "constraint_iterations"),
+    ],
+)
+def test_negative_counts_raise_value_errors_naming_the_argument(call, name: str) -> None:
+    with pytest.raises(ValueError, match=name):
+        call()
+
+
+def test_a_negative_step_count_is_a_value_error() -> None:
+    b = hooke.ModelBuilder()
+    b.add_particle((0.0, 0.0, 0.0))
+    sim = hooke.Simulation(b.build())
+    with pytest.raises(ValueError, match="steps"):
+        sim.step(-1)
+    assert sim.steps == 0

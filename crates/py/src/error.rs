@@ -49,6 +49,16 @@ pub fn invalid_index(msg: String) -> PyErr {
     })
 }
 
+/// A count argument (`int`) as the unsigned type the core takes: `ValueError` naming it when it
+/// is negative or too large, where pyo3's own conversion raises a bare `OverflowError`.
+pub fn count<T: TryFrom<i64>>(name: &str, value: i64) -> PyResult<T> {
+    T::try_from(value).map_err(|_| {
+        pyo3::exceptions::PyValueError::new_err(format!(
+            "{name} must be a non-negative integer in range, got {value}"
+        ))
+    })
+}
+
 /// `.py()?` turns a core `Result` into a `PyResult`.
 pub trait IntoPyResult<T> {
     /// Maps the error with [`to_py`].

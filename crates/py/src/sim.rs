@@ -27,11 +27,12 @@ impl Verlet {
     #[new]
     #[pyo3(signature = (constraint_iterations = 20, tolerance = 0.0, project_obstacles = true, projection = "shake"))]
     fn new(
-        constraint_iterations: u32,
+        constraint_iterations: i64,
         tolerance: f64,
         project_obstacles: bool,
         projection: &str,
     ) -> PyResult<Self> {
+        let constraint_iterations = crate::error::count("constraint_iterations", constraint_iterations)?;
         let projection = core::Projection::from_name(projection).py()?;
         let inner = core::VerletOptions { constraint_iterations, tolerance, project_obstacles, projection };
         Ok(Self { inner })
@@ -90,11 +91,13 @@ impl ImplicitEuler {
     fn new(
         solver: &str,
         tolerance: f64,
-        max_iterations: u32,
-        newton_iterations: u32,
+        max_iterations: i64,
+        newton_iterations: i64,
         clamp_compression: bool,
         preconditioner: &str,
     ) -> PyResult<Self> {
+        let max_iterations = crate::error::count("max_iterations", max_iterations)?;
+        let newton_iterations = crate::error::count("newton_iterations", newton_iterations)?;
         let inner = core::ImplicitOptions {
             solver: core::LinearSolver::from_name(solver).py()?,
             tolerance,
@@ -302,7 +305,8 @@ impl Simulation {
     /// Advances `n` steps of `dt` (the GIL is released meanwhile). Raises `DivergenceError`
     /// if the state becomes non-finite; the last finite state is kept.
     #[pyo3(signature = (n = 1))]
-    fn step(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
+    fn step(&mut self, py: Python<'_>, n: i64) -> PyResult<()> {
+        let n = crate::error::count("n (steps)", n)?;
         let sim = &mut self.inner;
         py.detach(move || sim.step_n(n)).py()?;
         Ok(())
