@@ -157,3 +157,23 @@ def test_a_negative_step_count_is_a_value_error() -> None:
     with pytest.raises(ValueError, match="steps"):
         sim.step(-1)
     assert sim.steps == 0
+
+
+def test_the_divergence_error_names_the_same_critical_step_as_the_warning() -> None:
+    # rk4 stays stable sqrt(2) times further than symplectic Euler: the warning at construction
+    # and the error at divergence both give rk4's bound
+    import re
+
+    b = hooke.ModelBuilder(gravity=(0.0, 0.0, 0.0))
+    b.add_particle((0.0, 0.0, 0.0))
+    b.add_particle((1.0, 0.0, 0.0), velocity=(1.0, 0.0, 0.0))
+    b.add_spring(0, 1, stiffness=1e4, damping=0.0, rest_length=0.5)
+    model = b.build()
+    with pytest.warns(RuntimeWarning) as caught:
+        sim = hooke.Simulation(model, integrator="rk4", dt=0.05)
+    warned = float(re.search(r"critical time step ([0-9.e+-]+) s", str(caught[0].message)).group(1))
+    assert warned == pytest.approx(np.sqrt(2) * sim.critical_dt(), rel=1e-3)
+    with pytest.raises(hooke.DivergenceError) as err:
+        sim.step(10_000)
+    said = float(re.search(r"critical dt of ([0-9.e+-]+) s", str(err.value)).group(1))
+    assert said == pytest.approx(warned, rel=1e-3)

@@ -338,3 +338,31 @@ def test_zstd_chunks_are_compressed(tmp_path):
     assert chunks and all(c.compression == "zstd" for c in chunks)
     assert sum(c.compressed_size for c in chunks) < 0.5 * sum(c.uncompressed_size for c in chunks)
     assert len(hooke.read_recording(tmp_path / "z.mcap").times) == 21
+
+
+def test_a_recorder_dropped_on_another_thread_still_finishes_its_file(tmp_path):
+    # made and logged on a worker thread (as a dask worker or a thread pool does), dropped on
+    # the main one without close(): the file is finished all the same, summary included
+    import gc
+    import threading
+
+    path = str(tmp_path / "thread.mcap")
+    box = []
+
+    def work():
+        sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=1e-3)
+        rec = hooke.Recorder(path, sim, every=5)
+        rec.log()
+        sim.step(5)
+        rec.log()
+        box.append(rec)
+
+    t = threading.Thread(target=work)
+    t.start()
+    t.join()
+    box.clear()
+    gc.collect()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a file without its summary would warn
+        rec = hooke.read_recording(path)
+    assert len(rec.times) == 2

@@ -140,7 +140,8 @@ impl Simulation {
                 time: self.state.t,
                 particle,
                 quantity,
-                critical_dt: self.critical_dt,
+                // the bound of this integrator, as the warning at construction gives it
+                critical_dt: self.critical_dt * self.config.stability_factor(),
             });
         }
         std::mem::swap(&mut self.state, &mut self.next);

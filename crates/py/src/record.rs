@@ -87,8 +87,8 @@ pub struct Recorder {
     /// memory).
     frames_tx: Option<SyncSender<Frame>>,
     /// Point cloud buffers the writer is done with, for the next frames (no allocation per
-    /// frame).
-    spare_rx: Receiver<Vec<u8>>,
+    /// frame); in a mutex only so that a recorder is `Sync` (Python may drop it on any thread).
+    spare_rx: std::sync::Mutex<Receiver<Vec<u8>>>,
     writer: Option<JoinHandle<Result<(), RecordError>>>,
     frames: u64,
     last_logged_step: Option<u64>,
@@ -495,7 +495,7 @@ impl Recorder {
         Ok(Self {
             path: path.to_path_buf(),
             frames_tx: Some(frames_tx),
-            spare_rx,
+            spare_rx: std::sync::Mutex::new(spare_rx),
             writer: Some(writer),
             frames: 0,
             last_logged_step: None,
@@ -539,7 +539,8 @@ impl Recorder {
     /// A copy of the state's positions ([`fill_cloud`]), in a buffer the writer is done with
     /// if there is one.
     fn positions(&mut self, sim: &Simulation) -> Vec<u8> {
-        let mut buf = self.spare_rx.try_recv().unwrap_or_default();
+        let spare = self.spare_rx.get_mut().ok().and_then(|rx| rx.try_recv().ok());
+        let mut buf = spare.unwrap_or_default();
         fill_cloud(&mut buf, &sim.state().x);
         buf
     }

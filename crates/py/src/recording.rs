@@ -20,8 +20,9 @@ fn to_py(e: RecordError) -> PyErr {
 }
 
 /// Writes a simulation to an MCAP file (use `hooke.Recorder`, which wraps this).
-// the MCAP writer's compressor contexts are raw C pointers: the recorder stays on its thread
-#[pyclass(module = "hooke._native", unsendable)]
+// the MCAP writer (with its compressor contexts, raw C pointers) lives on the recorder's writer
+// thread; the recorder itself may be used and dropped on any Python thread
+#[pyclass(module = "hooke._native")]
 pub struct NativeRecorder {
     inner: record::Recorder,
 }
