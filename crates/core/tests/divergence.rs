@@ -61,7 +61,7 @@ fn divergence_is_reported_and_the_last_finite_state_kept() {
                 assert!((*time - 0.1 * ok_steps as f64).abs() < 1e-9);
                 assert_eq!(*particle, 2, "{}: blamed particle {particle} ({quantity})", config.name());
                 assert!(*quantity == "position" || *quantity == "velocity");
-                assert_eq!(*critical_dt, critical);
+                assert_eq!(*critical_dt, critical * config.stability_factor());
             }
             e => panic!("{}: expected Divergence, got {e:?}", config.name()),
         }
