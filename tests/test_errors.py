@@ -177,3 +177,21 @@ def test_the_divergence_error_names_the_same_critical_step_as_the_warning() -> N
         sim.step(10_000)
     said = float(re.search(r"critical dt of ([0-9.e+-]+) s", str(err.value)).group(1))
     assert said == pytest.approx(warned, rel=1e-3)
+
+
+def test_fractional_or_non_numeric_indices_are_refused_not_truncated() -> None:
+    b = hooke.ModelBuilder()
+    b.add_particles([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    for bad in ([[0.5, 1.9]], [[0.0, np.inf]], [["a", "b"]], [[True, False]]):
+        with pytest.raises(TypeError, match="integers"):
+            b.add_springs(bad)
+    with pytest.raises(TypeError, match="integers"):
+        b.fix([0.9])
+    with pytest.raises(TypeError, match="integers"):
+        hooke.TetMesh(np.eye(4, 3), [[0, 1, 2, 3.5]])
+    b.add_springs([[0.0, 1.0]])  # whole floats are indices
+    b.add_springs(np.array([[1, 2]], dtype=np.int32))
+    b.fix([])
+    model = b.build()
+    np.testing.assert_array_equal(model.springs, [[0, 1], [1, 2]])
+    assert not model.fixed.any()

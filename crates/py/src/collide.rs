@@ -10,7 +10,7 @@ use crate::convert::{index_rows, indices_to_numpy, indices1_to_numpy, rows3, to_
 use crate::error::IntoPyResult;
 
 type F64Like<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
-type I64Like<'py> = PyArrayLikeDyn<'py, i64, AllowTypeChange>;
+type I64Like<'py> = crate::convert::Indices<'py>;
 
 /// Penetrations: `particles` (K,), `bodies` (K,) the body each penetrates, `depths` (K,) >= 0,
 /// `directions` (K, 3) unit vectors that push the particle out of that body, `tets` (K,) the

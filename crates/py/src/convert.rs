@@ -40,6 +40,51 @@ pub fn scalar_or_n(a: &PyArrayLikeDyn<'_, f64, AllowTypeChange>, n: usize, what:
 }
 
 /// An `(N, k)` int64 index array as rows, checked to be non-negative.
+/// An index array argument: anything `np.asarray` takes whose values are integers. Floats
+/// convert only when every value is a whole number (numpy's cast would truncate 1.9 to 1
+/// silently); booleans, strings and objects are refused.
+pub struct Indices<'py>(pub PyArrayLikeDyn<'py, i64, AllowTypeChange>);
+
+impl<'a, 'py> pyo3::FromPyObject<'a, 'py> for Indices<'py> {
+    type Error = PyErr;
+
+    fn extract(ob: pyo3::Borrowed<'a, 'py, pyo3::PyAny>) -> PyResult<Self> {
+        if ob.cast::<numpy::PyArrayDyn<i64>>().is_err() {
+            let np = ob.py().import("numpy")?;
+            let a = np.call_method1("asarray", (ob,))?;
+            let kind: String = a.getattr("dtype")?.getattr("kind")?.extract()?;
+            match kind.as_str() {
+                "i" | "u" => {}
+                "f" => {
+                    let finite = np.call_method1("isfinite", (&a,))?;
+                    let integral = np.call_method1("equal", (&a, np.call_method1("trunc", (&a,))?))?;
+                    let both = np.call_method1("logical_and", (finite, integral))?;
+                    let whole: bool = np.call_method1("all", (both,))?.extract()?;
+                    if !whole {
+                        return Err(pyo3::exceptions::PyTypeError::new_err(
+                            "indices must be integers, got a number with a fractional part (or not finite)",
+                        ));
+                    }
+                }
+                _ => {
+                    let name: String = a.getattr("dtype")?.str()?.extract()?;
+                    return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                        "indices must be integers, got an array of dtype {name}"
+                    )));
+                }
+            }
+        }
+        Ok(Self(ob.extract()?))
+    }
+}
+
+impl<'py> std::ops::Deref for Indices<'py> {
+    type Target = PyArrayLikeDyn<'py, i64, AllowTypeChange>;
+    fn deref(&self) -> &Self::Target {
+        &self.0
+    }
+}
+
 pub fn index_rows<const K: usize>(
     a: &PyArrayLikeDyn<'_, i64, AllowTypeChange>,
     what: &str,

@@ -14,7 +14,7 @@ use crate::convert::{
 use crate::error::IntoPyResult;
 
 type F64Like<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
-type I64Like<'py> = PyArrayLikeDyn<'py, i64, AllowTypeChange>;
+type I64Like<'py> = crate::convert::Indices<'py>;
 
 /// A triangle surface: `vertices` (V, 3) float64 and `triangles` (F, 3) int64, validated
 /// (indices in range, no repeated vertex, duplicate or zero-area triangle, finite coordinates).

@@ -10,7 +10,7 @@ use crate::convert::{index, index_rows, indices_to_numpy, rows3, scalar_or_n, to
 use crate::error::IntoPyResult;
 
 type F64Like<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
-type I64Like<'py> = PyArrayLikeDyn<'py, i64, AllowTypeChange>;
+type I64Like<'py> = crate::convert::Indices<'py>;
 
 /// Builds a mass-spring model; `build()` validates it and returns an immutable `Model`.
 ///
