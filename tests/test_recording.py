@@ -366,3 +366,30 @@ def test_a_recorder_dropped_on_another_thread_still_finishes_its_file(tmp_path):
         warnings.simplefilter("error")  # a file without its summary would warn
         rec = hooke.read_recording(path)
     assert len(rec.times) == 2
+
+
+def test_obstacle_meshes_are_counted_and_drawn(tmp_path):
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    b = hooke.ModelBuilder()
+    b.add_particle((0.0, 2.0, 0.0))
+    b.add_plane(point=(0, 0, 0), normal=(0, 1, 0))
+    table = hooke.mesh.box((0.8, 0.1, 0.8))
+    b.add_obstacle_mesh(table.vertices, table.triangles, stiffness=1e4)
+    model = b.build()
+    assert model.obstacle_count == 1 and model.obstacle_mesh_count == 1
+    assert "obstacle_meshes=1" in repr(model)
+    path = str(tmp_path / "mesh.mcap")
+    sim = hooke.Simulation(model, integrator="symplectic_euler", dt=1e-3)
+    with hooke.Recorder(path, sim):
+        sim.step(3)
+    assert hooke.read_recording(path).model_info["obstacle_mesh_count"] == 1
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        scene = next(m for _, c, _, m in reader.iter_decoded_messages(topics=["/hooke/scene"]))
+    drawn = {e.id: e for e in scene.entities}
+    tri = drawn["obstacle_mesh0"].triangles[0]
+    pts = np.array([[p.x, p.y, p.z] for p in tri.points])
+    np.testing.assert_array_equal(pts, table.vertices)
+    np.testing.assert_array_equal(np.array(tri.indices).reshape(-1, 3), table.triangles)

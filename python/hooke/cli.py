@@ -126,7 +126,8 @@ def _info(args: argparse.Namespace) -> int:
     print(f"written by:  hooke {info.get('version', '?')}, integrator {info.get('integrator', '?')}, "
           f"dt = {info.get('dt', '?')} s")
     print(f"model:       {info.get('particle_count', '?')} particles, {info.get('spring_count', '?')} springs, "
-          f"{info.get('body_count', '?')} bodies, {info.get('obstacle_count', '?')} obstacles")
+          f"{info.get('body_count', '?')} bodies, {info.get('obstacle_count', '?')} obstacles"
+          + (f" and {info['obstacle_mesh_count']} obstacle meshes" if info.get("obstacle_mesh_count") else ""))
     if len(rec.times):
         print(f"frames:      {len(rec.times)}, t = {rec.times[0]:.4f} .. {rec.times[-1]:.4f} s")
     else:

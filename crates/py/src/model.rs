@@ -423,10 +423,15 @@ impl Model {
     fn spring_law(&self) -> &'static str {
         self.inner.spring_law().name()
     }
-    /// Number of obstacles.
+    /// Number of plane and sphere obstacles (mesh obstacles: `obstacle_mesh_count`).
     #[getter]
     fn obstacle_count(&self) -> usize {
         self.inner.obstacles().len()
+    }
+    /// Number of static mesh obstacles (`add_obstacle_mesh`).
+    #[getter]
+    fn obstacle_mesh_count(&self) -> usize {
+        self.inner.obstacle_meshes().len()
     }
     /// Number of distance constraints.
     #[getter]
@@ -446,10 +451,11 @@ impl Model {
     }
     fn __repr__(&self) -> String {
         format!(
-            "Model(particles={}, springs={}, obstacles={}, constraints={}, spring_law={:?})",
+            "Model(particles={}, springs={}, obstacles={}, obstacle_meshes={}, constraints={}, spring_law={:?})",
             self.inner.particle_count(),
             self.inner.spring_count(),
             self.inner.obstacles().len(),
+            self.inner.obstacle_meshes().len(),
             self.inner.constraints().len(),
             self.inner.spring_law().name()
         )

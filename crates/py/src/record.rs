@@ -435,6 +435,7 @@ impl Recorder {
         meta.insert("spring_count".to_string(), model.spring_count().to_string());
         meta.insert("body_count".to_string(), model.bodies().len().to_string());
         meta.insert("obstacle_count".to_string(), model.obstacles().len().to_string());
+        meta.insert("obstacle_mesh_count".to_string(), model.obstacle_meshes().len().to_string());
         meta.insert("spring_law".to_string(), model.spring_law().name().to_string());
         let mut topo = BTreeMap::new();
         let json = |v: serde_json::Value| v.to_string();
@@ -603,7 +604,6 @@ impl Drop for Recorder {
     }
 }
 
-#[cfg(test)]
 fn point(p: &nalgebra::Vector3<f64>) -> foxglove::schemas::Point3 {
     foxglove::schemas::Point3 { x: p.x, y: p.y, z: p.z }
 }
@@ -812,6 +812,18 @@ fn obstacle_entities(model: &Model, stamp: Timestamp) -> Vec<SceneEntity> {
                 })
             }
         }
+        entities.push(e);
+    }
+    // the static meshes, as their triangles
+    for (k, m) in model.obstacle_meshes().iter().enumerate() {
+        let mut e = entity(stamp, format!("obstacle_mesh{k}"));
+        e.triangles.push(TriangleListPrimitive {
+            pose: identity_pose(),
+            points: m.surface.vertices.iter().map(point).collect(),
+            color: Some(Color { r: 0.6, g: 0.6, b: 0.6, a: 0.6 }),
+            indices: m.surface.triangles.iter().flat_map(|t| t.iter().copied()).collect(),
+            ..Default::default()
+        });
         entities.push(e);
     }
     entities
