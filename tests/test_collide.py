@@ -102,10 +102,14 @@ def test_a_small_soft_cube_stacks_on_a_big_one_with_implicit_euler() -> None:
         assert x[top.particles, 1].min() > x[bottom.particles, 1].mean()  # no tunnelling
     assert seen > 0 and sim.last_step.collision_seconds > 0
     x = sim.positions
+    # resting on each other, not in each other: contacts well under a millimetre deep
+    depths = sim.contacts().depths
+    assert 0 < len(depths) and depths.max() < 1e-3
     # the lowest vertex of the top against the highest of the bottom: a few of the faces'
-    # vertices stay where conforming them would spoil a tet, up to a spacing (4 and 5 cm) out
+    # vertices stay where conforming them would spoil a tet, so the faces have bumps of up to
+    # a spacing (4 and 5 cm) in which the other body's vertices rest
     gap = x[top.particles, 1].min() - x[bottom.particles, 1].max()
-    assert -0.012 < gap < 0.002
+    assert -0.02 < gap < 0.002
     assert np.linalg.norm(sim.velocities, axis=1).max() < 0.05
     c = sim.contacts()
     assert len(c) > 0 and set(c.bodies.tolist()) <= {0, 1}
@@ -242,10 +246,14 @@ def test_boxes_from_tetrahedralize_stack_and_rest_with_the_default_friction() ->
         x = sim.positions
         assert x[top.particles, 1].min() > x[bottom.particles, 1].mean()  # no tunnelling
     x = sim.positions
+    # resting on each other, not in each other: contacts well under a millimetre deep
+    depths = sim.contacts().depths
+    assert 0 < len(depths) and depths.max() < 1e-3
     # the lowest vertex of the top against the highest of the bottom: a few of the faces'
-    # vertices stay where conforming them would spoil a tet, up to a spacing (4 and 5 cm) out
+    # vertices stay where conforming them would spoil a tet, so the faces have bumps of up to
+    # a spacing (4 and 5 cm) in which the other body's vertices rest
     gap = x[top.particles, 1].min() - x[bottom.particles, 1].max()
-    assert -0.012 < gap < 0.002
+    assert -0.02 < gap < 0.002
     off = x[top.particles].mean(axis=0) - x[bottom.particles].mean(axis=0)
     assert abs(off[0]) < 0.03 and abs(off[2]) < 0.03
     assert np.linalg.norm(sim.velocities, axis=1).max() < 0.05

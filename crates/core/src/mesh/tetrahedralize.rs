@@ -9,8 +9,8 @@
 //!   triangulation of [`super::delaunay`].
 //!
 //! Inside/outside is the generalised winding number ([`super::winding`]), `|w| >= 1/2`, so a
-//! scan with small holes still meshes. Kept: every tet inside (all its vertices, or some and
-//! its centroid: `solid_tet`), and every tet that contains a surface vertex, so that each
+//! scan with small holes still meshes. Kept: every tet inside (three or four of its vertices,
+//! or two and its centroid: `solid_tets`), and every tet that contains a surface vertex, so that each
 //! surface vertex embeds in the result. That layer reaches up to a spacing past the surface in
 //! lattice steps; the outer vertices are then moved to [`LAYER`] spacings outside their
 //! closest surface points (`conform`), as far as the tets keep their quality (dihedral angles
@@ -337,19 +337,28 @@ fn bcc(
     };
     let mut keep = vec![false; 3 * cells * 4];
     let id = |a: usize, i: usize, j: usize, k: usize, m: usize| (a * cells + i + nx * (j + ny * k)) * 4 + m;
+    // by their inside vertices, two of four: by their centroids ([`solid_tets`])
+    let mut mixed: Vec<(usize, [u32; 4])> = Vec::new();
     for a in 0..3 {
         for k in 0..nz {
             for j in 0..ny {
                 for i in 0..nx {
                     for m in 0..4 {
                         if let Some(t) = tet_of(a, i, j, k, m) {
-                            let q = t.map(|v| points[v as usize]);
-                            keep[id(a, i, j, k, m)] = solid_tet(&t.map(|v| inside[v as usize]), &q, winding);
+                            match t.iter().filter(|&&v| inside[v as usize]).count() {
+                                0 | 1 => {}
+                                2 => mixed.push((id(a, i, j, k, m), t)),
+                                _ => keep[id(a, i, j, k, m)] = true,
+                            }
                         }
                     }
                 }
             }
         }
+    }
+    let tets: Vec<[u32; 4]> = mixed.iter().map(|&(_, t)| t).collect();
+    for ((slot, _), solid) in mixed.iter().zip(solid_tets(&tets, &points, winding)) {
+        keep[*slot] = solid;
     }
     // Every surface vertex in a kept tet: its cube is covered by the 24 tets around its centre
     // (the 6 faces' 4 tets each, on either side).
@@ -472,13 +481,13 @@ fn jittered_delaunay(
         })
         .collect();
     let full = TetMesh::from_parts_unchecked(points, sound);
-    let mut keep: Vec<bool> = full
-        .tets
-        .iter()
-        .map(|t| {
-            solid_tet(&t.map(|v| point_inside[v as usize]), &t.map(|v| full.vertices[v as usize]), winding)
-        })
-        .collect();
+    let count = |t: &[u32; 4]| t.iter().filter(|&&v| point_inside[v as usize]).count();
+    let mut keep: Vec<bool> = full.tets.iter().map(|t| count(t) >= 3).collect();
+    let mixed: Vec<usize> = (0..full.tets.len()).filter(|&t| count(&full.tets[t]) == 2).collect();
+    let tets: Vec<[u32; 4]> = mixed.iter().map(|&t| full.tets[t]).collect();
+    for (&t, solid) in mixed.iter().zip(solid_tets(&tets, &full.vertices, winding)) {
+        keep[t] = solid;
+    }
     let located = embed(surface_points, &full)?;
     if let Some(&s) = located.outside.first() {
         return Err(Error::Mesh(format!(
@@ -492,15 +501,20 @@ fn jittered_delaunay(
     Ok((TetMesh::from_parts_unchecked(full.vertices, tets), point_inside))
 }
 
-/// Whether a lattice tet belongs to the solid: all its vertices inside, or some and its
-/// centroid (`|w| >= 1/2`). Keeping every tet with a vertex inside, as before, made a tet mesh
-/// a layer of up to a spacing larger than its surface all round: a unit box at spacing 0.05
-/// came out 22% too large (and so, with masses lumped by volume, too heavy), a sphere of
-/// radius 0.5 at spacing 0.1 41%; by centroids, with the layer conformed to [`LAYER`], 1% and
-/// 7% (bcc; 2% under and 9% over with delaunay).
-fn solid_tet(inside: &[bool; 4], q: &[Vector3<f64>; 4], winding: &WindingNumber) -> bool {
-    let n = inside.iter().filter(|&&i| i).count();
-    n == 4 || (n > 0 && winding.at(&((q[0] + q[1] + q[2] + q[3]) / 4.0)).abs() >= 0.5)
+/// Whether each of `tets`, two of whose four vertices are inside, belongs to the solid: its
+/// centroid inside (`|w| >= 1/2`; the winding numbers in parallel). A tet with three or four
+/// vertices inside belongs to it, one with at most one does not: deciding those by their
+/// centroids too gave the same volumes within 4% (a unit box at spacing 0.25: 1.044 against
+/// 1.008) in twice the time (spot at spacing 0.02: 1.54 s against 0.86 s; 0.72 s with every
+/// tet with a vertex inside kept). That old rule made a tet mesh a layer of up to a spacing
+/// larger than its surface all round: a unit box at spacing 0.05 came out 22% too large (and
+/// so, with masses lumped by volume, too heavy), a sphere of radius 0.5 at spacing 0.1 41%;
+/// now, with the layer conformed to [`LAYER`], 1% and 6% (bcc; 2% under and 9% over with
+/// delaunay).
+fn solid_tets(tets: &[[u32; 4]], points: &[Vector3<f64>], winding: &WindingNumber) -> Vec<bool> {
+    let centroids: Vec<Vector3<f64>> =
+        tets.iter().map(|t| t.iter().map(|&v| points[v as usize]).sum::<Vector3<f64>>() / 4.0).collect();
+    winding.at_all(&centroids).into_iter().map(|w| w.abs() >= 0.5).collect()
 }
 
 /// Drops unused vertices, numbering the rest in their original order; returns the old index of
@@ -530,9 +544,9 @@ fn compact(mesh: &mut TetMesh) -> Vec<u32> {
 /// How far outside the surface [`conform`] puts the layer's outer vertices, in spacings: the
 /// tets' volume exceeds the solid's by up to about this layer's. The thinner the layer, the
 /// lighter its vertices (mass is lumped by volume) and the smaller explicit integrators'
-/// critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3) comes out 4% over its
-/// volume with a critical step of 6.3e-5 s at 0.3; 0.5 gave 14% over for a sphere of radius
-/// 0.5 at spacing 0.1, where 0.3 gives 7%. (Before tets were kept by their centroids, the layer
+/// critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3) comes out 1% over its
+/// volume with a critical step of 5.5e-5 s at 0.3; 0.5 gave 14% over for a sphere of radius
+/// 0.5 at spacing 0.1, where 0.3 gives 6%. (Before tets were kept by their centroids, the layer
 /// was 0.7: that box came out 68% over, at 1.3e-4 s.)
 pub const LAYER: f64 = 0.3;
 /// The dihedral angles [degrees] a tet moved by [`conform`] must keep within
