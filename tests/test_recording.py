@@ -350,7 +350,7 @@ def test_a_recorder_dropped_on_another_thread_still_finishes_its_file(tmp_path):
     box = []
 
     def work():
-        sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=1e-3)
+        sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=2e-4)
         rec = hooke.Recorder(path, sim, every=5)
         rec.log()
         sim.step(5)
