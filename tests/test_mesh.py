@@ -143,3 +143,10 @@ def test_shapes_are_closed_and_have_their_volumes() -> None:
         assert s.is_closed()
         assert s.volume() == pytest.approx(vol, rel=5e-3)
         np.testing.assert_allclose((s.vertices.min(0) + s.vertices.max(0)) / 2, 0, atol=1e-12)
+
+
+def test_tetrahedralize_spacing_defaults_to_a_tenth_of_a_metre() -> None:
+    box = hooke.mesh.box((0.5, 0.5, 0.5))
+    a, b = hooke.mesh.tetrahedralize(box), hooke.mesh.tetrahedralize(box, spacing=0.1)
+    np.testing.assert_array_equal(a.tets, b.tets)
+    np.testing.assert_array_equal(a.vertices, b.vertices)

@@ -82,8 +82,9 @@ def tet_box(size: tuple[float, float, float] = (1.0, 1.0, 1.0), divisions: tuple
     return _native.mesh_tet_box(tuple(float(s) for s in size), tuple(int(d) for d in divisions))
 
 
-def tetrahedralize(surface: TriMesh, spacing: float, method: str = "bcc", seed: int = 0) -> TetMesh:
-    """Fills a closed surface with tets at ``spacing`` [m].
+def tetrahedralize(surface: TriMesh, spacing: float = 0.1, method: str = "bcc", seed: int = 0) -> TetMesh:
+    """Fills a closed surface with tets at ``spacing`` [m] (0.1 m unless given: pass one that
+    suits the surface's size, since the number of tets grows as ``1 / spacing^3``).
 
     ``method="bcc"``: a body-centred cubic lattice (dihedral angles 60 and 90 degrees);
     ``method="delaunay"``: jittered lattice points (deterministic for ``seed``) joined by an
