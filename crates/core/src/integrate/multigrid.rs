@@ -74,7 +74,7 @@ pub(crate) type Graph = Vec<Vec<u32>>;
 
 /// The prolongation from a coarse level to the next finer one, by rows and by columns: 3x3
 /// blocks, scalar multiples of the identity except on the fine level, whose blocks follow the
-/// matrix ([`FineSmoothing`]).
+/// matrix ([`Smoothing`]).
 #[derive(Debug, Clone, Default)]
 struct Prolong {
     row_start: Vec<u32>,
