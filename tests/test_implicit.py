@@ -132,3 +132,32 @@ def test_options_and_errors():
     assert issubclass(hooke.SolverError, ArithmeticError)
     np.testing.assert_array_equal(sim.positions, x)
     hooke.Simulation(m, integrator=hooke.ImplicitEuler(solver="cholesky"), dt=0.1).step(5)
+
+
+def _on_a_stiff_floor(y: float, velocity, friction: float):
+    b = hooke.ModelBuilder(gravity=(0.0, -9.81, 0.0))
+    b.add_plane(point=(0, 0, 0), normal=(0, 1, 0), stiffness=1e5, damping=0.0, friction=friction)
+    b.add_particle((0.0, y, 0.0), mass=1e-4, velocity=velocity)  # a light tet-layer vertex
+    return hooke.Simulation(b.build(), integrator=hooke.ImplicitEuler(solver="cholesky"), dt=1 / 240)
+
+
+def test_a_fast_particle_landing_on_a_stiff_floor_gains_no_energy() -> None:
+    # 5 mm above the floor at 3 m/s: a step would end 7.5 mm deep, storing k d^2 / 2 = 2.8 J
+    # from a fall worth 0.45 mJ, had the penalty waited for the contact to begin
+    sim = _on_a_stiff_floor(0.005, (0.0, -3.0, 0.0), friction=0.0)
+    e0 = sim.energy().total
+    for _ in range(20):
+        sim.step()
+        assert sim.energy().total <= e0 + 1e-9
+    assert sim.positions[0, 1] > -0.002
+
+
+def test_coulomb_friction_on_a_stiff_floor_stops_a_slide_without_reversing_it() -> None:
+    # 1 mm deep (100 N of normal force on 0.1 g), sliding at 1 m/s: Coulomb friction applied
+    # for a whole step would take 1.7 km/s off the slide; the step may only bring it to rest
+    sim = _on_a_stiff_floor(-0.001, (1.0, 0.0, 0.0), friction=0.4)
+    e0 = sim.energy().total
+    sim.step()
+    vx = sim.velocities[0, 0]
+    assert 0.0 <= vx < 1.0
+    assert sim.energy().total <= e0

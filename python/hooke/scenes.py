@@ -25,7 +25,7 @@ def demo_scene(detail: int = 1) -> Tuple[Model, Dict[str, Any]]:
     if detail < 1:
         raise ValueError(f"detail must be >= 1, got {detail}")
     b = ModelBuilder(gravity=(0.0, -9.81, 0.0))
-    b.add_plane(point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0), stiffness=1e4, damping=20.0, friction=0.4)
+    b.add_plane(point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0), stiffness=1e5, damping=20.0, friction=0.4)
     n = 4 * detail
     box = mesh.tet_box((0.3, 0.3, 0.3), (n, n, n))
     b.add_soft_body(mesh.translated(box, (0.0, 0.25, 0.0)), density=300.0, stiffness=4e3, damping=2.0)

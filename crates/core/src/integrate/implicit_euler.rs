@@ -27,6 +27,18 @@
 //! ([`crate::ExternalForce::coupling_blocks`]), analysed afresh at each such step, since the
 //! contacts change the sparsity.
 //!
+//! Contacts with planes and spheres that start within a step: linearised at the step's start,
+//! where a particle is still outside, the penalty would be off for the whole step, and the
+//! particle would come out of it as deep as its speed takes it (1.25 cm at 3 m/s and 240 Hz)
+//! with `k d^2 / 2` stored, 8 J at k = 1e5 for a vertex whose fall brought a thousandth of
+//! that (even from rest, gravity alone takes a particle `g h^2` = 0.17 mm in). So a particle
+//! outside that explicit Euler's prediction `x + h (v + h f / m)` puts inside gets the
+//! penalty's spring and damper in the system from the start: it stops near where the step
+//! began, at most a step's travel short of the surface, a cushion that closes over the next
+//! steps. (With the Coulomb friction linearised by its
+//! secant, see [`crate::forces::jacobian`], a soft torus dropped on a floor of k = 1e5 peaked
+//! at 18.9 J from its 11.0 J, where it had reached 4.8 kJ.)
+//!
 //! First order, unconditionally stable (on linear springs), with numerical damping that grows
 //! with `h`. The assembly, the spring operator and the multigrid's products run on several
 //! threads, each output written by one task summing in a fixed order (dot products are
@@ -51,6 +63,7 @@ use super::{Integrator, StepStats, zeros};
 use crate::error::{Error, Result};
 use crate::forces::ForceField;
 use crate::forces::jacobian::{Jacobian, obstacle_blocks, spring_blocks};
+use crate::forces::obstacle::penetration;
 use crate::model::Model;
 use crate::state::State;
 
@@ -480,6 +493,8 @@ impl ImplicitEuler {
     /// Refills `M - h D - h^2 K` at `(x, v)`, and `K v` per particle, in three parallel passes
     /// that each write only their own outputs (spring blocks; per-particle terms; block
     /// columns gathering their springs in spring order): the same bits on any thread count.
+    /// `self.f` must hold the force at `(x, v)` (for the obstacles' contacts that start within
+    /// the step).
     fn assemble(
         &mut self,
         model: &Model,
@@ -514,6 +529,9 @@ impl ImplicitEuler {
         // 2. per free particle: mass, obstacles and anchors on the diagonal, and K v
         let p = &self.pattern;
         let (spring_b, spring_on) = (&self.spring_b, &self.op.on);
+        // the force at (x, v), evaluated before the assembly: with it, where a particle would be
+        // at the step's end if nothing changed (explicit Euler's prediction)
+        let (f, inv_mass) = (&self.f, model.inv_masses());
         self.diag_extra
             .par_iter_mut()
             .zip(self.kv_free.par_iter_mut())
@@ -532,7 +550,19 @@ impl ImplicitEuler {
                     }
                 }
                 for o in model.obstacles() {
-                    let (k, d) = obstacle_blocks(o, x[i], v[i], mode);
+                    let (mut k, mut d) = obstacle_blocks(o, x[i], v[i], mode);
+                    if k == Matrix3::zeros()
+                        && d == Matrix3::zeros()
+                        && let Some((_, n)) =
+                            penetration(&o.shape, x[i] + (v[i] + f[i] * (h * inv_mass[i])) * h)
+                    {
+                        // outside now, inside by the step's end: the penalty's spring and damper
+                        // act in this step's system already (see the module's notes on contacts
+                        // that start within a step)
+                        let nn = n * n.transpose();
+                        k = -nn * o.stiffness;
+                        d = -nn * o.damping;
+                    }
                     block -= d * h + k * h2;
                     acc += k * v[i];
                 }
@@ -1057,7 +1087,9 @@ mod tests {
         let (x, v, h) = (&state.x, &state.v, 1.0 / 60.0);
         let options = ImplicitOptions { solver: LinearSolver::Cholesky, ..Default::default() };
         let mut ie = ImplicitEuler::new(&model, options).unwrap();
-        ie.assemble(&model, &ForceField::new(&model), x, v, h);
+        let mut forces = ForceField::new(&model);
+        forces.eval(&model, x, v, &mut ie.f);
+        ie.assemble(&model, &forces, x, v, h);
         let nf = ie.pattern.particle.len();
         let y: Vec<Vector3<f64>> = (0..nf)
             .map(|a| Vector3::new((a as f64).sin(), (0.7 * a as f64).cos(), 1.0 - (a % 5) as f64))
@@ -1138,7 +1170,9 @@ mod tests {
         let x: Vec<Vector3<f64>> = model.initial().x.iter().map(|p| p * 1.1 + rng.vec3(0.01)).collect();
         let v: Vec<Vector3<f64>> = x.iter().map(|_| rng.vec3(1.0)).collect();
         let mut ie = ImplicitEuler::new(&model, ImplicitOptions::default()).unwrap();
-        ie.assemble(&model, &ForceField::new(&model), &x, &v, 1.0 / 60.0);
+        let mut forces = ForceField::new(&model);
+        forces.eval(&model, &x, &v, &mut ie.f);
+        ie.assemble(&model, &forces, &x, &v, 1.0 / 60.0);
         let mg = ie.multigrid.as_mut().unwrap();
         mg.refresh(&ie.op).unwrap();
         let (agg, p, coarse) = mg.fine_level_dense();
@@ -1195,7 +1229,9 @@ mod tests {
         let (x, v, h) = (&state.x, &state.v, 1.0 / 60.0);
         let options = ImplicitOptions { solver: LinearSolver::Cholesky, ..Default::default() };
         let mut ie = ImplicitEuler::new(&model, options).unwrap();
-        ie.assemble(&model, &ForceField::new(&model), x, v, h);
+        let mut forces = ForceField::new(&model);
+        forces.eval(&model, x, v, &mut ie.f);
+        ie.assemble(&model, &forces, x, v, h);
         let p = &ie.pattern;
         let nf = p.particle.len();
         let mut free = vec![usize::MAX; model.particle_count()];
@@ -1216,7 +1252,14 @@ mod tests {
             let i = i as usize;
             add(a, a, Matrix3::identity() * model.masses()[i]);
             for o in model.obstacles() {
-                let (k, d) = obstacle_blocks(o, x[i], v[i], mode);
+                let (mut k, mut d) = obstacle_blocks(o, x[i], v[i], mode);
+                // a contact that starts within the step acts from its start
+                if k == Matrix3::zeros() && d == Matrix3::zeros() {
+                    let end = x[i] + (v[i] + ie.f[i] * (h * model.inv_masses()[i])) * h;
+                    if let Some((_, n)) = crate::forces::obstacle::penetration(&o.shape, end) {
+                        (k, d) = (-n * n.transpose() * o.stiffness, -n * n.transpose() * o.damping);
+                    }
+                }
                 add(a, a, -(d * h + k * h * h));
             }
         }
