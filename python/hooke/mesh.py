@@ -89,8 +89,8 @@ def tetrahedralize(surface: TriMesh, spacing: float = 0.1, method: str = "bcc", 
     ``method="bcc"``: a body-centred cubic lattice (dihedral angles 60 and 90 degrees);
     ``method="delaunay"``: jittered lattice points (deterministic for ``seed``) joined by an
     exact-predicate Delaunay triangulation. Inside is decided by the generalised winding number,
-    so scans with small holes mesh; kept are the tets inside (all vertices, or some and the
-    centroid) plus those holding a surface vertex, so every surface vertex embeds, and the
+    so scans with small holes mesh; kept are the tets inside (three or four vertices, or two and
+    the centroid) plus those holding a surface vertex, so every surface vertex embeds, and the
     outer vertices are moved to 0.3 spacings outside the surface where the tets' quality
     allows: the volume (and a soft body's mass) comes within that layer's volume of the
     solid's. A surface that encloses no volume raises ``ValueError``.

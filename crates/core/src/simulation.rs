@@ -171,14 +171,9 @@ impl Simulation {
     }
 
     /// Contacts of the current state: particles inside obstacles, and the external forces'
-    /// contacts as of their last refresh (current when [`Self::externals_fresh`]).
+    /// contacts as of their last refresh (current after [`Self::refresh_externals`]).
     pub fn contact_count(&self) -> u32 {
         self.count_contacts() + self.forces.externals().iter().map(|e| e.stats().contacts).sum::<u32>()
-    }
-
-    /// Whether the external forces were refreshed at the current state.
-    pub fn externals_fresh(&self) -> bool {
-        self.externals_fresh
     }
 
     /// Advances `n` steps (stopping at the first error).
@@ -266,15 +261,9 @@ impl Simulation {
     /// external forces refreshed at it first.
     pub fn energy(&mut self) -> Result<Energy> {
         self.refresh_externals()?;
-        Ok(self.energy_as_refreshed())
-    }
-
-    /// Energies of the current state [J], the external forces' as of their last refresh
-    /// (current when [`Self::externals_fresh`]).
-    pub fn energy_as_refreshed(&self) -> Energy {
         let mut e = forces::energy(&self.model, &self.state);
         e.contact += self.forces.external_energy(&self.state.x);
-        e
+        Ok(e)
     }
 
     /// The external forces, in the order they were added.

@@ -39,7 +39,6 @@ pub fn scalar_or_n(a: &PyArrayLikeDyn<'_, f64, AllowTypeChange>, n: usize, what:
     }
 }
 
-/// An `(N, k)` int64 index array as rows, checked to be non-negative.
 /// An index array argument: anything `np.asarray` takes whose values are integers. Floats
 /// convert only when every value is a whole number (numpy's cast would truncate 1.9 to 1
 /// silently); booleans, strings and objects are refused.
@@ -85,6 +84,7 @@ impl<'py> std::ops::Deref for Indices<'py> {
     }
 }
 
+/// An `(N, k)` int64 index array as rows, checked to be non-negative.
 pub fn index_rows<const K: usize>(
     a: &PyArrayLikeDyn<'_, i64, AllowTypeChange>,
     what: &str,

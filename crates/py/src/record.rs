@@ -570,11 +570,10 @@ impl Recorder {
         })
         .to_string();
         let cloud = self.positions(sim);
-        let t = sim.state().t;
-        self.send(Frame { t, cloud, energy: Some(energy), scene })?;
-        self.last_frame_time = Some(t);
+        self.send(Frame { t: state.t, cloud, energy: Some(energy), scene })?;
+        self.last_frame_time = Some(state.t);
         if scene {
-            self.last_scene = Some(t);
+            self.last_scene = Some(state.t);
         }
         self.frames += 1;
         self.last_logged_step = Some(sim.steps());
@@ -778,11 +777,13 @@ fn entity(stamp: Timestamp, id: String) -> SceneEntity {
 }
 
 /// The obstacles' entities.
+/// The colour of every static obstacle.
+const OBSTACLE_GREY: Color = Color { r: 0.6, g: 0.6, b: 0.6, a: 0.6 };
+
 fn obstacle_entities(model: &Model, stamp: Timestamp) -> Vec<SceneEntity> {
     let mut entities = Vec::new();
     for (k, o) in model.obstacles().iter().enumerate() {
         let mut e = entity(stamp, format!("obstacle{k}"));
-        let grey = Some(Color { r: 0.6, g: 0.6, b: 0.6, a: 0.6 });
         match &o.shape {
             Shape::Sphere(s) => e.spheres.push(SpherePrimitive {
                 pose: Some(Pose {
@@ -790,7 +791,7 @@ fn obstacle_entities(model: &Model, stamp: Timestamp) -> Vec<SceneEntity> {
                     orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
                 }),
                 size: Some(Vector3 { x: 2.0 * s.radius, y: 2.0 * s.radius, z: 2.0 * s.radius }),
-                color: grey,
+                color: Some(OBSTACLE_GREY),
             }),
             Shape::Plane(p) => {
                 // a thin slab whose top face is the plane: rotate +y onto the normal
@@ -808,7 +809,7 @@ fn obstacle_entities(model: &Model, stamp: Timestamp) -> Vec<SceneEntity> {
                         orientation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
                     }),
                     size: Some(Vector3 { x: 10.0, y: 0.01, z: 10.0 }),
-                    color: grey,
+                    color: Some(OBSTACLE_GREY),
                 })
             }
         }
@@ -820,7 +821,7 @@ fn obstacle_entities(model: &Model, stamp: Timestamp) -> Vec<SceneEntity> {
         e.triangles.push(TriangleListPrimitive {
             pose: identity_pose(),
             points: m.surface.vertices.iter().map(point).collect(),
-            color: Some(Color { r: 0.6, g: 0.6, b: 0.6, a: 0.6 }),
+            color: Some(OBSTACLE_GREY),
             indices: m.surface.triangles.iter().flat_map(|t| t.iter().copied()).collect(),
             ..Default::default()
         });

@@ -35,9 +35,9 @@
 //! outside that explicit Euler's prediction `x + h (v + h f / m)` puts inside gets the
 //! penalty's spring and damper in the system from the start: it stops near where the step
 //! began, at most a step's travel short of the surface, a cushion that closes over the next
-//! steps. (With the Coulomb friction linearised by its
-//! secant, see [`crate::forces::jacobian`], a soft torus dropped on a floor of k = 1e5 peaked
-//! at 18.9 J from its 11.0 J, where it had reached 4.8 kJ.)
+//! steps. With this and the Coulomb friction linearised by its secant (see
+//! [`crate::forces::jacobian`]), a soft torus dropped on a floor of k = 1e5 never exceeds the
+//! 11.0 J it starts with, where it had reached 4.8 kJ.
 //!
 //! First order, unconditionally stable (on linear springs), with numerical damping that grows
 //! with `h`. The assembly, the spring operator and the multigrid's products run on several

@@ -97,7 +97,7 @@ impl Prolong {
     }
 }
 
-/// What refreshes a level's prolongation blocks from its matrix: `P = (I - w D_f^-1 A_f) P0`
+/// What refreshes the fine level's prolongation blocks from its matrix: `P = (I - w D_f^-1 A_f) P0`
 /// of the filtered matrix `A_f`: the level's matrix with only the blocks between neighbours
 /// that the aggregation followed (on the fine level, the strong springs), the dropped blocks
 /// added to the diagonal so that row sums stay.
@@ -150,8 +150,9 @@ impl Work {
 #[derive(Debug, Clone)]
 pub(crate) struct Multigrid {
     prolong: Vec<Prolong>,
-    /// Per level: how its prolongation follows the matrix (`None`: fixed, from the graph).
-    smoothing: Vec<Option<Smoothing>>,
+    /// How the fine level's prolongation follows the matrix (`None`: no levels); the coarse
+    /// levels' are fixed, from the graph.
+    fine_smoothing: Option<Smoothing>,
     ap: Vec<Rect>,
     /// The coarse matrices, levels 1 and up.
     coarse: Vec<Bsr>,
@@ -188,7 +189,7 @@ impl Multigrid {
         let mut work = vec![Work::new(n)];
         let stalled = |count: usize, n: usize| count as f64 > 0.8 * n as f64;
         let mut strong = strong;
-        let mut smoothing = Vec::new();
+        let mut fine_smoothing = None;
         while graph.len() > COARSEST && prolong.len() < 12 {
             let strong_level = strong.take().and_then(|s| {
                 let a = aggregate(&s);
@@ -203,7 +204,7 @@ impl Multigrid {
                 break; // coarsening stalled
             }
             let p = smoothed_prolongation(along, &agg, count);
-            smoothing.push(prolong.is_empty().then(|| {
+            if prolong.is_empty() {
                 let (mut kept, mut kept_start) = (Vec::new(), vec![0u32]);
                 if along_strong.is_some() {
                     for (a, nb) in along.iter().enumerate() {
@@ -215,8 +216,8 @@ impl Multigrid {
                         kept_start.push(kept.len() as u32);
                     }
                 }
-                Smoothing { agg: agg.clone(), kept, kept_start }
-            }));
+                fine_smoothing = Some(Smoothing { agg: agg.clone(), kept, kept_start });
+            }
             // A P: fine row i reaches the coarse nodes of itself and its neighbours
             let mut rect = Rect { start: vec![0], ..Default::default() };
             for (i, nb) in graph.iter().enumerate() {
@@ -257,7 +258,7 @@ impl Multigrid {
         let dense_rhs = DVector::zeros(if graph.len() > DENSE_LIMIT { 0 } else { 3 * graph.len() });
         Self {
             prolong,
-            smoothing,
+            fine_smoothing,
             ap,
             coarse,
             dinv: (0..levels).map(|l| vec![Matrix3::zeros(); work[l].b.len()]).collect(),
@@ -291,7 +292,7 @@ impl Multigrid {
         for i in 0..m {
             self.coarse[0].row_blocks(i, &mut |j, b| ad.fixed_view_mut::<3, 3>(3 * i, 3 * j).copy_from(&b));
         }
-        let agg = self.smoothing[0].as_ref().expect("the fine level follows the matrix").agg.clone();
+        let agg = self.fine_smoothing.as_ref().expect("the fine level follows the matrix").agg.clone();
         (agg, pd, ad)
     }
 
@@ -310,7 +311,9 @@ impl Multigrid {
             // diagonal extra (mass, obstacles, anchors) is positive semi-definite
             self.lmax[l] =
                 if l == 0 { 2.0 } else { SAFETY * largest_eigenvalue(op, dinv, &mut self.work[l]) };
-            if let Some(sm) = &self.smoothing[l] {
+            if l == 0
+                && let Some(sm) = &self.fine_smoothing
+            {
                 smooth_from_matrix(op, sm, 4.0 / (3.0 * self.lmax[l]), &mut self.prolong[l]);
             }
             galerkin(op, &self.prolong[l], &mut self.ap[l], &mut rest[0]);

@@ -10,12 +10,13 @@
 //!
 //! Inside/outside is the generalised winding number ([`super::winding`]), `|w| >= 1/2`, so a
 //! scan with small holes still meshes. Kept: every tet inside (three or four of its vertices,
-//! or two and its centroid: `solid_tets`), and every tet that contains a surface vertex, so that each
-//! surface vertex embeds in the result. That layer reaches up to a spacing past the surface in
-//! lattice steps; the outer vertices are then moved to [`LAYER`] spacings outside their
-//! closest surface points (`conform`), as far as the tets keep their quality (dihedral angles
-//! within 10 to 170 degrees) and every surface vertex stays in a tet, so that the mesh's
-//! boundary, which collisions use, follows the surface: a box's faces come out nearly flat. Vertices are renumbered in lattice order; the result
+//! or two and its centroid: `by_vertices`, `solid_tets`), and every tet that contains a
+//! surface vertex, so that each surface vertex embeds in the result. That layer reaches up to
+//! a spacing past the surface in lattice steps; the outer vertices are then moved to [`LAYER`]
+//! spacings outside their closest surface points (`conform`), as far as the tets keep their
+//! quality (dihedral angles within 10 to 170 degrees) and every surface vertex stays in a
+//! tet, so that the mesh's boundary, which collisions use, follows the surface: a box's faces
+//! come out nearly flat. Vertices are renumbered in lattice order; the result
 //! is the same for the same input on any thread count.
 
 use nalgebra::Vector3;
@@ -345,10 +346,9 @@ fn bcc(
                 for i in 0..nx {
                     for m in 0..4 {
                         if let Some(t) = tet_of(a, i, j, k, m) {
-                            match t.iter().filter(|&&v| inside[v as usize]).count() {
-                                0 | 1 => {}
-                                2 => mixed.push((id(a, i, j, k, m), t)),
-                                _ => keep[id(a, i, j, k, m)] = true,
+                            match by_vertices(&t, &inside) {
+                                Some(solid) => keep[id(a, i, j, k, m)] = solid,
+                                None => mixed.push((id(a, i, j, k, m), t)),
                             }
                         }
                     }
@@ -481,9 +481,9 @@ fn jittered_delaunay(
         })
         .collect();
     let full = TetMesh::from_parts_unchecked(points, sound);
-    let count = |t: &[u32; 4]| t.iter().filter(|&&v| point_inside[v as usize]).count();
-    let mut keep: Vec<bool> = full.tets.iter().map(|t| count(t) >= 3).collect();
-    let mixed: Vec<usize> = (0..full.tets.len()).filter(|&t| count(&full.tets[t]) == 2).collect();
+    let decided: Vec<Option<bool>> = full.tets.iter().map(|t| by_vertices(t, &point_inside)).collect();
+    let mut keep: Vec<bool> = decided.iter().map(|d| d.unwrap_or(false)).collect();
+    let mixed: Vec<usize> = (0..full.tets.len()).filter(|&t| decided[t].is_none()).collect();
     let tets: Vec<[u32; 4]> = mixed.iter().map(|&t| full.tets[t]).collect();
     for (&t, solid) in mixed.iter().zip(solid_tets(&tets, &full.vertices, winding)) {
         keep[t] = solid;
@@ -499,6 +499,16 @@ fn jittered_delaunay(
     }
     let tets = full.tets.iter().zip(&keep).filter(|&(_, &k)| k).map(|(t, _)| *t).collect();
     Ok((TetMesh::from_parts_unchecked(full.vertices, tets), point_inside))
+}
+
+/// Whether a tet belongs to the solid by its vertices alone: three or four inside, yes; at
+/// most one, no; two: `None`, for [`solid_tets`] to decide.
+fn by_vertices(t: &[u32; 4], inside: &[bool]) -> Option<bool> {
+    match t.iter().filter(|&&v| inside[v as usize]).count() {
+        0 | 1 => Some(false),
+        2 => None,
+        _ => Some(true),
+    }
 }
 
 /// Whether each of `tets`, two of whose four vertices are inside, belongs to the solid: its
