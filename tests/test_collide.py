@@ -154,6 +154,22 @@ def test_a_soft_cube_rests_on_a_mesh_obstacle_and_open_meshes_are_refused() -> N
         hooke.ModelBuilder().add_obstacle_mesh(table.vertices, open_mesh)
 
 
+def test_a_fast_particle_landing_on_a_stiff_mesh_obstacle_gains_no_energy() -> None:
+    # 5 mm above a mesh table at 3 m/s, under implicit Euler at 240 Hz: a step would end 7.5 mm
+    # deep, storing k d^2 / 2 = 2.8 J from a fall worth 0.45 mJ, had the penalty waited for the
+    # contact to begin (the energy rose to 1.3 J); it acts in the step's system from its start
+    table = hooke.mesh.box((1.0, 0.2, 1.0))  # top at y = 0.1
+    b = hooke.ModelBuilder(gravity=(0.0, -9.81, 0.0))
+    b.add_obstacle_mesh(table.vertices, table.triangles, stiffness=1e5, damping=0.0)
+    b.add_particle((0.01, 0.105, 0.02), mass=1e-4, velocity=(0.0, -3.0, 0.0))
+    sim = hooke.Simulation(b.build(), integrator=hooke.ImplicitEuler(solver="cholesky"), dt=1 / 240)
+    e0 = sim.energy().total
+    for _ in range(20):
+        sim.step()
+        assert sim.energy().total <= e0 + 1e-9
+    assert sim.positions[0, 1] > 0.098
+
+
 def test_self_collision_of_a_folded_strip_is_detected() -> None:
     strip = hooke.mesh.tet_box((2.0, 0.1, 0.1), (20, 1, 1))
     v = strip.vertices.copy()

@@ -260,6 +260,11 @@ pub struct StaticObstacles {
     stiffness: f64,
     damping: f64,
     stats: ExternalStats,
+    /// The step and gravity of the last `begin_step_ahead` (implicit Euler's): a particle
+    /// outside that `x + h (v + h g)` puts inside has the penalty's spring and damper in the
+    /// Jacobian diagonals from the step's start (see
+    /// [`hooke_core::ExternalForce::begin_step_ahead`]).
+    lookahead: Option<(f64, Vector3<f64>)>,
 }
 
 impl StaticObstacles {
@@ -283,7 +288,7 @@ impl StaticObstacles {
                 });
             }
         }
-        Ok(Self { obstacles, stiffness: k, damping: c, stats: ExternalStats::default() })
+        Ok(Self { obstacles, stiffness: k, damping: c, stats: ExternalStats::default(), lookahead: None })
     }
 
     /// Moves every particle inside an obstacle onto its surface (obstacles in order).
@@ -310,6 +315,19 @@ impl ExternalForce for StaticObstacles {
             .map(|p| self.obstacles.iter().filter(|o| o.signed_distance(p).0 < 0.0).count() as u32)
             .sum();
         self.stats = ExternalStats { contacts, seconds: start.elapsed().as_secs_f64() };
+        self.lookahead = None;
+        Ok(())
+    }
+
+    fn begin_step_ahead(
+        &mut self,
+        model: &Model,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        h: f64,
+    ) -> hooke_core::Result<()> {
+        self.begin_step(model, x, v)?;
+        self.lookahead = (h > 0.0).then_some((h, model.gravity()));
         Ok(())
     }
 
@@ -325,23 +343,31 @@ impl ExternalForce for StaticObstacles {
     fn add_jacobian_diagonals(
         &self,
         x: &[Vector3<f64>],
-        _v: &[Vector3<f64>],
+        v: &[Vector3<f64>],
         kd: &mut [Matrix3<f64>],
         dd: &mut [Matrix3<f64>],
     ) {
         let (k, c) = (self.stiffness, self.damping);
-        kd.par_iter_mut().zip(dd.par_iter_mut()).zip(x.par_iter()).with_min_len(1024).for_each(
-            |((kb, db), x)| {
+        let ahead = self.lookahead;
+        kd.par_iter_mut()
+            .zip(dd.par_iter_mut())
+            .zip(x.par_iter().zip(v.par_iter()))
+            .with_min_len(1024)
+            .for_each(|((kb, db), (x, v))| {
                 for o in &self.obstacles {
-                    let (sd, n) = o.signed_distance(x);
-                    if sd < 0.0 {
-                        let nn = n * n.transpose();
-                        *kb -= nn * k;
-                        *db -= nn * c;
+                    let (sd, mut n) = o.signed_distance(x);
+                    if sd >= 0.0 {
+                        // outside now: inside where the step is heading?
+                        match ahead.map(|(h, g)| o.signed_distance(&(x + (v + g * h) * h))) {
+                            Some((sd, na)) if sd < 0.0 => n = na,
+                            _ => continue,
+                        }
                     }
+                    let nn = n * n.transpose();
+                    *kb -= nn * k;
+                    *db -= nn * c;
                 }
-            },
-        );
+            });
     }
 
     fn energy(&self, x: &[Vector3<f64>]) -> f64 {

@@ -15,6 +15,23 @@
 //! f_p  += F,   f_j -= w_j F
 //! ```
 //!
+//! Under implicit Euler, which linearises the forces at the step's start, a contact found
+//! only there would wait a step: a point just outside would come out of the step as deep as
+//! its speed takes it (two cubes closing at 3 m/s with `k_c` = 2e5 went from 3.9 J to 77 J).
+//! So [`ContactForces::begin_step_ahead`](hooke_core::ExternalForce::begin_step_ahead) also
+//! detects where the step heads, `x~ = x + h (v + h g)`, and adds each point found there that
+//! penetrates nothing at `x0`, linearised about `x~`, with its depth capped by how far the point
+//! has moved along `-r` since the step's start:
+//!
+//! ```text
+//! d = min(d~ - (s(x) - s(x~)) . r,  -(s(x) - s(x0)) . r)
+//! ```
+//!
+//! zero at `x0`: no force and no energy until the point moves in, but the penalty's spring
+//! and damper (`K_c`, `D_c` without friction) in the Jacobians from the start, so that the
+//! step's system stops it. These contacts are not reported ([`ContactForces::contacts`]), and
+//! the true Jacobians of the simulation (`Simulation::jacobians`) leave them out.
+//!
 //! The friction term is the regularised Coulomb law of the obstacles
 //! ([`hooke_core::forces::obstacle::FRICTION_EPS`]); `mu = 0` (`ContactParams`' default; the
 //! model's `CollisionSettings` default to 0.5) leaves it out.
@@ -74,8 +91,11 @@ struct Contact {
     w: [f64; 4],
     d0: f64,
     r: Vector3<f64>,
-    /// `x_p - sum w_j x_j` at the start of the step.
+    /// `x_p - sum w_j x_j` where the contact was found (the step's start; for one found ahead,
+    /// where the step is heading).
     s0: Vector3<f64>,
+    /// For a contact found ahead (see the module docs): `x_p - sum w_j x_j` at the step's start.
+    start: Option<Vector3<f64>>,
 }
 
 impl Contact {
@@ -87,9 +107,16 @@ impl Contact {
         }
         s
     }
+    /// The depth at `x`, linearised about where the contact was found; for one found ahead, at
+    /// most how far the point has moved along `-r` since the step's start (zero there).
     #[inline]
     fn depth(&self, x: &[Vector3<f64>]) -> f64 {
-        self.d0 - (self.rel(x) - self.s0).dot(&self.r)
+        let s = self.rel(x);
+        let d = self.d0 - (s - self.s0).dot(&self.r);
+        match self.start {
+            Some(start) => d.min(-(s - start).dot(&self.r)),
+            None => d,
+        }
     }
     /// The particles `(p, j0..j3)` and their coefficients `a = (1, -w_0, ..., -w_3)`.
     #[inline]
@@ -231,11 +258,17 @@ impl ContactForces {
     ) -> impl Iterator<Item = ([u32; 5], [f64; 5], Matrix3<f64>, Matrix3<f64>)> + 'a {
         self.contacts.iter().filter_map(move |c| {
             let depth = c.depth(x);
-            (depth > 0.0).then(|| {
-                let (kc, dc) = contact_blocks(&self.params, c.r, depth, c.rel_velocity(v));
-                let (ends, a) = c.ends();
-                (ends, a, kc, dc)
-            })
+            let (kc, dc) = if depth > 0.0 {
+                contact_blocks(&self.params, c.r, depth, c.rel_velocity(v))
+            } else if c.start.is_some() {
+                // found ahead, not yet touching: the penalty's spring and damper, no friction
+                let rr = c.r * c.r.transpose();
+                (rr * -self.params.stiffness, rr * -self.params.damping)
+            } else {
+                return None;
+            };
+            let (ends, a) = c.ends();
+            Some((ends, a, kc, dc))
         })
     }
 
@@ -243,6 +276,31 @@ impl ContactForces {
     /// the contacts about them.
     pub fn detect(&mut self, x: &[Vector3<f64>]) -> Result<()> {
         let start = Instant::now();
+        let c = self.find(x)?;
+        self.contacts = (0..c.len()).map(|i| self.contact(&c, i, x)).collect();
+        self.last = c;
+        self.stats =
+            ExternalStats { contacts: self.contacts.len() as u32, seconds: start.elapsed().as_secs_f64() };
+        Ok(())
+    }
+
+    /// Contact `i` of `c`, found at `x`, linearised about `x`.
+    fn contact(&self, c: &Contacts, i: usize, x: &[Vector3<f64>]) -> Contact {
+        let mut k = Contact {
+            p: c.particles[i],
+            tet: self.tets[c.tets[i] as usize],
+            w: c.weights[i],
+            d0: c.depths[i],
+            r: c.directions[i],
+            s0: Vector3::zeros(),
+            start: None,
+        };
+        k.s0 = k.rel(x);
+        k
+    }
+
+    /// The points that penetrate bodies at positions `x`, with their depths.
+    fn find(&mut self, x: &[Vector3<f64>]) -> Result<Contacts> {
         let bodies = Bodies {
             positions: x,
             tets: &self.tets,
@@ -263,27 +321,19 @@ impl ContactForces {
             });
         }
         let hits = self.hash.detect_unchecked(&bodies, &self.params.config);
-        let c = self.depth.compute(&bodies, &hits)?;
-        self.contacts = (0..c.len())
-            .map(|i| {
-                let tet = self.tets[c.tets[i] as usize];
-                let mut k = Contact {
-                    p: c.particles[i],
-                    tet,
-                    w: c.weights[i],
-                    d0: c.depths[i],
-                    r: c.directions[i],
-                    s0: Vector3::zeros(),
-                };
-                k.s0 = k.rel(x);
-                k
-            })
-            .collect();
-        self.last = c;
-        self.stats =
-            ExternalStats { contacts: self.contacts.len() as u32, seconds: start.elapsed().as_secs_f64() };
-        Ok(())
+        self.depth.compute(&bodies, &hits)
     }
+}
+
+/// Where a step of `h` heads: `x + h (v + h g)` (explicit Euler's prediction with gravity
+/// alone, which takes a particle at rest `g h^2` on), fixed particles where they are.
+pub(crate) fn heading(model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>], h: f64) -> Vec<Vector3<f64>> {
+    let g = model.gravity();
+    x.iter()
+        .zip(v)
+        .zip(model.fixed())
+        .map(|((x, v), &fixed)| if fixed { *x } else { x + (v + g * h) * h })
+        .collect()
 }
 
 impl ExternalForce for ContactForces {
@@ -301,6 +351,37 @@ impl ExternalForce for ContactForces {
             });
         }
         Ok(self.detect(x)?)
+    }
+
+    fn begin_step_ahead(
+        &mut self,
+        model: &Model,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        h: f64,
+    ) -> hooke_core::Result<()> {
+        self.begin_step(model, x, v)?;
+        let ahead = heading(model, x, v, h);
+        let valid = h.is_finite() && h > 0.0;
+        if !valid || ahead.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+            return Ok(());
+        }
+        let start = Instant::now();
+        let c = self.find(&ahead)?;
+        let mut touching = vec![false; x.len()];
+        for k in &self.contacts {
+            touching[k.p as usize] = true;
+        }
+        for i in 0..c.len() {
+            if touching[c.particles[i] as usize] {
+                continue;
+            }
+            let mut k = self.contact(&c, i, &ahead);
+            k.start = Some(k.rel(x));
+            self.contacts.push(k);
+        }
+        self.stats.seconds += start.elapsed().as_secs_f64();
+        Ok(())
     }
 
     fn add_forces(&self, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]) {

@@ -306,3 +306,61 @@ fn listed_coupling_blocks_give_the_coupling_product() {
         assert!((dy[p] - by_d[p]).norm() <= 1e-9 * (1.0 + dy[p].norm()), "D at {p}");
     }
 }
+
+#[test]
+fn contacts_found_ahead_act_in_the_jacobians_only_until_they_touch() {
+    // P's bottom face 2 cm above Q's top (no vertex of Q under it), closing at 3 m/s: with
+    // h = 0.01 the step heads 1 cm into Q. Implicit Euler's refresh (begin_step_ahead) gives
+    // P's vertices that end inside the contacts found there, in the Jacobians from the start
+    // (the blocks detection at the step's end gives), and no force or energy until they are in.
+    let mut s = SceneBuilder::new();
+    s.add_cube_grid([2, 2, 2], Vector3::zeros(), 0.5);
+    let (_, first) = s.add_cube_grid([1, 1, 1], Vector3::new(0.55, 1.02, 0.55), 0.4);
+    let (k, c, h) = (2e5, 3.0, 0.01);
+    let mut f = forces_for(&s, k, c);
+    let mut b = ModelBuilder::new();
+    b.set_gravity([0.0; 3]).unwrap(); // the step heads to x + h (v + h g)
+    for p in &s.positions {
+        b.add_particle([p.x, p.y, p.z], 1.0, [0.0; 3]).unwrap();
+    }
+    let model = b.build().unwrap();
+    let x = s.positions.clone();
+    let n = x.len();
+    let v: Vec<_> = (0..n)
+        .map(|i| if i >= first as usize { Vector3::new(0.0, -3.0, 0.0) } else { Vector3::zeros() })
+        .collect();
+    let moved = |t: f64| -> Vec<Vector3<f64>> { x.iter().zip(&v).map(|(x, v)| x + v * t).collect() };
+    let (half, end) = (moved(h / 2.0), moved(h));
+    let diagonals = |f: &ContactForces, x: &[Vector3<f64>], v: &[Vector3<f64>]| {
+        let (mut kd, mut dd) = (vec![Matrix3::zeros(); n], vec![Matrix3::zeros(); n]);
+        f.add_jacobian_diagonals(x, v, &mut kd, &mut dd);
+        (kd, dd)
+    };
+    // the reference: detection at the step's end
+    let mut at_end = forces_for(&s, k, c);
+    at_end.detect(&end).unwrap();
+    assert!(at_end.contacts().len() >= 4, "P's bottom face ends inside Q");
+    let still = vec![Vector3::zeros(); n];
+    let (k_end, d_end) = diagonals(&at_end, &end, &still);
+    for ahead in [false, true] {
+        if ahead {
+            f.begin_step_ahead(&model, &x, &v, h).unwrap();
+        } else {
+            f.begin_step(&model, &x, &v).unwrap();
+        }
+        // nothing penetrates at the start: no contacts reported, no force, no energy
+        assert_eq!((f.contacts().len(), f.stats().contacts), (0, 0));
+        assert!(total_force(&f, &x, &v).iter().all(|g| *g == Vector3::zeros()));
+        assert_eq!(f.energy(&x), 0.0);
+        assert_eq!(f.couples(), ahead);
+        let (kd, dd) = diagonals(&f, &x, &v);
+        let zero = vec![Matrix3::zeros(); n];
+        assert_eq!((kd, dd), if ahead { (k_end.clone(), d_end.clone()) } else { (zero.clone(), zero) });
+    }
+    // halfway, still outside: no force; at the step's end the same force and energy as the
+    // contacts found there
+    assert!(total_force(&f, &half, &v).iter().all(|g| *g == Vector3::zeros()));
+    assert_eq!(total_force(&f, &end, &still), total_force(&at_end, &end, &still));
+    assert_eq!(f.energy(&end), at_end.energy(&end));
+    assert!(f.energy(&end) > 0.0);
+}

@@ -237,3 +237,89 @@ fn cholesky_factorises_the_coupled_contact_system_exactly() {
         assert!((va - vb).norm() < 1e-8 * scale, "particle {p}: {va:?} vs {vb:?}");
     }
 }
+
+/// A cube of side 0.12 closing at `speed` on a cube of side 0.2 from 2 cm, without gravity,
+/// with stiff frictionless contacts, under implicit Euler at 240 Hz.
+fn stiff_collision(speed: f64) -> (Simulation, Body, Body) {
+    let mut b = ModelBuilder::new();
+    b.set_gravity([0.0; 3]).unwrap();
+    let bottom = b.add_soft_body(&cube(0.2), 500.0, 2e4, 0.5, None).unwrap();
+    let top = b
+        .add_soft_body(&shifted(&cube(0.12), Vector3::new(0.013, 0.18, 0.007)), 500.0, 2e4, 0.5, None)
+        .unwrap();
+    b.enable_collisions(CollisionSettings {
+        stiffness: 2e5,
+        damping: 0.0,
+        self_collisions: false,
+        friction: 0.0,
+        ..Default::default()
+    })
+    .unwrap();
+    let config = IntegratorConfig::from_name("implicit_euler").unwrap();
+    let mut sim = Simulation::new(b.build().unwrap(), config, 1.0 / 240.0).unwrap();
+    let mut v = sim.state().v.clone();
+    for &p in &top.particles {
+        v[p as usize] = Vector3::new(0.0, -speed, 0.0);
+    }
+    sim.set_velocities(&v).unwrap();
+    hooke_collide::model::attach(&mut sim).unwrap();
+    (sim, bottom, top)
+}
+
+#[test]
+fn a_fast_stiff_collision_under_implicit_euler_gains_no_energy() {
+    // at 10 m/s a step closes 4.2 cm: contacts found only at each step's start would wait a
+    // step and then store k d^2 / 2 of centimetres at k = 2e5 (the total rose from 202 J to
+    // 263 J); the contacts that start within a step act in its system from the start
+    for speed in [3.0, 10.0] {
+        let (mut sim, bottom, top) = stiff_collision(speed);
+        let e0 = sim.energy().unwrap().total();
+        let mut touched = 0;
+        for _ in 0..48 {
+            sim.step().unwrap();
+            touched = touched.max(sim.last_step().contacts);
+            let e = sim.energy().unwrap().total();
+            assert!(
+                e <= e0 * (1.0 + 1e-9),
+                "at {speed} m/s the energy rose from {e0} to {e} J at t = {}",
+                sim.state().t
+            );
+        }
+        assert!(touched > 0, "the cubes never met");
+        // and the top cube stopped closing in: it moves no faster down than the cube it hit
+        let mean_vy =
+            |ps: &[u32]| ps.iter().map(|&p| sim.state().v[p as usize].y).sum::<f64>() / ps.len() as f64;
+        let (vt, vb) = (mean_vy(&top.particles), mean_vy(&bottom.particles));
+        assert!(vt >= vb - 0.05 * speed, "at {speed} m/s: top {vt}, bottom {vb} m/s");
+    }
+}
+
+#[test]
+fn stiffness_matrix_leaves_out_the_contacts_that_have_not_started() {
+    // closing, 2 cm apart: implicit Euler's refresh holds contacts found ahead, but the true
+    // derivatives (jacobians) have none: they equal those of the same state without collisions
+    let (mut sim, _, _) = stiff_collision(10.0);
+    sim.energy().unwrap(); // refreshes the contacts, ahead included
+    let with = sim.jacobians().unwrap();
+    let mut plain = Simulation::new(
+        sim.model().clone(),
+        IntegratorConfig::from_name("implicit_euler").unwrap(),
+        sim.dt(),
+    )
+    .unwrap();
+    plain.set_velocities(&sim.state().v.clone()).unwrap();
+    let without = plain.jacobians().unwrap();
+    let dense = |t: &hooke_core::forces::jacobian::Triplets| {
+        let n = 3 * sim.model().particle_count();
+        let mut m = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for ((&i, &j), &v) in t.rows.iter().zip(&t.cols).zip(&t.values) {
+            m[(i, j)] += v;
+        }
+        m
+    };
+    assert_eq!(dense(&with.0), dense(&without.0));
+    assert_eq!(dense(&with.1), dense(&without.1));
+    // the next step still finds them ahead: it starts the contact within itself
+    sim.step().unwrap();
+    assert_eq!(sim.last_step().contacts, 0);
+}

@@ -101,6 +101,7 @@ impl Simulation {
         check_dt(dt)?;
         self.dt = dt;
         self.integrator.reset();
+        self.externals_fresh = false; // the contacts that start within a step depend on it
         Ok(())
     }
     /// Steps taken so far.
@@ -164,10 +165,18 @@ impl Simulation {
     /// `set_velocities`).
     pub fn refresh_externals(&mut self) -> Result<()> {
         if !self.externals_fresh {
-            self.forces.begin_step(&self.model, &self.state.x, &self.state.v)?;
+            let ahead = self.lookahead();
+            self.forces.begin_step(&self.model, &self.state.x, &self.state.v, ahead)?;
             self.externals_fresh = true;
         }
         Ok(())
+    }
+
+    /// The step over which implicit Euler linearises the forces, for the external forces'
+    /// contacts that start within it ([`crate::ExternalForce::begin_step_ahead`]); `None` for
+    /// the explicit integrators, which evaluate the forces at every stage.
+    fn lookahead(&self) -> Option<f64> {
+        (!self.config.is_explicit()).then_some(self.dt)
     }
 
     /// Contacts of the current state: particles inside obstacles, and the external forces'
@@ -234,7 +243,14 @@ impl Simulation {
     pub fn jacobians(
         &mut self,
     ) -> Result<(crate::forces::jacobian::Triplets, crate::forces::jacobian::Triplets)> {
-        self.refresh_externals()?;
+        if self.lookahead().is_some() {
+            // the true derivatives: without the contacts that implicit Euler's system lets act
+            // before they start (the next step refreshes with them again)
+            self.forces.begin_step(&self.model, &self.state.x, &self.state.v, None)?;
+            self.externals_fresh = false;
+        } else {
+            self.refresh_externals()?;
+        }
         let (x, v) = (&self.state.x, &self.state.v);
         let (mut k, mut d) = crate::forces::jacobian::jacobians(&self.model, x, v);
         let n = x.len();

@@ -33,6 +33,22 @@ pub type BlockSink<'a> = dyn FnMut(u32, u32, &Matrix3<f64>, &Matrix3<f64>) + 'a;
 pub trait ExternalForce: Send + Sync + std::fmt::Debug {
     /// Refreshes what the force depends on (contacts) from the state at the start of a step.
     fn begin_step(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>]) -> Result<()>;
+    /// [`ExternalForce::begin_step`] for an integrator that linearises the forces at the start
+    /// of a step of `h` \[s\] (implicit Euler): the force may also look where the step is
+    /// heading, `x + h v`, so that a contact that starts within the step has its stiffness and
+    /// damping in the Jacobians from the start (its force still zero until it penetrates).
+    /// Linearised at the start alone, such a contact would be off for the whole step, and the
+    /// particle would come out of it as deep as its speed takes it. The default ignores `h`.
+    fn begin_step_ahead(
+        &mut self,
+        model: &Model,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        h: f64,
+    ) -> Result<()> {
+        let _ = h;
+        self.begin_step(model, x, v)
+    }
     /// Adds the force [N] at positions `x` and velocities `v` to `f`.
     fn add_forces(&self, x: &[Vector3<f64>], v: &[Vector3<f64>], f: &mut [Vector3<f64>]);
     /// Adds the diagonal blocks of `df/dx` (into `k`) and `df/dv` (into `d`), one per particle.

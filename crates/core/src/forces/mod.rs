@@ -209,10 +209,21 @@ impl ForceField {
         &self.external
     }
 
-    /// Lets every external force see the state at the start of a step (collision detection).
-    pub fn begin_step(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>]) -> crate::Result<()> {
+    /// Lets every external force see the state at the start of a step (collision detection);
+    /// `lookahead`: the step `h` of an integrator that linearises the forces at its start
+    /// ([`external::ExternalForce::begin_step_ahead`]).
+    pub fn begin_step(
+        &mut self,
+        model: &Model,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        lookahead: Option<f64>,
+    ) -> crate::Result<()> {
         for e in &mut self.external {
-            e.begin_step(model, x, v)?;
+            match lookahead {
+                Some(h) => e.begin_step_ahead(model, x, v, h)?,
+                None => e.begin_step(model, x, v)?,
+            }
         }
         Ok(())
     }
