@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -150,3 +152,25 @@ def test_tetrahedralize_spacing_defaults_to_a_tenth_of_a_metre() -> None:
     a, b = hooke.mesh.tetrahedralize(box), hooke.mesh.tetrahedralize(box, spacing=0.1)
     np.testing.assert_array_equal(a.tets, b.tets)
     np.testing.assert_array_equal(a.vertices, b.vertices)
+
+
+def test_points_far_outside_the_tets_are_extrapolated_with_a_warning() -> None:
+    cube = hooke.mesh.tet_box((1.0, 1.0, 1.0), (2, 2, 2))  # [-0.5, 0.5]^3
+    inside = np.array([[0.1, 0.2, 0.0], [-0.4, 0.4, 0.45], [0.5, 0.5, 0.5]])  # the last on a corner
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        e = hooke.mesh.embed(inside, cube)
+    assert len(e.outside) == 0
+    # a hair outside is listed but not warned about; 1.5 m out is both
+    near_far = np.array([[0.1, 0.2, 0.5 + 1e-6], [0.0, 0.0, 2.0]])
+    with pytest.warns(UserWarning, match=r"embed: 1 of 2 points lie outside every tet") as caught:
+        e = hooke.mesh.embed(near_far, cube)
+    assert sorted(e.outside.tolist()) == [0, 1]
+    assert caught[0].filename == __file__  # attributed to the caller
+    # a soft body's surface that the tets do not enclose
+    b = hooke.ModelBuilder()
+    with pytest.warns(UserWarning, match="add_soft_body's surface: 8 of 8 points"):
+        b.add_soft_body(cube, surface=hooke.mesh.box((2.0, 2.0, 2.0)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        b.add_soft_body(cube, surface=hooke.mesh.box((0.9, 0.9, 0.9)))

@@ -99,7 +99,12 @@ def tetrahedralize(surface: TriMesh, spacing: float = 0.1, method: str = "bcc", 
 
 
 def embed(points: npt.ArrayLike, tets: TetMesh) -> Embedding:
-    """Barycentric anchoring of ``points`` (P, 3) in ``tets``: ``tet_indices``, ``weights`` (rows sum to 1)."""
+    """Barycentric anchoring of ``points`` (P, 3) in ``tets``: ``tet_indices``, ``weights`` (rows sum to 1).
+
+    A point in no tet keeps the nearest one, with extrapolated weights (some negative), and is
+    listed in ``outside``; a ``UserWarning`` says how many lie more than a quarter of a tet's
+    height outside, since those swing with every deformation of their tet.
+    """
     return _native.mesh_embed(np.asarray(points, dtype=np.float64), tets)
 
 

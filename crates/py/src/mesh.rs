@@ -232,12 +232,42 @@ pub fn mesh_tetrahedralize(
     Ok(TetMesh { inner: py.detach(|| core::tetrahedralize(s, &options)).py()? })
 }
 
-/// Embeds `points` (P, 3) in `tets`.
+/// How far outside its tet a point may lie before [`warn_if_extrapolated`] warns: its
+/// smallest weight below minus this (a quarter of the tet's height beyond the face).
+const FAR_OUTSIDE: f64 = 0.25;
+
+/// A `UserWarning` when some of `e`'s points lie far outside every tet ([`FAR_OUTSIDE`]):
+/// their weights extrapolate the nearest tet, so they swing with its every deformation.
+/// `stacklevel` as `warnings.warn` takes it, counted from the native call.
+pub(crate) fn warn_if_extrapolated(
+    py: Python<'_>,
+    e: &core::Embedding,
+    what: &str,
+    stacklevel: i32,
+) -> PyResult<()> {
+    let (far, lowest) = e.extrapolated_beyond(FAR_OUTSIDE);
+    if far == 0 {
+        return Ok(());
+    }
+    let msg = format!(
+        "{what}: {far} of {} points lie outside every tet by more than {FAR_OUTSIDE} of its height \
+         (the farthest with weight {lowest:.3}); their positions are extrapolated from the nearest tet \
+         and swing with its every deformation (embed a surface the tets enclose, such as the one \
+         tetrahedralize filled; `Embedding.outside` lists every point outside)",
+        e.tet_indices.len()
+    );
+    let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    PyErr::warn(py, &category, &std::ffi::CString::new(msg).expect("no NUL in message"), stacklevel)
+}
+
+/// Embeds `points` (P, 3) in `tets`; warns when some lie far outside ([`warn_if_extrapolated`]).
 #[pyfunction]
 pub fn mesh_embed(py: Python<'_>, points: F64Like<'_>, tets: &TetMesh) -> PyResult<Embedding> {
     let p = rows3(&points, "points")?;
     let t = &tets.inner;
-    Ok(Embedding { inner: py.detach(|| core::embed(&p, t)).py()? })
+    let inner = py.detach(|| core::embed(&p, t)).py()?;
+    warn_if_extrapolated(py, &inner, "embed", 2)?; // from hooke.mesh.embed, to its caller
+    Ok(Embedding { inner })
 }
 
 /// Reads a surface file (.obj, .stl, .ply).

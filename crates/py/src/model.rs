@@ -331,10 +331,12 @@ impl ModelBuilder {
     /// Adds a soft body from a `TetMesh`: every vertex a particle, every unique edge a spring
     /// (rest length = edge length), each tet's mass `density x volume` [kg/m^3 x m^3] spread
     /// evenly over its four vertices. With a `TriMesh` `surface`, its vertices are embedded in
-    /// the tets and follow them (`Body.surface_vertices`). Returns its `Body`.
+    /// the tets and follow them (`Body.surface_vertices`); a `UserWarning` says when some lie
+    /// far outside every tet (their positions are then extrapolated). Returns its `Body`.
     #[pyo3(signature = (tetmesh, density = 1000.0, stiffness = 1e4, damping = 1.0, surface = None))]
     fn add_soft_body(
         &mut self,
+        py: Python<'_>,
         tetmesh: &crate::mesh::TetMesh,
         density: f64,
         stiffness: f64,
@@ -345,6 +347,9 @@ impl ModelBuilder {
         let body = trial
             .add_soft_body(&tetmesh.inner, density, stiffness, damping, surface.map(|s| &s.inner))
             .py()?;
+        if let Some(e) = &body.embedding {
+            crate::mesh::warn_if_extrapolated(py, e, "add_soft_body's surface", 1)?;
+        }
         self.inner = trial;
         Ok(Body { inner: body })
     }

@@ -44,6 +44,28 @@ pub struct Embedding {
 }
 
 impl Embedding {
+    /// The points outside every tet whose smallest weight is below `-depth` (`depth >= 0`: how
+    /// far out, as a fraction of the tet's height over the face they lie beyond), and the
+    /// smallest weight among them (0 when there are none).
+    ///
+    /// ```
+    /// use hooke_core::mesh::{embed, shapes};
+    /// use nalgebra::Vector3;
+    /// let cube = shapes::tet_box([1.0; 3], [2, 2, 2]).unwrap();
+    /// let e = embed(&[Vector3::new(0.1, 0.2, 0.0), Vector3::new(0.5, 0.0, 2.0)], &cube).unwrap();
+    /// let (far, lowest) = e.extrapolated_beyond(0.25);
+    /// assert_eq!(far, 1);
+    /// assert!(lowest < -1.0, "{lowest}");
+    /// ```
+    pub fn extrapolated_beyond(&self, depth: f64) -> (usize, f64) {
+        let lowest = |i: u32| self.weights[i as usize].iter().copied().fold(f64::INFINITY, f64::min);
+        self.outside
+            .iter()
+            .map(|&i| lowest(i))
+            .filter(|&w| w < -depth)
+            .fold((0, 0.0), |(n, m), w| (n + 1, w.min(m)))
+    }
+
     /// The embedded points for tet-mesh vertex positions `positions` (one row per mesh vertex).
     pub fn apply(&self, positions: &[Vector3<f64>]) -> Result<Vec<Vector3<f64>>> {
         if positions.len() != self.vertex_count {
