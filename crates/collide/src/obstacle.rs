@@ -260,11 +260,13 @@ pub struct StaticObstacles {
     stiffness: f64,
     damping: f64,
     stats: ExternalStats,
-    /// The step and gravity of the last `begin_step_ahead` (implicit Euler's): a particle
-    /// outside that `x + h (v + h g)` puts inside has the penalty's spring and damper in the
-    /// Jacobian diagonals from the step's start (see
-    /// [`hooke_core::ExternalForce::begin_step_ahead`]).
-    lookahead: Option<(f64, Vector3<f64>)>,
+    /// From the last `begin_step_ahead` (implicit Euler's), particle by particle: (obstacle,
+    /// normal there) for each obstacle the particle is outside at the step's start and the step
+    /// heads into. Those give the penalty's spring and damper in the Jacobian diagonals from
+    /// the step's start while still outside (see [`hooke_core::ExternalForce::begin_step_ahead`]).
+    ahead: Vec<(u32, Vector3<f64>)>,
+    /// Where each particle's entries in `ahead` start (empty without a lookahead).
+    ahead_start: Vec<u32>,
 }
 
 impl StaticObstacles {
@@ -288,7 +290,14 @@ impl StaticObstacles {
                 });
             }
         }
-        Ok(Self { obstacles, stiffness: k, damping: c, stats: ExternalStats::default(), lookahead: None })
+        Ok(Self {
+            obstacles,
+            stiffness: k,
+            damping: c,
+            stats: ExternalStats::default(),
+            ahead: Vec::new(),
+            ahead_start: Vec::new(),
+        })
     }
 
     /// Moves every particle inside an obstacle onto its surface (obstacles in order).
@@ -315,7 +324,8 @@ impl ExternalForce for StaticObstacles {
             .map(|p| self.obstacles.iter().filter(|o| o.signed_distance(p).0 < 0.0).count() as u32)
             .sum();
         self.stats = ExternalStats { contacts, seconds: start.elapsed().as_secs_f64() };
-        self.lookahead = None;
+        self.ahead.clear();
+        self.ahead_start.clear();
         Ok(())
     }
 
@@ -324,10 +334,32 @@ impl ExternalForce for StaticObstacles {
         model: &Model,
         x: &[Vector3<f64>],
         v: &[Vector3<f64>],
-        h: f64,
+        heading: &[Vector3<f64>],
     ) -> hooke_core::Result<()> {
         self.begin_step(model, x, v)?;
-        self.lookahead = (h > 0.0).then_some((h, model.gravity()));
+        if heading.len() != x.len() {
+            return Ok(());
+        }
+        let obstacles = &self.obstacles;
+        let per_particle: Vec<Vec<(u32, Vector3<f64>)>> = x
+            .par_iter()
+            .zip(heading.par_iter())
+            .with_min_len(1024)
+            .map(|(x, xh)| {
+                (0..obstacles.len())
+                    .filter(|&k| obstacles[k].signed_distance(x).0 >= 0.0)
+                    .filter_map(|k| {
+                        let (sd, n) = obstacles[k].signed_distance(xh);
+                        (sd < 0.0).then_some((k as u32, n))
+                    })
+                    .collect()
+            })
+            .collect();
+        self.ahead_start.push(0);
+        for heads in per_particle {
+            self.ahead.extend(heads);
+            self.ahead_start.push(self.ahead.len() as u32);
+        }
         Ok(())
     }
 
@@ -343,31 +375,31 @@ impl ExternalForce for StaticObstacles {
     fn add_jacobian_diagonals(
         &self,
         x: &[Vector3<f64>],
-        v: &[Vector3<f64>],
+        _v: &[Vector3<f64>],
         kd: &mut [Matrix3<f64>],
         dd: &mut [Matrix3<f64>],
     ) {
         let (k, c) = (self.stiffness, self.damping);
-        let ahead = self.lookahead;
-        kd.par_iter_mut()
-            .zip(dd.par_iter_mut())
-            .zip(x.par_iter().zip(v.par_iter()))
-            .with_min_len(1024)
-            .for_each(|((kb, db), (x, v))| {
-                for o in &self.obstacles {
+        let (ahead, start) = (&self.ahead, &self.ahead_start);
+        kd.par_iter_mut().zip(dd.par_iter_mut()).zip(x.par_iter()).enumerate().with_min_len(1024).for_each(
+            |(p, ((kb, db), x))| {
+                let heads =
+                    if start.is_empty() { &[][..] } else { &ahead[start[p] as usize..start[p + 1] as usize] };
+                for (i, o) in self.obstacles.iter().enumerate() {
                     let (sd, mut n) = o.signed_distance(x);
                     if sd >= 0.0 {
-                        // outside now: inside where the step is heading?
-                        match ahead.map(|(h, g)| o.signed_distance(&(x + (v + g * h) * h))) {
-                            Some((sd, na)) if sd < 0.0 => n = na,
-                            _ => continue,
+                        // outside: does the step head into it?
+                        match heads.iter().find(|e| e.0 as usize == i) {
+                            Some(e) => n = e.1,
+                            None => continue,
                         }
                     }
                     let nn = n * n.transpose();
                     *kb -= nn * k;
                     *db -= nn * c;
                 }
-            });
+            },
+        );
     }
 
     fn energy(&self, x: &[Vector3<f64>]) -> f64 {

@@ -20,8 +20,8 @@
 //! its speed takes it (two cubes closing at 3 m/s with `k_c` = 2e5 went from 3.9 J to 77 J).
 //! So [`ContactForces::begin_step_ahead`](hooke_core::ExternalForce::begin_step_ahead) also
 //! detects where the step heads, `x~ = x + h (v + h g)`, and adds each point found there that
-//! penetrates nothing at `x0`, linearised about `x~`, with its depth capped by how far the point
-//! has moved along `-r` since the step's start:
+//! penetrates nothing at `x0`, linearised about `x~`, with its depth capped by how far the
+//! point has moved along `-r` since the step's start:
 //!
 //! ```text
 //! d = min(d~ - (s(x) - s(x~)) . r,  -(s(x) - s(x0)) . r)
@@ -29,8 +29,16 @@
 //!
 //! zero at `x0`: no force and no energy until the point moves in, but the penalty's spring
 //! and damper (`K_c`, `D_c` without friction) in the Jacobians from the start, so that the
-//! step's system stops it. These contacts are not reported ([`ContactForces::contacts`]), and
-//! the true Jacobians of the simulation (`Simulation::jacobians`) leave them out.
+//! step's system stops it, as if the surface were where the point starts. The prediction
+//! leaves the springs' forces out: with them, the springs kept pulling a body's front vertices
+//! into contacts found ahead, so that fast bodies turned back on a cushion up to a step's
+//! travel thick (the cubes of that test 5 mm apart at 3 m/s and 240 Hz), and the demo took a
+//! third longer. Without them, the front vertices a first contact has stopped can still be
+//! pulled in by a step's worth of spring force: at `k_c` = 2e6 two boxes closing at 3 m/s
+//! showed 12 J of contact energy for an instant (their kinetic energy did not rise). These
+//! contacts are not reported
+//! ([`ContactForces::contacts`]), and the true Jacobians of the simulation
+//! (`Simulation::jacobians`) leave them out.
 //!
 //! The friction term is the regularised Coulomb law of the obstacles
 //! ([`hooke_core::forces::obstacle::FRICTION_EPS`]); `mu = 0` (`ContactParams`' default; the
@@ -325,17 +333,6 @@ impl ContactForces {
     }
 }
 
-/// Where a step of `h` heads: `x + h (v + h g)` (explicit Euler's prediction with gravity
-/// alone, which takes a particle at rest `g h^2` on), fixed particles where they are.
-pub(crate) fn heading(model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>], h: f64) -> Vec<Vector3<f64>> {
-    let g = model.gravity();
-    x.iter()
-        .zip(v)
-        .zip(model.fixed())
-        .map(|((x, v), &fixed)| if fixed { *x } else { x + (v + g * h) * h })
-        .collect()
-}
-
 impl ExternalForce for ContactForces {
     fn begin_step(
         &mut self,
@@ -358,16 +355,15 @@ impl ExternalForce for ContactForces {
         model: &Model,
         x: &[Vector3<f64>],
         v: &[Vector3<f64>],
-        h: f64,
+        heading: &[Vector3<f64>],
     ) -> hooke_core::Result<()> {
         self.begin_step(model, x, v)?;
-        let ahead = heading(model, x, v, h);
-        let valid = h.is_finite() && h > 0.0;
-        if !valid || ahead.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        let ahead = heading;
+        if ahead.len() != x.len() || ahead.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
             return Ok(());
         }
         let start = Instant::now();
-        let c = self.find(&ahead)?;
+        let c = self.find(ahead)?;
         let mut touching = vec![false; x.len()];
         for k in &self.contacts {
             touching[k.p as usize] = true;
@@ -376,7 +372,7 @@ impl ExternalForce for ContactForces {
             if touching[c.particles[i] as usize] {
                 continue;
             }
-            let mut k = self.contact(&c, i, &ahead);
+            let mut k = self.contact(&c, i, ahead);
             k.start = Some(k.rel(x));
             self.contacts.push(k);
         }

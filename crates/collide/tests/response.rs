@@ -310,7 +310,8 @@ fn listed_coupling_blocks_give_the_coupling_product() {
 #[test]
 fn contacts_found_ahead_act_in_the_jacobians_only_until_they_touch() {
     // P's bottom face 2 cm above Q's top (no vertex of Q under it), closing at 3 m/s: with
-    // h = 0.01 the step heads 1 cm into Q. Implicit Euler's refresh (begin_step_ahead) gives
+    // h = 0.01 the step heads 1 cm into Q (no forces but contacts). Implicit Euler's refresh
+    // (begin_step_ahead, told where each particle heads) gives
     // P's vertices that end inside the contacts found there, in the Jacobians from the start
     // (the blocks detection at the step's end gives), and no force or energy until they are in.
     let mut s = SceneBuilder::new();
@@ -319,7 +320,6 @@ fn contacts_found_ahead_act_in_the_jacobians_only_until_they_touch() {
     let (k, c, h) = (2e5, 3.0, 0.01);
     let mut f = forces_for(&s, k, c);
     let mut b = ModelBuilder::new();
-    b.set_gravity([0.0; 3]).unwrap(); // the step heads to x + h (v + h g)
     for p in &s.positions {
         b.add_particle([p.x, p.y, p.z], 1.0, [0.0; 3]).unwrap();
     }
@@ -344,7 +344,7 @@ fn contacts_found_ahead_act_in_the_jacobians_only_until_they_touch() {
     let (k_end, d_end) = diagonals(&at_end, &end, &still);
     for ahead in [false, true] {
         if ahead {
-            f.begin_step_ahead(&model, &x, &v, h).unwrap();
+            f.begin_step_ahead(&model, &x, &v, &end).unwrap();
         } else {
             f.begin_step(&model, &x, &v).unwrap();
         }

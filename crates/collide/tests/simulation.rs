@@ -268,16 +268,16 @@ fn stiff_collision(speed: f64) -> (Simulation, Body, Body) {
 
 #[test]
 fn a_fast_stiff_collision_under_implicit_euler_gains_no_energy() {
-    // at 10 m/s a step closes 4.2 cm: contacts found only at each step's start would wait a
-    // step and then store k d^2 / 2 of centimetres at k = 2e5 (the total rose from 202 J to
-    // 263 J); the contacts that start within a step act in its system from the start
+    // at 3 m/s a step closes 1.25 cm: contacts found only at each step's start would wait a
+    // step and then store k d^2 / 2 of centimetres at k = 2e5 (the total rose from 3.9 J to
+    // 77 J); the contacts that start within a step act in its system from the start
     for speed in [3.0, 10.0] {
         let (mut sim, bottom, top) = stiff_collision(speed);
         let e0 = sim.energy().unwrap().total();
-        let mut touched = 0;
+        let mut gap = f64::INFINITY;
         for _ in 0..48 {
             sim.step().unwrap();
-            touched = touched.max(sim.last_step().contacts);
+            gap = gap.min(lowest(&sim, &top) - highest(&sim, &bottom));
             let e = sim.energy().unwrap().total();
             assert!(
                 e <= e0 * (1.0 + 1e-9),
@@ -285,12 +285,13 @@ fn a_fast_stiff_collision_under_implicit_euler_gains_no_energy() {
                 sim.state().t
             );
         }
-        assert!(touched > 0, "the cubes never met");
-        // and the top cube stopped closing in: it moves no faster down than the cube it hit
+        // they met: the top cube stopped closing in (it moves no faster down than the cube it
+        // hit), within a step's travel of it (the cushion of contacts found ahead)
         let mean_vy =
             |ps: &[u32]| ps.iter().map(|&p| sim.state().v[p as usize].y).sum::<f64>() / ps.len() as f64;
         let (vt, vb) = (mean_vy(&top.particles), mean_vy(&bottom.particles));
         assert!(vt >= vb - 0.05 * speed, "at {speed} m/s: top {vt}, bottom {vb} m/s");
+        assert!(gap < speed * sim.dt(), "at {speed} m/s the cubes stayed {gap} m apart");
     }
 }
 

@@ -34,19 +34,21 @@ pub trait ExternalForce: Send + Sync + std::fmt::Debug {
     /// Refreshes what the force depends on (contacts) from the state at the start of a step.
     fn begin_step(&mut self, model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>]) -> Result<()>;
     /// [`ExternalForce::begin_step`] for an integrator that linearises the forces at the start
-    /// of a step of `h` \[s\] (implicit Euler): the force may also look where the step is
-    /// heading, `x + h v`, so that a contact that starts within the step has its stiffness and
-    /// damping in the Jacobians from the start (its force still zero until it penetrates).
-    /// Linearised at the start alone, such a contact would be off for the whole step, and the
-    /// particle would come out of it as deep as its speed takes it. The default ignores `h`.
+    /// of a step (implicit Euler), with `heading`: where each particle is headed at the step's
+    /// end, `x + h (v + h g)` (gravity's part of explicit Euler's prediction; fixed particles
+    /// where they are). The force may look there, so that a
+    /// contact that starts within the step has its stiffness and damping in the Jacobians from
+    /// the start (its force still zero until it penetrates). Linearised at the start alone,
+    /// such a contact would be off for the whole step, and the particle would come out of it
+    /// as deep as its speed takes it. The default ignores `heading`.
     fn begin_step_ahead(
         &mut self,
         model: &Model,
         x: &[Vector3<f64>],
         v: &[Vector3<f64>],
-        h: f64,
+        heading: &[Vector3<f64>],
     ) -> Result<()> {
-        let _ = h;
+        let _ = heading;
         self.begin_step(model, x, v)
     }
     /// Adds the force [N] at positions `x` and velocities `v` to `f`.

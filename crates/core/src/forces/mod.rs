@@ -210,8 +210,8 @@ impl ForceField {
     }
 
     /// Lets every external force see the state at the start of a step (collision detection);
-    /// `lookahead`: the step `h` of an integrator that linearises the forces at its start
-    /// ([`external::ExternalForce::begin_step_ahead`]).
+    /// `lookahead`: the step `h` of an integrator that linearises the forces at its start, for
+    /// which each gets where the step heads ([`external::ExternalForce::begin_step_ahead`]).
     pub fn begin_step(
         &mut self,
         model: &Model,
@@ -219,11 +219,27 @@ impl ForceField {
         v: &[Vector3<f64>],
         lookahead: Option<f64>,
     ) -> crate::Result<()> {
-        for e in &mut self.external {
-            match lookahead {
-                Some(h) => e.begin_step_ahead(model, x, v, h)?,
-                None => e.begin_step(model, x, v)?,
+        if self.external.is_empty() {
+            return Ok(());
+        }
+        let Some(h) = lookahead else {
+            for e in &mut self.external {
+                e.begin_step(model, x, v)?;
             }
+            return Ok(());
+        };
+        // where gravity alone would take each free particle: explicit Euler's prediction with
+        // the springs' forces in it too made fast bodies turn back on a cushion up to a step's
+        // travel thick (5 mm at 3 m/s and 240 Hz) and the demo a third slower (4.4-4.8 s
+        // against 3.3-3.6 s), as the springs kept pulling front vertices into contacts found
+        // ahead
+        let (g, w) = (model.gravity(), model.inv_masses());
+        let mut heading = vec![Vector3::zeros(); x.len()];
+        heading.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, p)| {
+            *p = if w[i] == 0.0 { x[i] } else { x[i] + (v[i] + g * h) * h };
+        });
+        for e in &mut self.external {
+            e.begin_step_ahead(model, x, v, &heading)?;
         }
         Ok(())
     }

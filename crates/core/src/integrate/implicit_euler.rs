@@ -38,9 +38,9 @@
 //! steps. With this and the Coulomb friction linearised by its secant (see
 //! [`crate::forces::jacobian`]), a soft torus dropped on a floor of k = 1e5 never exceeds the
 //! 11.0 J it starts with, where it had reached 4.8 kJ. External forces get the same chance
-//! through [`crate::ExternalForce::begin_step_ahead`], which the simulation calls with `h` for
-//! this integrator: hooke-collide's contacts between bodies and its mesh obstacles look where
-//! the step heads, `x + h (v + h g)`.
+//! through [`crate::ExternalForce::begin_step_ahead`], which the simulation calls for this
+//! integrator with where the step heads, `x + h (v + h g)`: hooke-collide's contacts between
+//! bodies and its mesh obstacles look there.
 //!
 //! First order, unconditionally stable (on linear springs), with numerical damping that grows
 //! with `h`. The assembly, the spring operator and the multigrid's products run on several
