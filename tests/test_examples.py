@@ -80,3 +80,18 @@ def test_soft_body_drop(tmp_path):
     assert abs(box_top - 0.3) < 0.02  # the box stands on the floor
     assert ball_bottom > box_top - 0.03 or ball_bottom < 0.05  # on the box, or rolled off it: never inside
     assert (tmp_path / "soft_body_drop.png").exists()
+
+
+def test_verlet_constraints(tmp_path):
+    out = run("verlet_constraints.py", "--periods", "4", "--out", str(tmp_path))
+    rows = {line.split(":")[0].strip(): line for line in out.splitlines() if "period" in line}
+    rel = lambda name: float(rows[name].split("s, ")[1].split(")")[0])  # period / exact - 1
+    loss = lambda name: float(rows[name].split("swings")[1].split("%")[0])
+    # SHAKE keeps the exact period of the 30-degree swing and its amplitude; the seed's rule damps
+    assert abs(rel("shake")) < 1e-5 and loss("shake") < 0.05
+    assert loss("seed") > 2.0 and abs(rel("seed")) < 5e-3
+    for name in ("seed", "shake"):
+        assert float(rows[name].split("rod length error")[1].split()[0]) < 1e-12
+    chain = next(line for line in out.splitlines() if line.startswith("chain"))
+    assert float(chain.split("rod length error")[1].split()[0]) < 1e-4
+    assert (tmp_path / "verlet_constraints.png").exists()
