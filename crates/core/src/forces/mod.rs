@@ -231,8 +231,8 @@ impl ForceField {
         // where gravity alone would take each free particle: explicit Euler's prediction with
         // the springs' forces in it too made fast bodies turn back on a cushion up to a step's
         // travel thick (5 mm at 3 m/s and 240 Hz) and the demo a third slower (4.4-4.8 s
-        // against 3.3-3.6 s), as the springs kept pulling front vertices into contacts found
-        // ahead
+        // against 3.2-3.7 s without any lookahead, alternating runs), as the springs kept
+        // pulling front vertices into contacts found ahead
         let (g, w) = (model.gravity(), model.inv_masses());
         let mut heading = vec![Vector3::zeros(); x.len()];
         heading.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, p)| {
