@@ -310,6 +310,52 @@ impl StaticObstacles {
     }
 }
 
+/// The obstacles one particle heads into: (obstacle, normal where it heads).
+type Heads = Vec<(u32, Vector3<f64>)>;
+
+impl StaticObstacles {
+    /// Counts the particles inside obstacles at `x` and, with `heading`, lists per particle
+    /// the obstacles it is outside of there but heads into (`ahead`), in one pass.
+    fn refresh(&mut self, x: &[Vector3<f64>], heading: Option<&[Vector3<f64>]>) {
+        let start = std::time::Instant::now();
+        let obstacles = &self.obstacles;
+        let per_particle: Vec<(u32, Heads)> = x
+            .par_iter()
+            .enumerate()
+            .with_min_len(1024)
+            .map(|(p, x)| {
+                let mut inside = 0;
+                let mut heads = Vec::new();
+                for (k, o) in obstacles.iter().enumerate() {
+                    if o.signed_distance(x).0 < 0.0 {
+                        inside += 1;
+                    } else if let Some(h) = heading {
+                        let (sd, n) = o.signed_distance(&h[p]);
+                        if sd < 0.0 {
+                            heads.push((k as u32, n));
+                        }
+                    }
+                }
+                (inside, heads)
+            })
+            .collect();
+        self.ahead.clear();
+        self.ahead_start.clear();
+        let mut contacts = 0;
+        if heading.is_some() {
+            self.ahead_start.push(0);
+        }
+        for (inside, heads) in per_particle {
+            contacts += inside;
+            if heading.is_some() {
+                self.ahead.extend(heads);
+                self.ahead_start.push(self.ahead.len() as u32);
+            }
+        }
+        self.stats = ExternalStats { contacts, seconds: start.elapsed().as_secs_f64() };
+    }
+}
+
 impl ExternalForce for StaticObstacles {
     fn begin_step(
         &mut self,
@@ -317,49 +363,18 @@ impl ExternalForce for StaticObstacles {
         x: &[Vector3<f64>],
         _v: &[Vector3<f64>],
     ) -> hooke_core::Result<()> {
-        let start = std::time::Instant::now();
-        let contacts = x
-            .par_iter()
-            .with_min_len(1024)
-            .map(|p| self.obstacles.iter().filter(|o| o.signed_distance(p).0 < 0.0).count() as u32)
-            .sum();
-        self.stats = ExternalStats { contacts, seconds: start.elapsed().as_secs_f64() };
-        self.ahead.clear();
-        self.ahead_start.clear();
+        self.refresh(x, None);
         Ok(())
     }
 
     fn begin_step_ahead(
         &mut self,
-        model: &Model,
+        _model: &Model,
         x: &[Vector3<f64>],
-        v: &[Vector3<f64>],
+        _v: &[Vector3<f64>],
         heading: &[Vector3<f64>],
     ) -> hooke_core::Result<()> {
-        self.begin_step(model, x, v)?;
-        if heading.len() != x.len() {
-            return Ok(());
-        }
-        let obstacles = &self.obstacles;
-        let per_particle: Vec<Vec<(u32, Vector3<f64>)>> = x
-            .par_iter()
-            .zip(heading.par_iter())
-            .with_min_len(1024)
-            .map(|(x, xh)| {
-                (0..obstacles.len())
-                    .filter(|&k| obstacles[k].signed_distance(x).0 >= 0.0)
-                    .filter_map(|k| {
-                        let (sd, n) = obstacles[k].signed_distance(xh);
-                        (sd < 0.0).then_some((k as u32, n))
-                    })
-                    .collect()
-            })
-            .collect();
-        self.ahead_start.push(0);
-        for heads in per_particle {
-            self.ahead.extend(heads);
-            self.ahead_start.push(self.ahead.len() as u32);
-        }
+        self.refresh(x, (heading.len() == x.len()).then_some(heading));
         Ok(())
     }
 

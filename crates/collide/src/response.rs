@@ -270,8 +270,8 @@ impl ContactForces {
                 contact_blocks(&self.params, c.r, depth, c.rel_velocity(v))
             } else if c.start.is_some() {
                 // found ahead, not yet touching: the penalty's spring and damper, no friction
-                let rr = c.r * c.r.transpose();
-                (rr * -self.params.stiffness, rr * -self.params.damping)
+                // (no normal force at zero depth and relative velocity)
+                contact_blocks(&self.params, c.r, 0.0, Vector3::zeros())
             } else {
                 return None;
             };
@@ -358,12 +358,11 @@ impl ExternalForce for ContactForces {
         heading: &[Vector3<f64>],
     ) -> hooke_core::Result<()> {
         self.begin_step(model, x, v)?;
-        let ahead = heading;
-        if ahead.len() != x.len() || ahead.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        if heading.len() != x.len() || heading.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
             return Ok(());
         }
         let start = Instant::now();
-        let c = self.find(ahead)?;
+        let c = self.find(heading)?;
         let mut touching = vec![false; x.len()];
         for k in &self.contacts {
             touching[k.p as usize] = true;
@@ -372,7 +371,7 @@ impl ExternalForce for ContactForces {
             if touching[c.particles[i] as usize] {
                 continue;
             }
-            let mut k = self.contact(&c, i, ahead);
+            let mut k = self.contact(&c, i, heading);
             k.start = Some(k.rel(x));
             self.contacts.push(k);
         }

@@ -92,6 +92,8 @@ pub struct ForceField {
     parallel: bool,
     /// Forces from outside core (contacts), added after the internal ones in this order.
     external: Vec<Box<dyn external::ExternalForce>>,
+    /// Where each particle heads in an implicit step ([`ForceField::begin_step`]'s scratch).
+    heading: Vec<Vector3<f64>>,
 }
 
 impl ForceField {
@@ -184,6 +186,7 @@ impl ForceField {
             codes,
             parallel: nchunks > 1,
             external: Vec::new(),
+            heading: Vec::new(),
         }
     }
 
@@ -234,12 +237,12 @@ impl ForceField {
         // against 3.2-3.7 s without any lookahead, alternating runs), as the springs kept
         // pulling front vertices into contacts found ahead
         let (g, w) = (model.gravity(), model.inv_masses());
-        let mut heading = vec![Vector3::zeros(); x.len()];
-        heading.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, p)| {
+        self.heading.resize(x.len(), Vector3::zeros());
+        self.heading.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, p)| {
             *p = if w[i] == 0.0 { x[i] } else { x[i] + (v[i] + g * h) * h };
         });
         for e in &mut self.external {
-            e.begin_step_ahead(model, x, v, &heading)?;
+            e.begin_step_ahead(model, x, v, &self.heading)?;
         }
         Ok(())
     }
