@@ -105,26 +105,30 @@ def test_binary_msh22_with_other_elements_and_a_cut_off_file(tmp_path: Path, tet
         hooke.mesh.load_tets(cut)
 
 
-def test_degenerate_and_duplicate_triangles_are_refused_or_cleaned(tmp_path: Path) -> None:
+def test_degenerate_and_duplicate_triangles_are_dropped_by_default_and_refused_when_strict(tmp_path: Path) -> None:
     box = hooke.mesh.box((1.0, 1.0, 1.0))
     path = tmp_path / "box.obj"
     hooke.mesh.save(box, path)
     n = len(box.vertices)
     t0 = box.triangles[0] + 1
+    lo = 1 + int(np.flatnonzero((box.vertices == -0.5).all(axis=1))[0])
+    hi = 1 + int(np.flatnonzero(np.isclose(box.vertices, [0.5, -0.5, -0.5]).all(axis=1))[0])
     with open(path, "a") as f:
-        f.write("v 0.5 -0.5 -0.5\n")  # the midpoint of an edge from (-0.5, -0.5, -0.5)
-        f.write(f"f {t0[0]} {t0[1]} {t0[2]}\n")  # a repeat of triangle 0
+        f.write("v 0 -0.5 -0.5\n")  # the midpoint of the edge from vertex lo to vertex hi
+        f.write(f"f {t0[0]} {t0[1]} {t0[2]}\n")  # a repeat of triangle 0 (Blender's Suzanne has one)
         f.write(f"f {t0[0]} {t0[0]} {t0[1]}\n")  # a repeated vertex
-        corner = 1 + int(np.flatnonzero((box.vertices == -0.5).all(axis=1))[0])
-        other = 1 + int(np.flatnonzero(np.isclose(box.vertices, [0.5, -0.5, -0.5]).all(axis=1))[0])
-        f.write(f"f {corner} {n + 1} {other}\n")  # collinear: zero area
-    with pytest.raises(ValueError, match=r"box\.obj.*triangle 12.*clean=True"):
-        hooke.mesh.load(path)
-    with pytest.warns(UserWarning, match=r"dropped 3 triangles \(1 with a repeated vertex, 1 of zero area, 1 duplicate\)"):
-        cleaned = hooke.mesh.load(path, clean=True)
-    np.testing.assert_array_equal(cleaned.triangles, box.triangles)
-    assert len(cleaned.vertices) == n + 1  # vertices are kept
-    assert cleaned.volume() == pytest.approx(1.0, rel=1e-12)
+        f.write(f"f {lo} {n + 1} {hi}\n")  # collinear: zero area (the Ogre test model has four)
+    with pytest.raises(ValueError, match=r"box\.obj.*triangle 12.*strict=True"):
+        hooke.mesh.load(path, strict=True)
+    with pytest.raises(ValueError, match=r"box\.obj.*triangle 12"):
+        hooke.mesh.load(path, clean=False)  # the older spelling
+    want = r"box\.obj: dropped 3 triangles \(1 with a repeated vertex, 1 of zero area, 1 duplicate\)"
+    for kwargs in ({}, {"clean": True}):
+        with pytest.warns(UserWarning, match=want):
+            cleaned = hooke.mesh.load(path, **kwargs)
+        np.testing.assert_array_equal(cleaned.triangles, box.triangles)
+        assert len(cleaned.vertices) == n + 1  # no vertex repeats a position: all kept
+        assert cleaned.volume() == pytest.approx(1.0, rel=1e-12)
     tets = hooke.mesh.tetrahedralize(cleaned, spacing=0.25)
     assert tets.volumes().sum() > 0.9
     # a clean file loads the same either way, without a warning
@@ -133,8 +137,41 @@ def test_degenerate_and_duplicate_triangles_are_refused_or_cleaned(tmp_path: Pat
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        again = hooke.mesh.load(tmp_path / "ok.obj", clean=True)
+        again = hooke.mesh.load(tmp_path / "ok.obj")
     np.testing.assert_array_equal(again.triangles, box.triangles)
+    np.testing.assert_array_equal(again.vertices, box.vertices)
+    # a file of nothing but bad triangles, or with an index out of range, still raises
+    bad = tmp_path / "bad-only.obj"
+    bad.write_text("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n")
+    with pytest.raises(ValueError, match=r"bad-only\.obj.*no triangle is left"):
+        hooke.mesh.load(bad)
+    out = tmp_path / "out.obj"
+    out.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n")
+    with pytest.raises(ValueError, match=r"out\.obj.*out of range"):
+        hooke.mesh.load(out)
+
+
+def test_vertices_repeated_along_seams_are_merged_so_the_surface_closes(tmp_path: Path) -> None:
+    # an export that writes each face's corners anew (as along texture seams): 4 vertices a face
+    rng = np.random.default_rng(7)
+    box = hooke.mesh.box((0.6, 0.4, 0.5))
+    rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    verts = box.vertices @ rot.T + rng.normal(size=3)
+    lines = [f"v {float(x)!r} {float(y)!r} {float(z)!r}" for t in box.triangles for (x, y, z) in verts[t]]
+    lines += [f"f {3 * k + 1} {3 * k + 2} {3 * k + 3}" for k in range(len(box.triangles))]
+    path = tmp_path / "split.obj"
+    path.write_text("\n".join(lines) + "\n")
+    repeats = 3 * len(box.triangles) - len(box.vertices)
+    with pytest.warns(UserWarning, match=rf"split\.obj: merged {repeats} repeated vertices$"):
+        m = hooke.mesh.load(path)
+    assert len(m.vertices) == len(box.vertices)
+    # the same closed surface: every edge shared by two triangles, the box's volume
+    edges = np.sort(np.concatenate([m.triangles[:, [0, 1]], m.triangles[:, [1, 2]], m.triangles[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    assert (counts == 2).all()
+    assert m.volume() == pytest.approx(0.6 * 0.4 * 0.5, rel=1e-12)
+    strict = hooke.mesh.load(path, strict=True)  # nothing to refuse: the vertices as in the file
+    assert len(strict.vertices) == 3 * len(box.triangles)
 
 
 @pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} (the shared test meshes) is not here")

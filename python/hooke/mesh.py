@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from typing import Union
+from typing import Optional, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -108,19 +108,38 @@ def embed(points: npt.ArrayLike, tets: TetMesh) -> Embedding:
     return _native.mesh_embed(np.asarray(points, dtype=np.float64), tets)
 
 
-def load(path: PathLike, clean: bool = False) -> TriMesh:
+def load(path: PathLike, strict: bool = False, *, clean: Optional[bool] = None) -> TriMesh:
     """Reads a surface: OBJ, STL (ASCII or binary) or PLY (ASCII or binary), by extension.
 
-    A triangle that repeats a vertex, has zero area or duplicates another raises ``ValueError``
-    naming the file and the triangle (an STL's facet). With ``clean=True`` such triangles are
-    dropped instead (both of a pair with the same vertices in opposite orientations), with a
-    ``UserWarning`` saying how many and why; vertices are kept, so indices keep their meaning.
+    Real exports carry a few flaws that bound nothing; by default they are repaired, with a
+    ``UserWarning`` saying what and how many: vertices at the same position are merged into
+    the first of them (the triangles renumbered onto the merged vertices), and triangles that
+    repeat a vertex, have zero area or duplicate another are dropped (both of a pair with the
+    same vertices in opposite orientations). With ``strict=True`` such a triangle raises
+    ``ValueError`` naming the file and the triangle (an STL's facet), and the vertices are kept
+    as in the file. A malformed file (a bad number, an index out of range, a cut-off binary)
+    raises ``ValueError`` naming the file and line either way. ``clean=True`` / ``clean=False``
+    is the older spelling of ``strict=False`` / ``strict=True``.
+
+    >>> import os, tempfile, warnings
+    >>> path = os.path.join(tempfile.mkdtemp(), "tri.obj")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 0\nf 1 2 3\nf 4 2 3\n")
+    >>> with warnings.catch_warnings(record=True) as seen:
+    ...     warnings.simplefilter("always")
+    ...     m = load(path)
+    >>> len(m.vertices), len(m.triangles)
+    (3, 1)
+    >>> print(str(seen[0].message).split(": ", 1)[1])
+    merged 1 repeated vertex, dropped 1 triangle (1 duplicate)
     """
-    if not clean:
+    if clean is not None:
+        strict = not clean
+    if strict:
         return _native.mesh_load(os.fspath(path))
-    mesh, dropped = _native.mesh_load_cleaned(os.fspath(path))
-    if dropped:
-        warnings.warn(f"{os.fspath(path)}: dropped {dropped}", UserWarning, stacklevel=2)
+    mesh, note = _native.mesh_load_cleaned(os.fspath(path))
+    if note:
+        warnings.warn(f"{os.fspath(path)}: {note}", UserWarning, stacklevel=2)
     return mesh
 
 

@@ -268,13 +268,14 @@ fn stl_with_degenerate_and_duplicate_facets_is_refused_or_cleaned() {
     // strictly: refused at the first bad facet, with a hint
     assert_mesh_file(io::load_surface(&path), &path, "facet 1", "repeats a vertex");
     let err = io::load_surface(&path).unwrap_err().to_string();
-    assert!(err.contains("clean=True"), "{err}");
+    assert!(err.contains("strict=True"), "{err}");
     // cleaned: the tet's four facets, the rest counted by reason
     let (m, dropped) = io::load_surface_cleaned(&path).unwrap();
     assert_eq!(m.triangles.len(), 4);
     assert_eq!(m.boundary_edge_count(), 0);
     assert!((m.signed_volume() - 1.0 / 6.0).abs() < 1e-15);
-    let want = Dropped { repeated_vertex: 1, zero_area: 1, duplicate: 1, opposite_pairs: 1 };
+    let want =
+        Dropped { merged_vertices: 0, repeated_vertex: 1, zero_area: 1, duplicate: 1, opposite_pairs: 1 };
     assert_eq!(dropped, want);
     assert_eq!(dropped.total(), 5);
     assert_eq!(

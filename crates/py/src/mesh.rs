@@ -276,13 +276,12 @@ pub fn mesh_load(py: Python<'_>, path: PathBuf) -> PyResult<TriMesh> {
     Ok(TriMesh { inner: py.detach(|| core::io::load_surface(&path)).py()? })
 }
 
-/// Reads a surface file, dropping degenerate and duplicate triangles: the mesh and a
-/// description of what was dropped (empty when nothing was).
+/// Reads a surface file, merging repeated vertices and dropping degenerate and duplicate
+/// triangles: the mesh and a description of what was merged and dropped (empty when nothing was).
 #[pyfunction]
 pub fn mesh_load_cleaned(py: Python<'_>, path: PathBuf) -> PyResult<(TriMesh, String)> {
     let (inner, dropped) = py.detach(|| core::io::load_surface_cleaned(&path)).py()?;
-    let note = if dropped.total() == 0 { String::new() } else { dropped.describe() };
-    Ok((TriMesh { inner }, note))
+    Ok((TriMesh { inner }, dropped.summary()))
 }
 
 /// Writes a surface file (.obj).

@@ -109,9 +109,32 @@ fn zero_area(vertices: &[Vector3<f64>], [a, b, c]: [u32; 3]) -> bool {
     (b - a).cross(&(c - a)).norm() <= 1e-14 * scale * scale
 }
 
-/// The triangles [`TriMesh::cleaned`] dropped, by reason.
+/// Merges vertices at the same position (bit for bit, `-0.0` as `0.0`) into the first of
+/// them: the distinct vertices in order of first occurrence, and each input vertex's index
+/// among them.
+fn merge_repeated(vertices: Vec<Vector3<f64>>) -> (Vec<Vector3<f64>>, Vec<u32>) {
+    let key = |p: &Vector3<f64>| [p.x, p.y, p.z].map(|c| (c + 0.0).to_bits()); // -0.0 + 0.0 = 0.0
+    let mut first: std::collections::HashMap<[u64; 3], u32> =
+        std::collections::HashMap::with_capacity(vertices.len());
+    let mut kept = Vec::with_capacity(vertices.len());
+    let remap = vertices
+        .into_iter()
+        .map(|p| {
+            *first.entry(key(&p)).or_insert_with(|| {
+                kept.push(p);
+                (kept.len() - 1) as u32
+            })
+        })
+        .collect();
+    (kept, remap)
+}
+
+/// What [`TriMesh::cleaned`] merged and dropped, by reason.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Dropped {
+    /// Vertices merged into an earlier vertex at the same position (bit for bit, `-0.0` as
+    /// `0.0`), as OBJ exports repeat them along texture seams.
+    pub merged_vertices: usize,
     /// Triangles naming a vertex twice (as an STL facet with two coincident corners becomes).
     pub repeated_vertex: usize,
     /// Triangles of zero area (collinear corners).
@@ -126,6 +149,25 @@ impl Dropped {
     /// The number of triangles dropped.
     pub fn total(&self) -> usize {
         self.repeated_vertex + self.zero_area + self.duplicate + 2 * self.opposite_pairs
+    }
+
+    /// Whether nothing was merged or dropped.
+    pub fn is_empty(&self) -> bool {
+        self.merged_vertices == 0 && self.total() == 0
+    }
+
+    /// What cleaning did, as a sentence fragment: "merged 3 repeated vertices, dropped 2
+    /// triangles (1 of zero area, 1 duplicate)"; empty when nothing was done.
+    pub fn summary(&self) -> String {
+        let mut parts = Vec::new();
+        if self.merged_vertices > 0 {
+            let n = self.merged_vertices;
+            parts.push(format!("merged {n} repeated vert{}", if n == 1 { "ex" } else { "ices" }));
+        }
+        if self.total() > 0 {
+            parts.push(format!("dropped {}", self.describe()));
+        }
+        parts.join(", ")
     }
 
     /// A sentence fragment such as "2 triangles (1 of zero area, 1 duplicate)".
@@ -177,31 +219,43 @@ impl TriMesh {
     /// orientation, and both triangles of a pair with the same vertices in opposite
     /// orientations (two walls that cancel: they bound nothing). Indices out of range and
     /// non-finite coordinates are still errors, and so is a surface left without triangles.
-    /// Vertices are kept as they are (unreferenced ones too), so indices keep their meaning.
+    /// First, vertices at the same position (bit for bit) are merged into the first of them,
+    /// so a surface whose file repeats vertices along seams comes out closed; the triangles
+    /// are then renumbered (and checked) on the merged vertices, which keep their order.
+    /// Unreferenced vertices are kept.
     ///
     /// ```
     /// use hooke_core::mesh::TriMesh;
     /// use nalgebra::Vector3;
-    /// let v = vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::x() * 2.0];
-    /// let (m, dropped) = TriMesh::cleaned(v, vec![[0, 1, 2], [0, 1, 3], [1, 2, 0], [2, 2, 1]]).unwrap();
+    /// let v = vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::x() * 2.0, Vector3::y()];
+    /// let (m, dropped) =
+    ///     TriMesh::cleaned(v, vec![[0, 1, 2], [0, 1, 3], [1, 4, 0], [2, 2, 1]]).unwrap();
     /// assert_eq!(m.triangles, vec![[0, 1, 2]]);
+    /// assert_eq!(m.vertices.len(), 4); // vertex 4 repeated vertex 2
     /// assert_eq!((dropped.zero_area, dropped.duplicate, dropped.repeated_vertex), (1, 1, 1));
+    /// assert_eq!(dropped.merged_vertices, 1);
     /// ```
     pub fn cleaned(vertices: Vec<Vector3<f64>>, triangles: Vec<[u32; 3]>) -> Result<(Self, Dropped)> {
         check_vertices(&vertices)?;
         let n = vertices.len();
-        let mut dropped = Dropped::default();
+        if let Some((t, &k)) = triangles
+            .iter()
+            .enumerate()
+            .find_map(|(t, tri)| tri.iter().find(|&&k| k as usize >= n).map(|k| (t, k)))
+        {
+            return Err(Error::InvalidMesh {
+                what: "triangle",
+                index: t,
+                reason: format!("vertex index {k} is out of range (there are {n} vertices)"),
+            });
+        }
+        let (vertices, remap) = merge_repeated(vertices);
+        let mut dropped = Dropped { merged_vertices: n - vertices.len(), ..Dropped::default() };
+        let triangles = triangles.into_iter().map(|t| t.map(|k| remap[k as usize]));
         // (sorted vertices) -> (index in `kept`, orientation parity), for duplicates
         let mut seen: std::collections::HashMap<[u32; 3], (usize, bool)> = std::collections::HashMap::new();
         let mut kept: Vec<Option<[u32; 3]>> = Vec::with_capacity(triangles.len());
-        for (t, tri) in triangles.into_iter().enumerate() {
-            if let Some(&k) = tri.iter().find(|&&k| k as usize >= n) {
-                return Err(Error::InvalidMesh {
-                    what: "triangle",
-                    index: t,
-                    reason: format!("vertex index {k} is out of range (there are {n} vertices)"),
-                });
-            }
+        for tri in triangles {
             let [a, b, c] = tri;
             if a == b || b == c || a == c {
                 dropped.repeated_vertex += 1;

@@ -62,9 +62,9 @@ fn read_surface_raw(path: &Path) -> Result<RawSurface> {
     }
 }
 
-/// Reads a surface like [`load_surface`], dropping the triangles that it would refuse for
-/// their shape ([`TriMesh::cleaned`]: repeated vertices, zero area, duplicates), and says what
-/// it dropped. Real exports and scans often carry a few such triangles; the generalised winding
+/// Reads a surface like [`load_surface`], merging vertices at the same position and dropping
+/// the triangles that it would refuse for their shape ([`TriMesh::cleaned`]: repeated
+/// vertices, zero area, duplicates), and says what it merged and dropped. Real exports and scans often carry a few such triangles; the generalised winding
 /// number that [`tetrahedralize`](crate::mesh::tetrahedralize()) uses is not disturbed by the
 /// cracks their removal can leave.
 pub fn load_surface_cleaned(path: &Path) -> Result<(TriMesh, crate::mesh::Dropped)> {
@@ -208,7 +208,7 @@ pub(crate) fn surface(
                 what: "triangle",
                 index,
                 reason: format!(
-                    "{reason} (hooke.mesh.load(path, clean=True), or io::load_surface_cleaned, drops such triangles)"
+                    "{reason} (hooke.mesh.load(path) without strict=True, or io::load_surface_cleaned, drops such triangles)"
                 ),
             },
         ),
