@@ -98,6 +98,23 @@ def test_seed_projection_drags_a_pendulum_and_shake_does_not():
     assert amplitude("seed") < 0.995  # about 1% lost in two periods: the lecture's rule: a first-order drag of about g h / L
 
 
+def test_verlet_by_name_and_by_object_run_the_same_projection():
+    def run(integrator):
+        b = hooke.ModelBuilder()
+        pivot = b.add_particle((0, 0, 0))
+        bob = b.add_particle((0.6, -0.8, 0))
+        b.fix(pivot)
+        b.add_distance_constraint(pivot, bob)
+        sim = hooke.Simulation(b.build(), integrator=integrator, dt=1e-3)
+        sim.step(3000)
+        return sim.positions[bob]
+
+    by_name, by_object = run("verlet"), run(hooke.Verlet())
+    np.testing.assert_array_equal(by_name, by_object)
+    np.testing.assert_array_equal(by_name, run(hooke.Verlet(projection="shake")))
+    assert not np.array_equal(by_name, run(hooke.Verlet(projection="seed")))
+
+
 def test_max_constraint_never_exceeds_and_never_pushes():
     b = hooke.ModelBuilder(gravity=(0, 0, 0))
     a = b.add_particle((0, 0, 0), velocity=(-0.5, 0, 0))

@@ -168,6 +168,37 @@ fn verlet_rigid_pendulum_keeps_its_amplitude_to_second_order() {
     assert!(l1 > 0.05 && (l1 / l2 - 2.0).abs() < 0.3, "seed rule: {l1:e}, {l2:e}");
 }
 
+/// `"verlet"` by name, `VerletOptions::default()` and `Projection::default()` are one
+/// integrator: SHAKE. A rigid pendulum stepped 3000 times by the integrator built from the name
+/// and by one built with SHAKE spelt out ends at the same bits, and the seed's rule does not.
+#[test]
+fn verlet_by_name_and_by_default_options_is_shake() {
+    assert_eq!(VerletOptions::default().projection, Projection::Shake);
+    assert_eq!(Projection::default(), Projection::Shake);
+    let by_name = IntegratorConfig::from_name("verlet").unwrap();
+    assert_eq!(by_name, IntegratorConfig::Verlet(VerletOptions::default()));
+    let run = |config: IntegratorConfig| {
+        let mut b = ModelBuilder::new();
+        let pivot = b.add_particle([0.0; 3], 1.0, [0.0; 3]).unwrap();
+        let bob = b.add_particle([0.6, -0.8, 0.0], 1.0, [0.0; 3]).unwrap();
+        b.fix(pivot).unwrap();
+        b.add_distance_constraint(pivot, bob, None, DistanceKind::Equal).unwrap();
+        let mut sim = Simulation::new(b.build().unwrap(), config, 1e-3).unwrap();
+        sim.step_n(3000).unwrap();
+        sim.state().x[bob]
+    };
+    let shake = run(IntegratorConfig::Verlet(VerletOptions {
+        projection: Projection::Shake,
+        ..VerletOptions::default()
+    }));
+    let seed = run(IntegratorConfig::Verlet(VerletOptions {
+        projection: Projection::Seed,
+        ..VerletOptions::default()
+    }));
+    assert_eq!(run(by_name), shake);
+    assert_ne!(shake, seed, "the two rules should differ on a swinging rod");
+}
+
 /// Distance constraints are a Verlet feature: the other integrators refuse such a model.
 #[test]
 fn only_verlet_accepts_constraints() {

@@ -127,7 +127,8 @@ impl Default for VerletOptions {
             constraint_iterations: 20,
             tolerance: 0.0,
             project_obstacles: true,
-            projection: Projection::Seed,
+            // the same default as `Projection`'s, `hooke.Verlet()`'s and the docs': SHAKE
+            projection: Projection::default(),
         }
     }
 }
