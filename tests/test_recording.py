@@ -393,3 +393,86 @@ def test_obstacle_meshes_are_counted_and_drawn(tmp_path):
     pts = np.array([[p.x, p.y, p.z] for p in tri.points])
     np.testing.assert_array_equal(pts, table.vertices)
     np.testing.assert_array_equal(np.array(tri.indices).reshape(-1, 3), table.triangles)
+
+
+_SCAN = r"""
+import sys, warnings
+import numpy as np
+import hooke
+
+path, out, compression, stride = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+compression = None if compression == "none" else compression
+b = hooke.ModelBuilder()
+b.add_rope((0, 1, 0), (1, 1, 0), segments=4)
+sim = hooke.Simulation(b.build(), integrator="verlet", dt=1e-3)
+with hooke.Recorder(path, sim, every=50, compression=compression) as rec:
+    sim.run(seconds=0.5, recorder=rec, progress=False)
+good = hooke.read_recording(path)
+data = open(path, "rb").read()
+counts = {"ok": 0, "warned": 0, "ValueError": 0}
+for k in range(0, len(data), stride):
+    for value in (0xFF, data[k] ^ 0x01) if stride > 1 else (0xFF,):
+        if value == data[k]:
+            continue
+        bad = bytearray(data)
+        bad[k] = value
+        with open(out, "wb") as f:
+            f.write(bad)
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            try:
+                r = hooke.read_recording(out)
+            except ValueError:
+                counts["ValueError"] += 1
+                continue
+        # whatever is returned is the true data (a prefix of it), never a corrupted value
+        n = len(r.times)
+        assert n <= len(good.times), (k, value, n)
+        assert r.positions.tobytes() == good.positions[:n].tobytes(), (k, value)
+        assert r.times.tobytes() == good.times[:n].tobytes(), (k, value)
+        counts["warned" if seen or n < len(good.times) else "ok"] += 1
+        if n < len(good.times):
+            assert seen, (k, value, "fewer frames without a warning")
+print(len(data), counts["ok"], counts["warned"], counts["ValueError"])
+"""
+
+
+@pytest.mark.parametrize("compression, stride", [("lz4", 1), ("zstd", 4), ("none", 4)])
+def test_every_single_byte_corruption_of_a_recording_is_an_exception_or_the_true_data(tmp_path, compression, stride):
+    # Each byte of a small recording (lz4: every byte; zstd and none: every 4th) set to 0xFF
+    # (and, with a stride, also flipped in its lowest bit): the reader raises ValueError, or
+    # warns and returns a prefix of the true frames, or returns them all (a byte of the
+    # summary, which the data does not depend on). In a subprocess, so that an abort (the mcap
+    # crate's reader allocated what corrupt lengths asked for: 376 of 15 000 offsets did) fails
+    # the test instead of killing pytest.
+    proc = subprocess.run(
+        [sys.executable, "-c", _SCAN, str(tmp_path / "r.mcap"), str(tmp_path / "bad.mcap"), compression, str(stride)],
+        capture_output=True, text=True, timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    size, ok, warned, errors = map(int, proc.stdout.split())
+    assert ok + warned + errors >= size // stride  # every offset tried, at least once
+    assert errors > (size // stride) // 2  # most bytes are covered by a CRC or a length check
+
+
+def test_a_cut_off_chunk_with_a_flipped_bit_is_never_returned_as_data(tmp_path):
+    b = hooke.ModelBuilder()
+    b.add_rope((0, 1, 0), (1, 1, 0), segments=4)
+    sim = hooke.Simulation(b.build(), integrator="verlet", dt=1e-3)
+    path = tmp_path / "u.mcap"
+    with hooke.Recorder(path, sim, every=50, compression=None) as rec:
+        sim.run(seconds=0.5, recorder=rec, progress=False)
+    good = hooke.read_recording(path)
+    data = bytearray(path.read_bytes())
+    start, size = _first_chunk_payload(data)
+    x = good.positions[-1, 2, 0]
+    at = data.rfind(np.float64(x).tobytes(), start, start + size)
+    assert at > 0
+    data[at + 7] ^= 0x40  # the exponent: 0.49 becomes about 1e308
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(bytes(data[: start + size - 100]))
+    with pytest.warns(RuntimeWarning, match="cut.mcap"):
+        r = hooke.read_recording(cut)
+    assert len(r.times) < len(good.times)  # the cut chunk's frames are not returned
+    assert np.isfinite(r.positions).all() and (np.abs(r.positions) < 10).all()
+    assert r.positions.tobytes() == good.positions[: len(r.times)].tobytes()

@@ -6,6 +6,7 @@ mod convert;
 mod error;
 mod mesh;
 mod model;
+mod mcap_read;
 pub mod record;
 mod recording;
 mod sim;

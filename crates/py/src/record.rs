@@ -877,74 +877,32 @@ pub struct Recording {
     pub message_counts: BTreeMap<String, u64>,
 }
 
-/// Reads a recording. A file cut off mid-chunk (its writer died) reads up to its last
-/// complete chunk, with `truncated` saying so; a corrupt chunk or a file that is not MCAP
-/// is an error.
+/// Reads a recording through the checked reader ([`crate::mcap_read`]). A file cut off
+/// (its writer died) reads up to its last complete chunk that passes its CRC, with `truncated`
+/// saying where it stopped; a corrupt file, one that is not MCAP, or one that is not a hooke
+/// recording is an error naming the byte where the reader stopped trusting it.
 pub fn read(path: &Path) -> Result<Recording, RecordError> {
     let invalid = |e: String| RecordError::Invalid(path.to_path_buf(), e);
     let bytes = std::fs::read(path).map_err(|e| RecordError::Io(path.to_path_buf(), e))?;
-    if bytes.len() < 8 || &bytes[..8] != mcap::MAGIC {
-        return Err(invalid("not an MCAP file (bad magic)".into()));
+    let data = crate::mcap_read::read(&bytes).map_err(invalid)?;
+    if !data.metadata.contains_key("hooke") {
+        return Err(invalid(match &data.truncated {
+            Some(why) => format!("not a readable hooke recording (no \"hooke\" metadata before the cut: {why})"),
+            None => "not a hooke recording (no \"hooke\" metadata)".into(),
+        }));
     }
-    let mut out = Recording::default();
-    // A writer that died leaves its last chunk cut off, or with the placeholder length it
-    // writes before the chunk is complete (u64::MAX): both read as the end of the data.
-    let is_truncation = |e: &mcap::McapError| {
-        matches!(
-            e,
-            mcap::McapError::UnexpectedEof
-                | mcap::McapError::UnexpectedEoc
-                | mcap::McapError::BadChunkLength { .. }
-                | mcap::McapError::RecordTooLarge { .. }
-                | mcap::McapError::ChunkTooLarge(_)
-                | mcap::McapError::Parse(_)
-                | mcap::McapError::Io(_)
-        )
-    };
-    // metadata: a linear pass over the top-level records (chunks whole, unparsed), which also
-    // tells whether every record is complete
-    let mut complete = true;
-    for record in mcap::read::LinearReader::new(&bytes).map_err(|e| invalid(e.to_string()))? {
-        match record {
-            Ok(mcap::records::Record::Metadata(m)) => {
-                out.metadata.insert(m.name, m.metadata);
-            }
-            Ok(_) => {}
-            Err(e) if is_truncation(&e) => {
-                complete = false;
-                break;
-            }
-            Err(e) => return Err(invalid(e.to_string())),
-        }
-    }
-    if !out.metadata.contains_key("hooke") {
-        return Err(invalid("not a hooke recording (no \"hooke\" metadata)".into()));
-    }
-    let check_crcs = mcap::read::Options::ValidateChunkCrcs.into();
-    for message in
-        mcap::MessageStream::new_with_options(&bytes, check_crcs).map_err(|e| invalid(e.to_string()))?
-    {
-        let m = match message {
-            Ok(m) => m,
-            // In a file whose records are all complete, a chunk that does not parse is corrupt
-            // (its records are checked against its CRC only at its end), not cut off.
-            Err(e) if complete => return Err(invalid(format!("corrupt chunk: {e}"))),
-            Err(e) if is_truncation(&e) => {
-                out.truncated =
-                    Some(format!("the file ends mid-record ({e}); read up to the last complete chunk"));
-                break;
-            }
-            Err(e) => return Err(invalid(e.to_string())),
-        };
-        *out.message_counts.entry(m.channel.topic.clone()).or_default() += 1;
-        match m.channel.topic.as_str() {
+    let mut out = Recording { metadata: data.metadata, truncated: data.truncated, ..Recording::default() };
+    for m in data.messages {
+        *out.message_counts.entry(m.topic.clone()).or_default() += 1;
+        match m.topic.as_str() {
             "/hooke/particles" => {
                 let cloud = <PointCloud as foxglove::Decode>::decode(&m.data[..])
                     .map_err(|e| invalid(format!("bad PointCloud message: {e}")))?;
                 if cloud.point_stride != 24 || cloud.data.len() % 24 != 0 {
                     return Err(invalid(format!(
-                        "unexpected PointCloud layout (stride {})",
-                        cloud.point_stride
+                        "unexpected PointCloud layout (stride {}, {} bytes)",
+                        cloud.point_stride,
+                        cloud.data.len()
                     )));
                 }
                 let mut xs = Vec::with_capacity(cloud.data.len() / 8);
@@ -964,13 +922,6 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
                 }
             }
             _ => {}
-        }
-    }
-    if out.truncated.is_none() {
-        // a complete file has a summary; without one the writer did not finish
-        let footer_ok = bytes.len() >= 8 && &bytes[bytes.len() - 8..] == mcap::MAGIC;
-        if !footer_ok {
-            out.truncated = Some("the file has no summary (its writer did not finish)".into());
         }
     }
     Ok(out)
