@@ -445,7 +445,7 @@ def test_cli_sweep_end_to_end(client, tmp_path, capsys):
     assert "6 runs: 0 ok, 0 failed, 6 skipped" in capsys.readouterr().out
     bad = tmp_path / "bad.toml"
     bad.write_text(f'scene = "{ROOT / "scenes" / "pendulum.toml"}"\n[grid]\n"rope.stifness" = [1.0]\n')
-    assert main(["sweep", str(bad), "--scheduler", client.scheduler.address, "--out", str(out), "-q"]) == 1
+    assert main(["sweep", str(bad), "--scheduler", client.scheduler.address, "--out", str(out), "-q"]) == 2  # a user error
     assert "'rope.stifness'" in capsys.readouterr().err
 
 

@@ -151,20 +151,62 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(command: str, e: BaseException) -> int:
+    """Prints one line for an error of ``command`` and returns the exit status."""
+    message = str(e) or type(e).__name__
+    if isinstance(e, ArithmeticError):  # DivergenceError: the simulation failed, the input was fine
+        print(f"hooke {command}: error: {message}", file=sys.stderr)
+        return 1
+    if isinstance(e, (ValueError, TypeError, IndexError, KeyError, OSError, MemoryError)):
+        print(f"hooke {command}: error: {message}", file=sys.stderr)
+        return 2
+    print(f"hooke {command}: internal error ({type(e).__name__}): {message}; rerun with --debug for the "
+          "traceback", file=sys.stderr)
+    return 1
+
+
+def _positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (0 < value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text}")
+    return value
+
+
 def main(argv: Optional[List[str]] = None) -> int:
-    """Entry point of the ``hooke`` command."""
+    """Entry point of the ``hooke`` command.
+
+    Exit status: 0 on success, 2 for a user error (a bad scene file, argument or recording: one
+    line on stderr naming the file, the key and what was expected), 1 when a simulation fails
+    (``DivergenceError``) or hooke itself fails, 130 on Ctrl-C. ``--debug`` shows the traceback.
+    """
     parser = argparse.ArgumentParser(prog="hooke", description="hooke: mass-spring and soft-body simulation")
     parser.add_argument("--version", action="store_true", help="print the version and exit")
+    parser.add_argument("--debug", action="store_true", help="show Python tracebacks of errors")
     sub = parser.add_subparsers(dest="command")
     demo = sub.add_parser("demo", help="run the built-in demo scene (soft bodies falling on each other) and record it")
     demo.add_argument("-o", "--output", default="demo.mcap", help="recording to write (default demo.mcap)")
-    demo.add_argument("--seconds", type=float, default=None, help="simulated time (default 3 s)")
+    demo.add_argument("--seconds", type=_positive_float, default=None, help="simulated time (default 3 s)")
     demo.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
     demo.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run = sub.add_parser("run", help="simulate a TOML scene file and record it (format: hooke.scene_file)")
     run.add_argument("scene")
     run.add_argument("-o", "--output", required=True, help="recording to write (.mcap)")
-    run.add_argument("--seconds", type=float, default=None, help="override the scene's simulated time")
+    run.add_argument("--seconds", type=_positive_float, default=None, help="override the scene's simulated time")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sw = sub.add_parser("sweep", help="a parameter sweep of a scene on Dask: one run (recording + .json "
                         "summary) per parameter set of a sweep file (format: hooke.sweep.load_sweep)")
@@ -172,7 +214,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="a Dask scheduler (tcp://host:8786); default: a local cluster for this sweep")
     sw.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the file's 'out', or runs)")
-    sw.add_argument("--workers", type=int, default=None, help="local cluster: worker processes (default: one per core)")
+    sw.add_argument("--workers", type=_positive_int, default=None, help="local cluster: worker processes (default: one per core)")
     sw.add_argument("--rerun-failed", action="store_true", help="rerun runs recorded as failed instead of skipping them")
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     info = sub.add_parser("info", help="what a recording holds")
@@ -181,13 +223,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     rend.add_argument("file")
     rend.add_argument("-o", "--output", required=True, help="out.png or out.gif")
     rend.add_argument("--frame", type=int, default=None, help="PNG: which frame (default the last)")
-    rend.add_argument("--frames", type=int, default=60, help="GIF: how many frames")
+    rend.add_argument("--frames", type=_positive_int, default=60, help="GIF: how many frames (>= 1)")
     bench = sub.add_parser("bench", help="benchmarks side by side: 'cloth' (hooke vs numpy, default), "
                            "'implicit' (implicit Euler vs scipy.sparse) or 'recording' (its overhead)")
     bench.add_argument("which", nargs="?", choices=["cloth", "implicit", "recording"], default="cloth")
-    bench.add_argument("--sizes", type=int, nargs="+", default=None)
-    bench.add_argument("--seconds", type=float, default=2.0, help="cloth: measuring time per engine and size")
-    bench.add_argument("--steps", type=int, default=20, help="implicit: timed steps per solver")
+    bench.add_argument("--sizes", type=_positive_int, nargs="+", default=None)
+    bench.add_argument("--seconds", type=_positive_float, default=2.0, help="cloth: measuring time per engine and size")
+    bench.add_argument("--steps", type=_positive_int, default=20, help="implicit: timed steps per solver")
     args = parser.parse_args(argv)
     if args.version:
         from . import __version__
@@ -198,9 +240,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.command in commands:
         try:
             return commands[args.command](args)
-        except (ValueError, ArithmeticError, OSError) as e:
-            print(f"hooke {args.command}: error: {e}", file=sys.stderr)
-            return 1
+        except KeyboardInterrupt:
+            print(f"hooke {args.command}: interrupted", file=sys.stderr)
+            return 130
+        except Exception as e:
+            if args.debug:
+                raise
+            return _report(args.command, e)
     if args.command == "bench":
         if args.which == "recording":
             from .bench_recording import main as recording_main
