@@ -476,3 +476,48 @@ def test_a_cut_off_chunk_with_a_flipped_bit_is_never_returned_as_data(tmp_path):
     assert len(r.times) < len(good.times)  # the cut chunk's frames are not returned
     assert np.isfinite(r.positions).all() and (np.abs(r.positions) < 10).all()
     assert r.positions.tobytes() == good.positions[: len(r.times)].tobytes()
+
+
+def _rope_sim(segments=4):
+    b = hooke.ModelBuilder()
+    b.add_rope((0, 1, 0), (1, 1, 0), segments=segments)
+    return hooke.Simulation(b.build(), integrator="verlet", dt=1e-3)
+
+
+def test_a_second_recorder_on_an_open_file_is_refused_and_the_first_keeps_its_frames(tmp_path):
+    sim = _rope_sim()
+    path = tmp_path / "one.mcap"
+    with hooke.Recorder(path, sim, every=1) as first:
+        sim.run(seconds=0.2, recorder=first, progress=False)
+        with pytest.raises(ValueError, match="another Recorder of this process is writing this file"):
+            hooke.Recorder(path, sim)
+        with pytest.raises(ValueError, match="another Recorder"):  # the same file by another name
+            hooke.Recorder(tmp_path / "." / "one.mcap", sim)
+    assert len(hooke.read_recording(path).times) == first.frames == 201
+    with hooke.Recorder(path, sim) as again:  # closed files can be written anew
+        pass
+    assert again.frames == 1
+
+
+def test_a_recorder_is_bound_to_its_simulation(tmp_path):
+    sim, other = _rope_sim(4), _rope_sim(7)
+    rec = hooke.Recorder(tmp_path / "bound.mcap", sim)
+    with pytest.raises(AttributeError):
+        rec.sim = other
+    with pytest.raises(ValueError, match="records a simulation of 5 particles, not one of 8"):
+        rec._native.log(other)
+    rec.log()
+    sim.step(5)
+    rec.close()  # logs the final state
+    assert len(hooke.read_recording(tmp_path / "bound.mcap").times) == 2
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full on this system")
+def test_a_full_disk_raises_oserror_with_enospc_naming_the_file():
+    import errno
+
+    sim = _rope_sim(200)
+    with pytest.raises(OSError) as info:
+        with hooke.Recorder("/dev/full", sim, every=1, compression=None) as rec:
+            sim.run(seconds=0.5, recorder=rec, progress=False)
+    assert info.value.errno == errno.ENOSPC and "/dev/full" in str(info.value)

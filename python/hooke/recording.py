@@ -51,10 +51,15 @@ class Recorder:
     def __init__(self, path: PathLike, sim: Any, every: int = 10, compression: Optional[str] = "zstd") -> None:
         if not isinstance(every, int) or isinstance(every, bool) or every < 1:
             raise ValueError(f"every must be an int >= 1, got {every!r}")
-        self.sim = sim
+        self._sim = sim
         self.every = every
         self.path = os.fspath(path)
         self._native = _native.NativeRecorder(self.path, sim, compression)
+
+    @property
+    def sim(self) -> Any:
+        """The simulation this recorder records (fixed: a recording holds one model)."""
+        return self._sim
 
     @property
     def frames(self) -> int:

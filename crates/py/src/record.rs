@@ -50,6 +50,17 @@ impl std::fmt::Display for RecordError {
 
 impl std::error::Error for RecordError {}
 
+impl RecordError {
+    /// An error of the mcap writer: its I/O errors (a full disk: ENOSPC) stay I/O errors, with
+    /// their errno, so that Python sees `OSError`; the rest mean the data was refused.
+    fn from_mcap(path: &Path, e: mcap::McapError) -> Self {
+        match e {
+            mcap::McapError::Io(io) => Self::Io(path.to_path_buf(), io),
+            other => Self::Invalid(path.to_path_buf(), other.to_string()),
+        }
+    }
+}
+
 /// Chunk compression of a recording.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Compression {
@@ -97,6 +108,47 @@ pub struct Recorder {
     last_scene: Option<f64>,
     /// Simulated time of the last frame.
     last_frame_time: Option<f64>,
+    /// The particle count of the simulation the file was created for: a recording holds one
+    /// model, so logging another simulation is refused.
+    particle_count: usize,
+    /// The key of `path` in [`OPEN`], released when the file is finished.
+    open_key: Option<PathBuf>,
+}
+
+/// The files being written by a recorder of this process (canonical paths), so that a
+/// second recorder on an open file is refused instead of truncating the first one's frames.
+static OPEN: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// `path` made absolute with its folder resolved (the file itself need not exist yet).
+fn open_key(path: &Path) -> PathBuf {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    match (absolute.parent(), absolute.file_name()) {
+        (Some(dir), Some(name)) => {
+            std::fs::canonicalize(dir).map(|d| d.join(name)).unwrap_or_else(|_| absolute.clone())
+        }
+        _ => absolute,
+    }
+}
+
+/// Claims `path` for a recorder, or says which recorder holds it.
+fn claim(path: &Path) -> Result<PathBuf, RecordError> {
+    let key = open_key(path);
+    let mut open = OPEN.lock().unwrap_or_else(|e| e.into_inner());
+    if open.contains(&key) {
+        return Err(RecordError::Invalid(
+            path.to_path_buf(),
+            "another Recorder of this process is writing this file; close it first (a second one would \
+             overwrite its frames)"
+                .into(),
+        ));
+    }
+    open.push(key.clone());
+    Ok(key)
+}
+
+fn release(key: &Path) {
+    let mut open = OPEN.lock().unwrap_or_else(|e| e.into_inner());
+    open.retain(|k| k != key);
 }
 
 /// One frame for the writer thread.
@@ -308,7 +360,7 @@ impl Sink {
         spare_tx: Sender<Vec<u8>>,
     ) -> Result<Self, RecordError> {
         let io = |e: std::io::Error| RecordError::Io(path.to_path_buf(), e);
-        let mcap_err = |e: mcap::McapError| RecordError::Invalid(path.to_path_buf(), e.to_string());
+        let mcap_err = |e: mcap::McapError| RecordError::from_mcap(path, e);
         let file = File::create(path).map_err(io)?;
         let (compression, level) = match compression {
             Compression::Zstd => (Some(mcap::Compression::Zstd), zstd_level_option(ZSTD_LEVEL)),
@@ -370,7 +422,7 @@ impl Sink {
         let bytes = encoded.unwrap_or(&self.buf[..]);
         self.writer
             .write_to_known_channel(&header, bytes)
-            .map_err(|e| RecordError::Invalid(self.path.clone(), e.to_string()))
+            .map_err(|e| RecordError::from_mcap(&self.path, e))
     }
 
     fn encode<M: Encode>(&mut self, msg: &M) {
@@ -419,13 +471,21 @@ impl Sink {
     }
 
     fn finish(mut self) -> Result<(), RecordError> {
-        self.writer.finish().map(|_| ()).map_err(|e| RecordError::Invalid(self.path.clone(), e.to_string()))
+        self.writer.finish().map(|_| ()).map_err(|e| RecordError::from_mcap(&self.path, e))
     }
 }
 
 impl Recorder {
     /// Creates (or overwrites) `path` and writes the metadata of `sim`'s model.
     pub fn create(path: &Path, sim: &Simulation, compression: Compression) -> Result<Self, RecordError> {
+        let key = claim(path)?;
+        Self::create_claimed(path, sim, compression).map_err(|e| {
+            release(&key);
+            e
+        })
+    }
+
+    fn create_claimed(path: &Path, sim: &Simulation, compression: Compression) -> Result<Self, RecordError> {
         let model = sim.model();
         let mut meta = BTreeMap::new();
         meta.insert("version".to_string(), env!("CARGO_PKG_VERSION").to_string());
@@ -502,7 +562,24 @@ impl Recorder {
             last_logged_step: None,
             last_scene: None,
             last_frame_time: None,
+            particle_count: sim.model().particle_count(),
+            open_key: Some(open_key(path)),
         })
+    }
+
+    /// Refuses a simulation other than the one the file was created for (by its size).
+    fn check_sim(&self, sim: &Simulation) -> Result<(), RecordError> {
+        let n = sim.model().particle_count();
+        if n != self.particle_count {
+            return Err(RecordError::Invalid(
+                self.path.clone(),
+                format!(
+                    "this recorder records a simulation of {} particles, not one of {n}: a recording holds one model",
+                    self.particle_count
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The file being written.
@@ -548,6 +625,7 @@ impl Recorder {
 
     /// Writes only a scene update of `sim`'s current state (for a final frame logged without one).
     pub fn log_scene(&mut self, sim: &Simulation) -> Result<(), RecordError> {
+        self.check_sim(sim)?;
         let t = sim.state().t;
         let cloud = self.positions(sim);
         self.send(Frame { t, cloud, energy: None, scene: true })?;
@@ -558,6 +636,7 @@ impl Recorder {
     /// Logs the current state of `sim` on every channel (the scene only if [`SCENE_RATE`]
     /// allows, or `force_scene`).
     pub fn log(&mut self, sim: &mut Simulation, force_scene: bool) -> Result<(), RecordError> {
+        self.check_sim(sim)?;
         // the contacts and contact energy of this state, not of the last step's start (the next
         // step reuses the detection)
         let e = sim.energy().map_err(|e| RecordError::Invalid(self.path.clone(), e.to_string()))?;
@@ -588,12 +667,16 @@ impl Recorder {
     /// Waits for the writer, writes the summary and closes the file (idempotent).
     pub fn finish(&mut self) -> Result<(), RecordError> {
         self.frames_tx = None; // ends the writer's loop
-        match self.writer.take() {
+        let result = match self.writer.take() {
             Some(handle) => handle.join().unwrap_or_else(|_| {
                 Err(RecordError::Invalid(self.path.clone(), "the writer thread panicked".into()))
             }),
             None => Ok(()),
+        };
+        if let Some(key) = self.open_key.take() {
+            release(&key);
         }
+        result
     }
 }
 

@@ -14,6 +14,12 @@ use crate::sim::Simulation;
 
 fn to_py(e: RecordError) -> PyErr {
     match e {
+        // OSError(errno, message, filename): Python picks the subclass (FileNotFoundError, ...)
+        RecordError::Io(ref path, ref io) if io.raw_os_error().is_some() => PyOSError::new_err((
+            io.raw_os_error().unwrap_or_default(),
+            e.to_string(),
+            path.display().to_string(),
+        )),
         RecordError::Io(..) => PyOSError::new_err(e.to_string()),
         RecordError::Invalid(..) => PyValueError::new_err(e.to_string()),
     }
