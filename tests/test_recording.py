@@ -521,3 +521,47 @@ def test_a_full_disk_raises_oserror_with_enospc_naming_the_file():
         with hooke.Recorder("/dev/full", sim, every=1, compression=None) as rec:
             sim.run(seconds=0.5, recorder=rec, progress=False)
     assert info.value.errno == errno.ENOSPC and "/dev/full" in str(info.value)
+
+
+_INTERRUPTED = r"""
+import signal, sys, threading, time
+import hooke
+
+mode, path = sys.argv[1], sys.argv[2]
+b = hooke.ModelBuilder()
+b.add_cloth(rows=20, cols=20)
+sim = hooke.Simulation(b.build(), integrator="symplectic_euler", dt=1e-4)
+sent = []
+def interrupt():
+    time.sleep(0.5)
+    sent.append(time.perf_counter())
+    signal.raise_signal(signal.SIGINT)
+threading.Thread(target=interrupt, daemon=True).start()
+try:
+    if mode == "step":
+        sim.step(10**8)
+    elif mode == "run":
+        sim.run(1e4, progress=False)
+    else:
+        with hooke.Recorder(path, sim, every=100) as rec:
+            sim.run(1e4, progress=False, recorder=rec)
+except KeyboardInterrupt:
+    print(time.perf_counter() - sent[0], sim.steps)
+"""
+
+
+@pytest.mark.parametrize("mode", ["step", "run", "record"])
+def test_ctrl_c_stops_step_and_run_promptly_and_leaves_a_readable_recording(tmp_path, mode):
+    path = tmp_path / "interrupted.mcap"
+    proc = subprocess.run([sys.executable, "-c", _INTERRUPTED, mode, str(path)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    latency, steps = proc.stdout.split()
+    # 50 ms between signal checks; the bound leaves room for a loaded machine
+    assert float(latency) < 1.0, latency
+    assert 0 < int(steps) < 10**7
+    if mode == "record":
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # finished: no truncation warning
+            r = hooke.read_recording(path)
+        assert r.times[-1] == pytest.approx(int(steps) * 1e-4)

@@ -11,6 +11,9 @@ use crate::convert::{rows3, to_numpy_vec, to_numpy3};
 use crate::error::IntoPyResult;
 use crate::model::Model;
 
+/// How long [`Simulation::step`] runs without the GIL before it checks for signals (Ctrl-C).
+const SIGNAL_CHECK: std::time::Duration = std::time::Duration::from_millis(50);
+
 /// Position Verlet with constraint projection, as an integrator option object.
 ///
 /// >>> import hooke
@@ -303,12 +306,31 @@ impl Simulation {
     }
 
     /// Advances `n` steps of `dt` (the GIL is released meanwhile). Raises `DivergenceError`
-    /// if the state becomes non-finite; the last finite state is kept.
+    /// if the state becomes non-finite; the last finite state is kept. Every
+    /// [`SIGNAL_CHECK`] of wall time it takes the GIL back to run Python's signal handlers, so
+    /// that Ctrl-C (`KeyboardInterrupt`) stops it after a whole step.
     #[pyo3(signature = (n = 1))]
     fn step(&mut self, py: Python<'_>, n: i64) -> PyResult<()> {
-        let n = crate::error::count("n (steps)", n)?;
-        let sim = &mut self.inner;
-        py.detach(move || sim.step_n(n)).py()?;
+        let mut left = crate::error::count("n (steps)", n)?;
+        while left > 0 {
+            let sim = &mut self.inner;
+            let done = py
+                .detach(move || -> core::Result<u64> {
+                    let start = std::time::Instant::now();
+                    let mut done = 0;
+                    while done < left {
+                        sim.step()?;
+                        done += 1;
+                        if start.elapsed() >= SIGNAL_CHECK {
+                            break;
+                        }
+                    }
+                    Ok(done)
+                })
+                .py()?;
+            left -= done;
+            py.check_signals()?;
+        }
         Ok(())
     }
 
