@@ -195,3 +195,44 @@ def test_fractional_or_non_numeric_indices_are_refused_not_truncated() -> None:
     model = b.build()
     np.testing.assert_array_equal(model.springs, [[0, 1], [1, 2]])
     assert not model.fixed.any()
+
+
+@pytest.mark.parametrize("make", [
+    lambda: hooke.ModelBuilder().add_cloth(rows=40000, cols=40000),
+    lambda: hooke.ModelBuilder().add_rope((0, 0, 0), (1, 0, 0), segments=10**9),
+    lambda: hooke.mesh.torus(0.5, 0.2, 10**6, 10**6),
+    lambda: hooke.mesh.capsule(0.25, 0.5, 10**6, 10**6),
+], ids=["cloth", "rope", "torus", "capsule"])
+def test_requests_larger_than_memory_raise_memoryerror_naming_them(make):
+    with pytest.raises(MemoryError, match=r"not enough memory for a (cloth|rope|torus|capsule) .*bytes"):
+        make()
+
+
+def test_a_rope_of_2_to_the_62_segments_is_refused_without_a_panic():
+    with pytest.raises(ValueError, match="too many"):
+        hooke.ModelBuilder().add_rope((0, 0, 0), (1, 0, 0), segments=2**62)
+
+
+def test_a_builder_that_refused_a_request_still_works():
+    b = hooke.ModelBuilder()
+    with pytest.raises(MemoryError):
+        b.add_cloth(rows=40000, cols=40000)
+    rope = b.add_rope((0, 0, 0), (1, 0, 0), segments=3)
+    assert len(rope.particles) == 4 and b.build().particle_count == 4
+
+
+def _available_bytes():
+    try:
+        with open("/proc/meminfo") as f:
+            fields = dict(line.split(":", 1) for line in f)
+        return sum(int(fields[k].split()[0]) * 1024 for k in ("MemAvailable", "SwapFree") if k in fields)
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+@pytest.mark.skipif(not (_available_bytes() or 1e12) < 2.5e10, reason="this machine could hold the system")
+def test_an_implicit_system_larger_than_memory_raises_memoryerror():
+    b = hooke.ModelBuilder()
+    b.add_cloth(rows=1500, cols=1500)  # 2.25e6 particles, 1.35e7 springs: about 26 GB of system
+    with pytest.raises(MemoryError, match="the implicit Euler system of 2250000 particles"):
+        hooke.Simulation(b.build(), integrator="implicit_euler", dt=1 / 60)

@@ -72,10 +72,15 @@ impl ModelBuilder {
         if !(spec.mass.is_finite() && spec.mass > 0.0) {
             return Err(bad(format!("mass must be finite and > 0, got {}", spec.mass)));
         }
-        let m = spec.mass / (rows * cols) as f64;
+        let n = rows * cols;
+        let springs = [spec.structural, spec.shear, spec.bend].iter().filter(|&&on| on).count() * 2 * n;
+        let anchors = if spec.anchor_stiffness > 0.0 { n } else { 0 };
+        let what = || format!("a cloth of {rows} x {cols} particles");
+        self.reserve(n, springs, anchors, what)?;
+        let m = spec.mass / n as f64;
         let o = Vector3::new(spec.origin[0], spec.origin[1], spec.origin[2]);
         let first = self.particle_count();
-        let mut particles = Vec::with_capacity(rows * cols);
+        let mut particles = crate::memory::vec_with_capacity(n, what)?;
         for r in 0..rows {
             for c in 0..cols {
                 let p = o + Vector3::new(
@@ -119,7 +124,7 @@ impl ModelBuilder {
             }
         }
         let local = |r: usize, c: usize| (r * cols + c) as u32;
-        let mut tris = Vec::with_capacity(2 * (rows - 1) * (cols - 1));
+        let mut tris = crate::memory::vec_with_capacity(2 * (rows - 1) * (cols - 1), what)?;
         for r in 0..rows - 1 {
             for c in 0..cols - 1 {
                 // x right, z down the rows: (x, z) counter-clockwise seen from +y is (c,r) -> (c,r+1) -> (c+1,r)
@@ -150,9 +155,14 @@ impl ModelBuilder {
         if !(mass.is_finite() && mass > 0.0) {
             return Err(bad(format!("mass must be finite and > 0, got {mass}")));
         }
+        let Some(n) = segments.checked_add(1).filter(|&n| n <= u32::MAX as usize / 2) else {
+            return Err(bad(format!("{segments} segments is too many")));
+        };
+        let what = || format!("a rope of {segments} segments");
+        self.reserve(n, segments, 0, what)?;
         let (a, b) = (Vector3::from(start), Vector3::from(end));
-        let m = mass / (segments + 1) as f64;
-        let mut particles = Vec::with_capacity(segments + 1);
+        let m = mass / n as f64;
+        let mut particles = crate::memory::vec_with_capacity(n, what)?;
         for k in 0..=segments {
             let p = a + (b - a) * (k as f64 / segments as f64);
             particles.push(self.add_particle([p.x, p.y, p.z], m, [0.0; 3])? as u32);

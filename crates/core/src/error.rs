@@ -56,6 +56,19 @@ pub enum Error {
         /// What is wrong.
         reason: String,
     },
+    /// A request (from user input or a file) larger than the memory the machine can give.
+    #[error("not enough memory for {what}: it needs about {bytes} bytes{}", match available {
+        Some(a) => format!(", {a} are available"),
+        None => String::new(),
+    })]
+    OutOfMemory {
+        /// What was asked for, with its size ("a cloth of 40000 x 40000 particles").
+        what: String,
+        /// Bytes it needs (an estimate where several arrays are involved).
+        bytes: u128,
+        /// Bytes the system said were available, where it says.
+        available: Option<u128>,
+    },
     /// A scalar parameter (dt, gravity, a builder option) out of its domain.
     #[error("invalid {name}: {reason}")]
     InvalidParameter {

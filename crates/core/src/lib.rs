@@ -8,7 +8,8 @@
 //! - [`integrate`]: one file per scheme (explicit Euler, symplectic Euler, midpoint/RK2, RK4,
 //!   position Verlet, velocity Verlet) behind [`Integrator`]; [`constraints`]: Verlet's
 //!   projection of distance and non-penetration constraints.
-//! - [`diagnostics`]: momenta and the critical time step.
+//! - [`diagnostics`]: momenta and the critical time step; [`memory`]: fallible allocation
+//!   and memory estimates for sizes from user input and files.
 //! - [`builders`]: cloth grids and ropes.
 //! - [`mesh`]: triangle and tet meshes, their files, tetrahedralisation, embedding.
 //! - [`Simulation`]: model + state + integrator, with the divergence guard.
@@ -21,6 +22,7 @@ pub mod diagnostics;
 pub mod error;
 pub mod forces;
 pub mod integrate;
+pub mod memory;
 pub mod mesh;
 pub mod model;
 pub mod simulation;

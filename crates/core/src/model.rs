@@ -360,6 +360,36 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 }
 
 impl ModelBuilder {
+    /// Makes room for `particles`, `springs` and `anchors` more, fallibly: a request larger
+    /// than the machine can hold (counting the copy that [`Self::build`] makes and the state a
+    /// simulation keeps) is [`Error::OutOfMemory`] naming `what`, before anything is added.
+    pub fn reserve(
+        &mut self,
+        particles: usize,
+        springs: usize,
+        anchors: usize,
+        what: impl Fn() -> String,
+    ) -> Result<()> {
+        use crate::memory;
+        let per_particle = 2 * std::mem::size_of::<Vector3<f64>>() + 8 + 1 + 4; // x, v, mass, fixed, body index
+        let per_spring = 8 + 3 * 8; // ends, rest length, stiffness, damping
+        let bytes = particles as u128 * per_particle as u128
+            + springs as u128 * per_spring as u128
+            + anchors as u128 * std::mem::size_of::<Anchor>() as u128;
+        // the builder's arrays, the model's copy, and a simulation's state and force buffers
+        memory::check(3 * bytes, &what)?;
+        memory::reserve(&mut self.positions, particles, &what)?;
+        memory::reserve(&mut self.velocities, particles, &what)?;
+        memory::reserve(&mut self.masses, particles, &what)?;
+        memory::reserve(&mut self.fixed, particles, &what)?;
+        memory::reserve(&mut self.springs.ends, springs, &what)?;
+        memory::reserve(&mut self.springs.rest_length, springs, &what)?;
+        memory::reserve(&mut self.springs.stiffness, springs, &what)?;
+        memory::reserve(&mut self.springs.damping, springs, &what)?;
+        memory::reserve(&mut self.anchors, anchors, &what)?;
+        Ok(())
+    }
+
     /// An empty model with gravity (0, -9.81, 0) and the linear spring law.
     pub fn new() -> Self {
         Self {

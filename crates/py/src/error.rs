@@ -1,7 +1,7 @@
 //! The one mapping from hooke-core's errors to Python exceptions.
 
 use hooke_core::Error;
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
+use pyo3::exceptions::{PyFileNotFoundError, PyMemoryError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyType;
@@ -22,7 +22,7 @@ fn class<'py>(
 /// raise `hooke.InvalidIndexError` (an `IndexError` and a `ValueError`), divergence raises
 /// `hooke.DivergenceError` (an `ArithmeticError`), a failed implicit solve `hooke.SolverError`
 /// (an `ArithmeticError`), a missing file `FileNotFoundError`, another file system failure
-/// `OSError`, everything else (malformed files included) `ValueError`.
+/// `OSError`, a request larger than the machine's memory `MemoryError`, everything else (malformed files included) `ValueError`.
 pub fn to_py(err: Error) -> PyErr {
     let msg = err.to_string();
     Python::attach(|py| {
@@ -32,6 +32,7 @@ pub fn to_py(err: Error) -> PyErr {
             Error::NotPositiveDefinite { .. } | Error::Solver(_) => class(py, &SOLVER, "SolverError"),
             Error::Io { not_found: true, .. } => return PyFileNotFoundError::new_err(msg),
             Error::Io { .. } => return PyOSError::new_err(msg),
+            Error::OutOfMemory { .. } => return PyMemoryError::new_err(msg),
             _ => return PyValueError::new_err(msg),
         };
         match cls {

@@ -420,9 +420,7 @@ impl Sink {
             publish_time: log_time,
         };
         let bytes = encoded.unwrap_or(&self.buf[..]);
-        self.writer
-            .write_to_known_channel(&header, bytes)
-            .map_err(|e| RecordError::from_mcap(&self.path, e))
+        self.writer.write_to_known_channel(&header, bytes).map_err(|e| RecordError::from_mcap(&self.path, e))
     }
 
     fn encode<M: Encode>(&mut self, msg: &M) {
@@ -479,10 +477,7 @@ impl Recorder {
     /// Creates (or overwrites) `path` and writes the metadata of `sim`'s model.
     pub fn create(path: &Path, sim: &Simulation, compression: Compression) -> Result<Self, RecordError> {
         let key = claim(path)?;
-        Self::create_claimed(path, sim, compression).map_err(|e| {
-            release(&key);
-            e
-        })
+        Self::create_claimed(path, sim, compression).inspect_err(|_| release(&key))
     }
 
     fn create_claimed(path: &Path, sim: &Simulation, compression: Compression) -> Result<Self, RecordError> {
@@ -970,7 +965,9 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
     let data = crate::mcap_read::read(&bytes).map_err(invalid)?;
     if !data.metadata.contains_key("hooke") {
         return Err(invalid(match &data.truncated {
-            Some(why) => format!("not a readable hooke recording (no \"hooke\" metadata before the cut: {why})"),
+            Some(why) => {
+                format!("not a readable hooke recording (no \"hooke\" metadata before the cut: {why})")
+            }
             None => "not a hooke recording (no \"hooke\" metadata)".into(),
         }));
     }

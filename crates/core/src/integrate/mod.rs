@@ -229,7 +229,18 @@ impl IntegratorConfig {
             Self::Rk4 => Box::new(rk4::Rk4::new(n)),
             Self::Verlet(o) => Box::new(verlet::Verlet::new(n, o)),
             Self::VelocityVerlet => Box::new(velocity_verlet::VelocityVerlet::new(n)),
-            Self::ImplicitEuler(o) => Box::new(implicit_euler::ImplicitEuler::new(model, o)?),
+            Self::ImplicitEuler(o) => {
+                // the 3x3 blocks of M - h D - h^2 K (one per particle, two per spring) as values
+                // and indices, their triplets, the multigrid's coarser levels or a Cholesky
+                // factor's fill, and a dozen vectors of 3n: an estimate, to refuse a system
+                // the machine cannot hold before the allocator aborts the process
+                let blocks = n as u128 + 2 * model.spring_count() as u128;
+                let bytes = blocks * 9 * 16 * 6 + 12 * 3 * 8 * n as u128;
+                crate::memory::check(bytes, || {
+                    format!("the implicit Euler system of {n} particles and {} springs", model.spring_count())
+                })?;
+                Box::new(implicit_euler::ImplicitEuler::new(model, o)?)
+            }
         })
     }
 }

@@ -147,7 +147,10 @@ pub fn torus(major: f64, minor: f64, segments: u32, sides: u32) -> Result<TriMes
         });
     }
     let (n, m) = (segments as usize, sides as usize);
-    let mut vertices = Vec::with_capacity(n * m);
+    let what = || format!("a torus of {segments} x {sides} vertices");
+    // the vertices and twice as many triangles, and the copy TriMesh::try_new checks
+    crate::memory::check(2 * (n * m) as u128 * (24 + 2 * 12), what)?;
+    let mut vertices = crate::memory::vec_with_capacity(n * m, what)?;
     for i in 0..n {
         let u = 2.0 * PI * i as f64 / n as f64;
         for j in 0..m {
@@ -157,7 +160,7 @@ pub fn torus(major: f64, minor: f64, segments: u32, sides: u32) -> Result<TriMes
         }
     }
     let id = |i: usize, j: usize| ((i % n) * m + (j % m)) as u32;
-    let mut triangles = Vec::with_capacity(2 * n * m);
+    let mut triangles = crate::memory::vec_with_capacity(2 * n * m, what)?;
     for i in 0..n {
         for j in 0..m {
             let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
@@ -186,6 +189,9 @@ pub fn capsule(radius: f64, length: f64, segments: u32, rings: u32) -> Result<Tr
         });
     }
     let (n, r) = (segments as usize, rings as usize);
+    crate::memory::check(2 * (n * (2 * r + 1)) as u128 * (24 + 2 * 12), || {
+        format!("a capsule of {segments} segments and {rings} rings")
+    })?;
     // Latitude rows from the top pole to the bottom pole: r rows in the top cap (after the pole),
     // r rows in the bottom cap; with length > 0 the equators of both caps are distinct rows.
     let mut rows: Vec<(f64, f64)> = Vec::new(); // (ring radius, y)
