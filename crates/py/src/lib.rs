@@ -4,9 +4,9 @@
 mod collide;
 mod convert;
 mod error;
+mod mcap_read;
 mod mesh;
 mod model;
-mod mcap_read;
 pub mod record;
 mod recording;
 mod sim;

@@ -112,14 +112,20 @@ impl<'a> Cursor<'a> {
 fn record_at(bytes: &[u8], offset: usize) -> Result<(u8, &[u8], usize), (bool, String)> {
     let left = bytes.len() - offset;
     if left < 9 {
-        return Err((true, format!("the record at byte {offset} is cut off ({left} bytes of its 9-byte header)")));
+        return Err((
+            true,
+            format!("the record at byte {offset} is cut off ({left} bytes of its 9-byte header)"),
+        ));
     }
     let op = bytes[offset];
     let len = u64::from_le_bytes(bytes[offset + 1..offset + 9].try_into().expect("8 bytes"));
     if len > (left - 9) as u64 {
         return Err((
             true,
-            format!("the record at byte {offset} (opcode 0x{op:02x}) claims {len} bytes, {} remain", left - 9),
+            format!(
+                "the record at byte {offset} (opcode 0x{op:02x}) claims {len} bytes, {} remain",
+                left - 9
+            ),
         ));
     }
     let end = offset + 9 + len as usize;
@@ -129,7 +135,9 @@ fn record_at(bytes: &[u8], offset: usize) -> Result<(u8, &[u8], usize), (bool, S
 /// Decompresses a chunk's records into a buffer of exactly `size` bytes, allocated fallibly.
 fn decompress(compression: &str, data: &[u8], size: u64, offset: usize) -> Result<Vec<u8>, String> {
     if size > MAX_CHUNK {
-        return Err(format!("the chunk at byte {offset} declares {size} uncompressed bytes (more than {MAX_CHUNK})"));
+        return Err(format!(
+            "the chunk at byte {offset} declares {size} uncompressed bytes (more than {MAX_CHUNK})"
+        ));
     }
     if compression.is_empty() {
         if data.len() as u64 != size {
@@ -142,9 +150,12 @@ fn decompress(compression: &str, data: &[u8], size: u64, offset: usize) -> Resul
     }
     let mut out = Vec::new();
     out.try_reserve_exact(size as usize).map_err(|_| {
-        format!("the chunk at byte {offset} declares {size} uncompressed bytes, more than this machine can hold")
+        format!(
+            "the chunk at byte {offset} declares {size} uncompressed bytes, more than this machine can hold"
+        )
     })?;
-    let fail = |e: std::io::Error| format!("the {compression} chunk at byte {offset} does not decompress: {e}");
+    let fail =
+        |e: std::io::Error| format!("the {compression} chunk at byte {offset} does not decompress: {e}");
     match compression {
         "zstd" => {
             let mut d = zstd::bulk::Decompressor::new().map_err(fail)?;
@@ -194,7 +205,9 @@ impl Reader {
                 let topic = self
                     .topics
                     .get(&channel)
-                    .ok_or_else(|| format!("{what}: a message on channel {channel}, which no channel record defined"))?
+                    .ok_or_else(|| {
+                        format!("{what}: a message on channel {channel}, which no channel record defined")
+                    })?
                     .clone();
                 self.data.messages.push(Message { topic, log_time, data });
             }
