@@ -99,20 +99,24 @@ pub enum Error {
     /// A linear solver failed for another reason (out of memory, ...).
     #[error("linear solver failed: {0}")]
     Solver(String),
-    /// The state became non-finite; the simulation kept the last finite state.
+    /// The simulation is blowing up: the new state is not finite, or its kinetic energy is far
+    /// more than the energy at the start and gravity's work can supply (the criterion of
+    /// [`crate::divergence`]). The simulation kept the last state that passed the check.
     #[error(
-        "simulation diverged at step {step} (t = {time:.6} s): particle {particle} has a non-finite {quantity}; \
-         the last finite state was kept (reduce dt, below the critical dt of {critical_dt:.3e} s, or use a stabler integrator)"
+        "simulation diverged at step {step} (t = {time:.6} s): particle {particle} {detail}; \
+         the last state that passed the check was kept (reduce dt, below the critical dt of {critical_dt:.3e} s, or use a stabler integrator)"
     )]
     Divergence {
         /// Number of the step that failed (the first step is 1).
         step: u64,
         /// Simulated time before the failed step [s].
         time: f64,
-        /// The first particle with a non-finite value.
+        /// The first particle with a non-finite value, or the fastest one.
         particle: usize,
-        /// "position" or "velocity".
+        /// What gave it away: "position" or "velocity" (not finite), or "kinetic energy".
         quantity: &'static str,
+        /// What was wrong with the particle, e.g. "has a non-finite position".
+        detail: String,
         /// The critical time step estimate of the model [s], for the hint.
         critical_dt: f64,
     },

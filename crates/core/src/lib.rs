@@ -8,7 +8,8 @@
 //! - [`integrate`]: one file per scheme (explicit Euler, symplectic Euler, midpoint/RK2, RK4,
 //!   position Verlet, velocity Verlet) behind [`Integrator`]; [`constraints`]: Verlet's
 //!   projection of distance and non-penetration constraints.
-//! - [`diagnostics`]: momenta and the critical time step.
+//! - [`diagnostics`]: momenta and the critical time step; [`divergence`]: the energy budget
+//!   by which [`Simulation`] catches a blow-up while it is still finite.
 //! - [`builders`]: cloth grids and ropes.
 //! - [`mesh`]: triangle and tet meshes, their files, tetrahedralisation, embedding.
 //! - [`Simulation`]: model + state + integrator, with the divergence guard.
@@ -18,6 +19,7 @@
 pub mod builders;
 pub mod constraints;
 pub mod diagnostics;
+pub mod divergence;
 pub mod error;
 pub mod forces;
 pub mod integrate;

@@ -1,9 +1,12 @@
 //! A running simulation: a model, its state, an integrator and the force loop, with the
-//! divergence guard (a non-finite state is never kept).
+//! divergence guard: a step whose new state is not finite, or whose kinetic energy is far more
+//! than the energy at the start and gravity's work can supply ([`crate::divergence`]), is
+//! refused with [`Error::Divergence`], and the last state that passed the check is kept.
 
 use nalgebra::Vector3;
 
 use crate::diagnostics;
+use crate::divergence::{self, Budget};
 use crate::error::{Error, Result};
 use crate::forces::obstacle::penetration;
 use crate::forces::{self, Energy, ForceField};
@@ -36,6 +39,9 @@ pub struct Simulation {
     critical_dt: f64,
     /// Whether the external forces were refreshed (`begin_step`) at the current state.
     externals_fresh: bool,
+    /// What the divergence guard compares new states with; `None` until the first step after
+    /// the state was set (taken then, from the state the step starts from).
+    budget: Option<Budget>,
 }
 
 impl Simulation {
@@ -77,6 +83,7 @@ impl Simulation {
             steps: 0,
             last: StepStats::default(),
             externals_fresh: false,
+            budget: None,
         })
     }
 
@@ -121,10 +128,21 @@ impl Simulation {
         self.config.is_explicit() && self.dt > self.critical_dt * self.config.stability_factor()
     }
 
-    /// Advances one step of `dt`. If the new state is not finite, the last finite state is
-    /// kept and [`Error::Divergence`] names the step and the first bad particle.
+    /// Advances one step of `dt`. If the new state is not finite, or its kinetic energy breaks
+    /// the budget of [`crate::divergence`], [`Error::Divergence`] names the step and the first
+    /// bad (or the fastest) particle, and the state stays the one before the step (which
+    /// passed the check).
     pub fn step(&mut self) -> Result<StepStats> {
         self.refresh_externals()?;
+        let budget = match self.budget {
+            Some(b) => b,
+            None => {
+                let e = self.energy()?;
+                let b = Budget::new(&self.model, &self.state, &e);
+                self.budget = Some(b);
+                b
+            }
+        };
         let mut stats =
             self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt)?;
         // an integrator that checked its output in its own loop saves a pass; otherwise (or if
@@ -134,13 +152,19 @@ impl Simulation {
         } else {
             self.next.first_non_finite(self.model.fixed())
         };
-        if let Some((particle, quantity)) = bad {
+        let breach = match bad {
+            Some((particle, quantity)) => Some((particle, quantity, format!("has a non-finite {quantity}"))),
+            None => divergence::check(&self.model, &self.next, &budget)
+                .map(|b| (b.particle, "kinetic energy", b.describe())),
+        };
+        if let Some((particle, quantity, detail)) = breach {
             self.integrator.reset();
             return Err(Error::Divergence {
                 step: self.steps + 1,
                 time: self.state.t,
                 particle,
                 quantity,
+                detail,
                 // the bound of this integrator, as the warning at construction gives it
                 critical_dt: self.critical_dt * self.config.stability_factor(),
             });
@@ -208,22 +232,26 @@ impl Simulation {
             .count() as u32
     }
 
-    /// Replaces all positions [m] (fixed particles may be moved this way too).
+    /// Replaces all positions [m] (fixed particles may be moved this way too). The divergence
+    /// guard takes its baseline anew at the next step (the user did work on the system).
     pub fn set_positions(&mut self, x: &[Vector3<f64>]) -> Result<()> {
         check_rows(x, self.model.particle_count(), "positions")?;
         self.state.x.copy_from_slice(x);
         self.externals_fresh = false;
+        self.budget = None;
         self.integrator.reset();
         Ok(())
     }
 
-    /// Replaces all velocities [m/s]; fixed particles keep zero velocity.
+    /// Replaces all velocities [m/s]; fixed particles keep zero velocity. The divergence guard
+    /// takes its baseline anew at the next step.
     pub fn set_velocities(&mut self, v: &[Vector3<f64>]) -> Result<()> {
         check_rows(v, self.model.particle_count(), "velocities")?;
         for (i, (dst, src)) in self.state.v.iter_mut().zip(v).enumerate() {
             *dst = if self.model.fixed()[i] { Vector3::zeros() } else { *src };
         }
         self.externals_fresh = false;
+        self.budget = None;
         self.integrator.reset();
         Ok(())
     }
@@ -288,10 +316,33 @@ impl Simulation {
     }
 
     /// Adds a force from outside core (the contact forces of hooke-collide), refreshed at the
-    /// start of every step and evaluated at every stage of the integrator.
+    /// start of every step and evaluated at every stage of the integrator. Its energy joins the
+    /// divergence guard's baseline, taken anew at the next step.
     pub fn add_external_force(&mut self, force: Box<dyn crate::ExternalForce>) {
         self.forces.add_external(force);
         self.integrator.reset();
+        self.externals_fresh = false;
+        self.budget = None;
+    }
+
+    /// The divergence guard's budget ([`crate::divergence`]), once a step has taken it.
+    pub fn divergence_budget(&self) -> Option<&Budget> {
+        self.budget.as_ref()
+    }
+
+    /// Whether the integrator is unstable at every `dt` on this model: explicit Euler and
+    /// midpoint multiply an undamped oscillator's energy by `1 + (w h)^2` and `1 + (w h)^4 / 4`
+    /// every step, so a model whose springs and anchors are all undamped (and at least one
+    /// stiff) grows under them at any step.
+    pub fn unstable_at_any_dt(&self) -> bool {
+        if !matches!(self.config, IntegratorConfig::Euler | IntegratorConfig::Midpoint) {
+            return false;
+        }
+        let sp = self.model.springs();
+        let anchors = self.model.anchors();
+        let stiff = sp.stiffness.iter().any(|&k| k > 0.0) || anchors.iter().any(|a| a.stiffness > 0.0);
+        let damped = sp.damping.iter().any(|&c| c > 0.0) || anchors.iter().any(|a| a.damping > 0.0);
+        stiff && !damped
     }
     /// Total linear momentum [kg m/s].
     pub fn momentum(&self) -> Vector3<f64> {
