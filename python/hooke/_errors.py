@@ -6,10 +6,15 @@ __all__ = ["DivergenceError", "InvalidIndexError", "SolverError"]
 
 
 class DivergenceError(ArithmeticError):
-    """The state became non-finite (NaN or infinity).
+    """The simulation is blowing up.
 
-    The message names the step and the first bad particle; the simulation keeps the
-    last finite state, so it can be inspected or continued with a smaller ``dt``.
+    Raised by a step whose new state is not finite (NaN or infinity), or, while it is still
+    finite, whose kinetic energy exceeds what the energy at the start (or at the last
+    ``set_positions``/``set_velocities``) and gravity's work can supply by a large factor
+    (``docs/divergence.md``). The message names the step and the first bad (or the fastest)
+    particle; the simulation keeps the last state that passed the check, whose energy,
+    forces and recording are finite, so it can be inspected or continued with a smaller
+    ``dt``.
     """
 
 

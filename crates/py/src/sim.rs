@@ -299,11 +299,28 @@ impl Simulation {
             let category = py.get_type::<PyRuntimeWarning>();
             PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
         }
+        if inner.unstable_at_any_dt() {
+            let growth = match config {
+                core::IntegratorConfig::Euler => "1 + (w dt)^2",
+                _ => "1 + (w dt)^4 / 4",
+            };
+            let msg = format!(
+                "the integrator \"{}\" is unstable at any dt on this model: its springs are undamped, and it \
+                 multiplies an undamped oscillation's energy by {growth} every step; use \"symplectic_euler\", \
+                 \"verlet\" or \"rk4\" (stable below the critical time step {:.3e} s) or \"implicit_euler\" (any dt)",
+                config.name(),
+                inner.critical_dt()
+            );
+            let category = py.get_type::<PyRuntimeWarning>();
+            PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
+        }
         Ok(Self { inner, model })
     }
 
     /// Advances `n` steps of `dt` (the GIL is released meanwhile). Raises `DivergenceError`
-    /// if the state becomes non-finite; the last finite state is kept.
+    /// when the simulation blows up: a state that is not finite, or whose kinetic energy is far
+    /// more than the energy at the start and gravity's work can supply; the last state that
+    /// passed the check is kept.
     #[pyo3(signature = (n = 1))]
     fn step(&mut self, py: Python<'_>, n: i64) -> PyResult<()> {
         let n = crate::error::count("n (steps)", n)?;
