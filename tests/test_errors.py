@@ -115,8 +115,10 @@ def test_divergence_keeps_the_last_finite_state(spring_pair):
     with pytest.warns(RuntimeWarning, match=r"exceeds the estimated critical time step"):
         sim = hooke.Simulation(m, integrator="euler", dt=1e-2)
     assert issubclass(hooke.DivergenceError, ArithmeticError)
-    with pytest.raises(hooke.DivergenceError, match=r"diverged at step \d+ .*particle 1 has a non-finite"):
+    # reported while still finite (the kinetic energy breaks its budget), naming the free end
+    with pytest.raises(hooke.DivergenceError, match=r"diverged at step \d+ .*particle 1 moves at .* kinetic energy"):
         sim.step(10_000)
+    assert sim.steps < 10
     x, v = sim.positions, sim.velocities
     assert np.isfinite(x).all() and np.isfinite(v).all()
     n = sim.steps
