@@ -10,7 +10,7 @@
 //! s(x)  = x_p - sum_j w_j x_j            (the point relative to where it sits in the tet)
 //! d     = d0 - (s(x) - s(x0)) . r
 //! u     = v_p - sum_j w_j v_j            (the relative velocity), u_n = u . r, u_t = u - u_n r
-//! f_n   = k_c d - c_c u_n                (while d > 0)
+//! f_n   = max(k_c d - c_c u_n, 0)        (while d > 0: the damper never pulls)
 //! F     = f_n r - mu max(f_n, 0) u_t / sqrt(|u_t|^2 + eps^2)
 //! f_p  += F,   f_j -= w_j F
 //! ```
@@ -148,7 +148,8 @@ impl Contact {
 #[inline]
 fn contact_force(params: &ContactParams, r: Vector3<f64>, d: f64, u: Vector3<f64>) -> Vector3<f64> {
     let un = u.dot(&r);
-    let fn_ = params.stiffness * d - params.damping * un;
+    // the damper never pulls: a contact separating faster than `k_c d / c_c` pushes nothing
+    let fn_ = (params.stiffness * d - params.damping * un).max(0.0);
     let mut force = r * fn_;
     if params.friction > 0.0 && fn_ > 0.0 {
         let ut = u - r * un;
@@ -166,11 +167,16 @@ fn contact_blocks(
     d: f64,
     u: Vector3<f64>,
 ) -> (Matrix3<f64>, Matrix3<f64>) {
+    let un = u.dot(&r);
+    let fn_ = params.stiffness * d - params.damping * un;
+    if fn_ < 0.0 {
+        // clamped (the damper would pull): no force, no derivative. A contact found ahead
+        // (d = 0, u = 0) has f_n = 0 and keeps its spring and damper
+        return (Matrix3::zeros(), Matrix3::zeros());
+    }
     let rr = r * r.transpose();
     let kc = rr * -params.stiffness;
     let mut dc = rr * -params.damping;
-    let un = u.dot(&r);
-    let fn_ = params.stiffness * d - params.damping * un;
     if params.friction > 0.0 && fn_ > 0.0 {
         // the secant of F_t = -(mu f_n / s) u_t, s = sqrt(|u_t|^2 + eps^2): the friction as a
         // viscous force with its coefficient frozen at (x, v), on the tangent plane. Its true
