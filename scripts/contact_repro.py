@@ -212,6 +212,36 @@ def scene_incline(integrator: str, degrees: float, seconds: float = 3.0, mu: flo
     return sim
 
 
+def scene_restitution(integrator: str):
+    """Drop height against rebound height of a box's lowest point, onto the floor and onto a
+    resting box (its drop measured from the lower box's top)."""
+    for target in ("floor", "box"):
+        for drop in (0.05, 0.1, 0.2):
+            b = builder()
+            m = box_mesh()
+            h = m.vertices[:, 1].max() - m.vertices[:, 1].min()
+            base = 0.0
+            if target == "box":
+                soft(b, place(m, 0.0))
+                base = h
+                b.enable_collisions(stiffness=5e4, damping=20.0)
+            body = soft(b, place(m, base + drop + (0.002 if target == "box" else 0.0)))
+            sim = simulation(b, integrator)
+            p = body.particles
+            lowest, peak, t_land = None, 0.0, None
+            while sim.time < 1.2:
+                sim.step()
+                y = sim.positions[p, 1].min()
+                vy = sim.velocities[p, 1].mean()
+                if t_land is None and vy > 0:
+                    t_land, lowest = sim.time, y
+                if t_land is not None:
+                    lowest = min(lowest, y) if vy <= 0 and peak == 0.0 else lowest
+                    peak = max(peak, y - lowest)
+            print(f"  onto the {target}: drop {drop:.2f} m -> rebound of the lowest point {peak * 100:.2f} cm "
+                  f"(e = sqrt(rebound/drop) = {math.sqrt(max(peak, 0) / drop):.2f})")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("scenes", nargs="*", default=["rest", "stack2", "tower4", "ball", "incline10", "incline30"])
@@ -233,6 +263,8 @@ def main(argv=None) -> int:
             scene_stack2(a.integrator, a.seconds)
         elif s == "tower4":
             scene_tower4(a.integrator, a.seconds)
+        elif s == "restitution":
+            scene_restitution(a.integrator)
         elif s == "ball":
             scene_ball(a.integrator)
         elif s.startswith("incline"):
