@@ -128,7 +128,8 @@ def scene_stack2(integrator: str, seconds: float = 10.0):
         sim.step(steps_for(sim, 0.02))
         x = sim.positions
         ymin = x[p, 1].min()
-        if touched is None and len(sim.contacts()) > 0:
+        c = sim.contacts()  # self-contacts left out: a top-box vertex in the lower box (body 0)
+        if touched is None and np.isin(c.particles[c.bodies == 0], p).any():
             touched = sim.time
             lowest = ymin
         if touched is not None:

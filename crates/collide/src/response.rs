@@ -44,7 +44,8 @@
 //! ([`hooke_core::forces::obstacle::FRICTION_EPS`]); `mu = 0` (`ContactParams`' default; the
 //! model's `CollisionSettings` default to 0.5) leaves it out.
 //! Without friction a resting stack is only neutrally stable: the interpolated normals tilt
-//! near the lower body's edges, and nothing stops the sideways drift they cause.
+//! near the lower body's edges, and nothing stops the sideways drift they cause. What was
+//! measured about resting, stacking, restitution and friction creep: `docs/contacts.md`.
 //!
 //! The reaction spread over the tet by the same weights makes the forces sum to
 //! `F (1 - sum_j w_j) = 0` (to rounding): momentum is conserved, friction included. The
