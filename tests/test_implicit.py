@@ -161,3 +161,44 @@ def test_coulomb_friction_on_a_stiff_floor_stops_a_slide_without_reversing_it() 
     vx = sim.velocities[0, 0]
     assert 0.0 <= vx < 1.0
     assert sim.energy().total <= e0
+
+
+def _stiff_cloth():
+    b = hooke.ModelBuilder()
+    c = b.add_cloth(rows=20, cols=20, stiffness=1e6)
+    b.fix(c.particles[[0, 19]])
+    return b.build()
+
+
+def test_solves_that_end_above_the_tolerance_warn_raise_or_are_counted():
+    import warnings
+
+    starved = dict(max_iterations=1, preconditioner="none")
+    sim = hooke.Simulation(_stiff_cloth(), integrator=hooke.ImplicitEuler(**starved), dt=1 / 60)
+    with pytest.warns(RuntimeWarning, match=r"10 step\(s\) ended above the cg solver's tolerance 1e-8"):
+        sim.step(10)
+    assert sim.unconverged_steps == 10 and sim.last_step.residual > 1e-8
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # once per simulation
+        sim.step(5)
+    assert sim.unconverged_steps == 15
+    raising = hooke.Simulation(_stiff_cloth(), integrator=hooke.ImplicitEuler(**starved, on_unconverged="raise"),
+                               dt=1 / 60)
+    x0 = raising.positions
+    with pytest.raises(hooke.SolverError, match=r"relative residual .* above the tolerance 1e-8"):
+        raising.step()
+    assert raising.steps == 0 and np.array_equal(raising.positions, x0)  # the state is kept
+    quiet = hooke.Simulation(_stiff_cloth(), integrator=hooke.ImplicitEuler(**starved, on_unconverged="ignore"),
+                             dt=1 / 60)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quiet.step(3)
+    assert quiet.unconverged_steps == 3
+    # the default solver converges on the same cloth: no warning, nothing counted
+    good = hooke.Simulation(_stiff_cloth(), integrator="implicit_euler", dt=1 / 60)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        good.step(10)
+    assert good.unconverged_steps == 0 and good.last_step.residual <= 1e-8
+    with pytest.raises(ValueError, match="on_unconverged"):
+        hooke.ImplicitEuler(on_unconverged="shout")

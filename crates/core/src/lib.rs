@@ -39,7 +39,7 @@ pub use forces::external::{ExternalForce, ExternalStats};
 pub use forces::{Energy, ForceField, energy};
 pub use integrate::{
     INTEGRATOR_NAMES, ImplicitOptions, Integrator, IntegratorConfig, LinearSolver, Preconditioner,
-    Projection, StepStats, VerletOptions,
+    Projection, StepStats, Unconverged, VerletOptions,
 };
 pub use model::{
     Anchor, Body, CollisionSettings, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle,

@@ -90,7 +90,7 @@ pub struct ImplicitEuler {
 impl ImplicitEuler {
     #[new]
     #[pyo3(signature = (solver = "cg", tolerance = 1e-8, max_iterations = 500, newton_iterations = 1,
-                        clamp_compression = true, preconditioner = "multigrid"))]
+                        clamp_compression = true, preconditioner = "multigrid", on_unconverged = "warn"))]
     fn new(
         solver: &str,
         tolerance: f64,
@@ -98,6 +98,7 @@ impl ImplicitEuler {
         newton_iterations: i64,
         clamp_compression: bool,
         preconditioner: &str,
+        on_unconverged: &str,
     ) -> PyResult<Self> {
         let max_iterations = crate::error::count("max_iterations", max_iterations)?;
         let newton_iterations = crate::error::count("newton_iterations", newton_iterations)?;
@@ -108,6 +109,7 @@ impl ImplicitEuler {
             newton_iterations,
             clamp_compression,
             preconditioner: core::Preconditioner::from_name(preconditioner).py()?,
+            on_unconverged: core::Unconverged::from_name(on_unconverged).py()?,
         };
         inner.validate().py()?;
         Ok(Self { inner })
@@ -143,16 +145,23 @@ impl ImplicitEuler {
     fn preconditioner(&self) -> &'static str {
         self.inner.preconditioner.name()
     }
+    /// What a step whose solve ends above the tolerance does: "warn" (a RuntimeWarning, once
+    /// per simulation; the default), "raise" (`hooke.SolverError`, the state kept) or "ignore".
+    #[getter]
+    fn on_unconverged(&self) -> &'static str {
+        self.inner.on_unconverged.name()
+    }
     fn __repr__(&self) -> String {
         format!(
             "ImplicitEuler(solver={:?}, tolerance={:e}, max_iterations={}, newton_iterations={}, \
-             clamp_compression={}, preconditioner={:?})",
+             clamp_compression={}, preconditioner={:?}, on_unconverged={:?})",
             self.inner.solver.name(),
             self.inner.tolerance,
             self.inner.max_iterations,
             self.inner.newton_iterations,
             if self.inner.clamp_compression { "True" } else { "False" },
-            self.inner.preconditioner.name()
+            self.inner.preconditioner.name(),
+            self.inner.on_unconverged.name()
         )
     }
 }
@@ -273,6 +282,9 @@ fn integrator_config(obj: &Bound<'_, PyAny>) -> PyResult<core::IntegratorConfig>
 pub struct Simulation {
     pub(crate) inner: core::Simulation,
     model: Py<Model>,
+    /// Steps whose linear solve ended above its tolerance, and whether that was warned of.
+    unconverged_steps: u64,
+    warned_unconverged: bool,
 }
 
 #[pymethods]
@@ -317,7 +329,7 @@ impl Simulation {
             let category = py.get_type::<PyRuntimeWarning>();
             PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
         }
-        Ok(Self { inner, model })
+        Ok(Self { inner, model, unconverged_steps: 0, warned_unconverged: false })
     }
 
     /// Advances `n` steps of `dt` (the GIL is released meanwhile). Raises `DivergenceError`
@@ -329,26 +341,39 @@ impl Simulation {
     #[pyo3(signature = (n = 1))]
     fn step(&mut self, py: Python<'_>, n: i64) -> PyResult<()> {
         let mut left = crate::error::count("n (steps)", n)?;
+        let mut worst: Option<f64> = None;
         while left > 0 {
             let sim = &mut self.inner;
-            let done = py
-                .detach(move || -> core::Result<u64> {
-                    let start = std::time::Instant::now();
-                    let mut done = 0;
-                    while done < left {
-                        sim.step()?;
-                        done += 1;
-                        if start.elapsed() >= SIGNAL_CHECK {
-                            break;
-                        }
+            let unconverged = &mut self.unconverged_steps;
+            let worst_so_far = &mut worst;
+            let done = py.detach(move || -> core::Result<u64> {
+                let start = std::time::Instant::now();
+                let mut done = 0;
+                while done < left {
+                    let stats = sim.step()?;
+                    if stats.unconverged {
+                        *unconverged += 1;
+                        *worst_so_far =
+                            Some(worst_so_far.map_or(stats.residual, |w: f64| w.max(stats.residual)));
                     }
-                    Ok(done)
-                })
-                .py()?;
-            left -= done;
+                    done += 1;
+                    if start.elapsed() >= SIGNAL_CHECK {
+                        break;
+                    }
+                }
+                Ok(done)
+            });
+            self.warn_unconverged(py, worst)?;
+            left -= done.py()?;
             py.check_signals()?;
         }
         Ok(())
+    }
+
+    /// Steps so far whose linear solve (implicit Euler) ended above its tolerance.
+    #[getter]
+    fn unconverged_steps(&self) -> u64 {
+        self.unconverged_steps
     }
 
     /// The model being simulated.
@@ -471,5 +496,30 @@ impl Simulation {
             self.inner.steps(),
             self.inner.model().particle_count()
         )
+    }
+}
+
+impl Simulation {
+    /// Warns once per simulation (a `RuntimeWarning`) that steps ended above the solver's
+    /// tolerance, when the integrator's options say to.
+    fn warn_unconverged(&mut self, py: Python<'_>, worst: Option<f64>) -> PyResult<()> {
+        let (Some(worst), false) = (worst, self.warned_unconverged) else { return Ok(()) };
+        let core::IntegratorConfig::ImplicitEuler(o) = self.inner.integrator() else { return Ok(()) };
+        if o.on_unconverged != core::Unconverged::Warn {
+            return Ok(());
+        }
+        self.warned_unconverged = true;
+        let msg = format!(
+            "implicit Euler: {} step(s) ended above the {} solver's tolerance {:.0e} (worst relative residual \
+             {worst:.2e}): the steps are less accurate than asked. Raise max_iterations, choose \
+             preconditioner=\"multigrid\" or solver=\"cholesky\", or loosen the tolerance; \
+             ImplicitEuler(on_unconverged=\"raise\") makes it an error. Further such steps are counted in \
+             sim.unconverged_steps, not warned of again.",
+            self.unconverged_steps,
+            o.solver.name(),
+            o.tolerance
+        );
+        let category = py.get_type::<PyRuntimeWarning>();
+        PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)
     }
 }

@@ -165,6 +165,47 @@ pub struct ImplicitOptions {
     pub clamp_compression: bool,
     /// Preconditioner of conjugate gradients.
     pub preconditioner: Preconditioner,
+    /// What a step whose solve ends above `tolerance` does.
+    pub on_unconverged: Unconverged,
+}
+
+/// What a step does when its linear solve ends above the tolerance (conjugate gradients that
+/// reached `max_iterations`, or a factorisation whose solve is less accurate than asked).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Unconverged {
+    /// Keep the step, mark it in [`StepStats::unconverged`] (the Python binding warns with a
+    /// `RuntimeWarning` naming the residual). The default.
+    #[default]
+    Warn,
+    /// Refuse the step with [`Error::Solver`]; the state stays the last one.
+    Raise,
+    /// Keep the step, and only record the residual in [`StepStats`].
+    Ignore,
+}
+
+impl Unconverged {
+    /// Parses "warn", "raise" or "ignore".
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "warn" => Ok(Self::Warn),
+            "raise" => Ok(Self::Raise),
+            "ignore" => Ok(Self::Ignore),
+            _ => Err(Error::UnknownName {
+                what: "on_unconverged",
+                name: name.into(),
+                expected: "warn, raise, ignore",
+            }),
+        }
+    }
+
+    /// The name accepted by [`Unconverged::from_name`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Warn => "warn",
+            Self::Raise => "raise",
+            Self::Ignore => "ignore",
+        }
+    }
 }
 
 impl Default for ImplicitOptions {
@@ -176,6 +217,7 @@ impl Default for ImplicitOptions {
             newton_iterations: 1,
             clamp_compression: true,
             preconditioner: Preconditioner::Multigrid,
+            on_unconverged: Unconverged::Warn,
         }
     }
 }
@@ -420,6 +462,25 @@ impl std::fmt::Debug for ImplicitEuler {
 }
 
 impl ImplicitEuler {
+    /// Marks `stats` when a solve ended above the tolerance (and refuses the step when the
+    /// options say so).
+    fn check_converged(&self, stats: &mut StepStats, iterations: u32, residual: f64) -> Result<()> {
+        let tolerance = self.options.tolerance;
+        if residual <= tolerance {
+            return Ok(());
+        }
+        stats.unconverged = true;
+        if self.options.on_unconverged == Unconverged::Raise {
+            return Err(Error::Solver(format!(
+                "the {} solve ended at relative residual {residual:.2e} after {iterations} iterations, above the \
+                 tolerance {tolerance:.0e} (raise max_iterations, choose preconditioner=\"multigrid\" or \
+                 solver=\"cholesky\", or loosen the tolerance)",
+                self.options.solver.name()
+            )));
+        }
+        Ok(())
+    }
+
     /// Builds the pattern (and, for Cholesky, the symbolic factorisation) of `model`.
     pub fn new(model: &Model, options: ImplicitOptions) -> Result<Self> {
         options.validate()?;
@@ -1036,6 +1097,7 @@ impl Integrator for ImplicitEuler {
         let (it, res) = self.solve(forces, &cur.x, &cur.v, h)?;
         stats.iterations += it;
         stats.residual = res;
+        self.check_converged(&mut stats, it, res)?;
         self.v1.copy_from_slice(&cur.v);
         for (a, &p) in self.pattern.particle.iter().enumerate() {
             self.v1[p as usize] += Vector3::new(self.dv[3 * a], self.dv[3 * a + 1], self.dv[3 * a + 2]);
@@ -1059,6 +1121,7 @@ impl Integrator for ImplicitEuler {
             let (it, res) = solved?;
             stats.iterations += it;
             stats.residual = res;
+            self.check_converged(&mut stats, it, res)?;
             for (a, &p) in self.pattern.particle.iter().enumerate() {
                 self.v1[p as usize] += Vector3::new(self.dv[3 * a], self.dv[3 * a + 1], self.dv[3 * a + 2]);
             }

@@ -32,7 +32,7 @@ use crate::error::{Error, Result};
 use crate::forces::{CHUNK, ForceField};
 use crate::model::Model;
 use crate::state::State;
-pub use implicit_euler::{ImplicitOptions, LinearSolver, Preconditioner};
+pub use implicit_euler::{ImplicitOptions, LinearSolver, Preconditioner, Unconverged};
 
 /// What a step reports besides the new state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -48,6 +48,8 @@ pub struct StepStats {
     pub contacts: u32,
     /// Wall time spent in collision detection during the step [s].
     pub collision_seconds: f64,
+    /// Whether a linear solve of the step ended above its tolerance (implicit Euler).
+    pub unconverged: bool,
 }
 
 /// One time-stepping scheme. `step` must write every particle of `next` (and `next.t`).
