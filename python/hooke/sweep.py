@@ -382,6 +382,7 @@ def _execute(job: Mapping[str, Any]) -> Dict[str, Any]:
             summary["warnings"] = [f"{w.category.__name__}: {w.message}" for w in caught]
     if sim is not None:
         summary["steps"], summary["time"] = sim.steps, sim.time
+        summary["unconverged_steps"] = sim.unconverged_steps  # implicit solves above their tolerance
         try:
             summary["final_energy"] = _energy(sim.energy())
         except ArithmeticError:
