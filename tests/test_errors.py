@@ -238,3 +238,28 @@ def test_an_implicit_system_larger_than_memory_raises_memoryerror():
     b.add_cloth(rows=1500, cols=1500)  # 2.25e6 particles, 1.35e7 springs: about 26 GB of system
     with pytest.raises(MemoryError, match="the implicit Euler system of 2250000 particles"):
         hooke.Simulation(b.build(), integrator="implicit_euler", dt=1 / 60)
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda: hooke.ModelBuilder().add_cloth(rows=-2, cols=4), "rows"),
+    (lambda: hooke.ModelBuilder().add_cloth(rows=4, cols=-1), "cols"),
+    (lambda: hooke.ModelBuilder().add_rope((0, 0, 0), (1, 0, 0), segments=-3), "segments"),
+    (lambda: hooke.mesh.sphere(0.5, subdivisions=-1), "subdivisions"),
+    (lambda: hooke.mesh.torus(0.5, 0.2, segments=-4), "segments"),
+    (lambda: hooke.mesh.capsule(0.25, 0.5, rings=-1), "rings"),
+    (lambda: hooke.mesh.tetrahedralize(hooke.mesh.box((1, 1, 1)), spacing=0.25, seed=-1), "seed"),
+])
+def test_negative_counts_raise_valueerror_naming_the_argument(call, name):
+    with pytest.raises(ValueError, match=rf"{name} must be a non-negative integer"):
+        call()
+
+
+def test_run_takes_any_real_number_of_seconds():
+    b = hooke.ModelBuilder()
+    b.add_rope((0, 1, 0), (1, 1, 0), segments=3)
+    sim = hooke.Simulation(b.build(), integrator="verlet", dt=1e-3)
+    sim.run(np.float32(0.01), progress=False)
+    assert sim.steps == 10
+    for bad in (True, "1", float("nan"), -1.0):
+        with pytest.raises(ValueError, match="seconds must be finite"):
+            sim.run(bad, progress=False)

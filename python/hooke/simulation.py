@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Optional
 
 from . import _native
@@ -70,7 +71,8 @@ class Simulation(_native.Simulation):
         ``recorder`` (an object with ``log()`` and an ``every`` attribute), the state is
         logged every ``recorder.every`` steps.
         """
-        if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds >= 0):
+        if not (isinstance(seconds, numbers.Real) and not isinstance(seconds, bool) and math.isfinite(seconds)
+                and seconds >= 0):
             raise ValueError(f"seconds must be finite and >= 0, got {seconds!r}")
         total = int(round(seconds / self.dt))
         every = int(getattr(recorder, "every", 0) or 0) if recorder is not None else 0

@@ -190,21 +190,26 @@ pub fn mesh_box(size: (f64, f64, f64)) -> PyResult<TriMesh> {
 /// An icosphere of `radius`, `subdivisions` times refined.
 #[pyfunction]
 #[pyo3(signature = (radius = 0.5, subdivisions = 3))]
-pub fn mesh_sphere(radius: f64, subdivisions: u32) -> PyResult<TriMesh> {
+pub fn mesh_sphere(radius: f64, subdivisions: i64) -> PyResult<TriMesh> {
+    let subdivisions = crate::error::count("subdivisions", subdivisions)?;
     Ok(TriMesh { inner: core::shapes::sphere(radius, subdivisions).py()? })
 }
 
 /// A torus around the y axis.
 #[pyfunction]
 #[pyo3(signature = (major_radius = 0.5, minor_radius = 0.2, segments = 48, sides = 24))]
-pub fn mesh_torus(major_radius: f64, minor_radius: f64, segments: u32, sides: u32) -> PyResult<TriMesh> {
+pub fn mesh_torus(major_radius: f64, minor_radius: f64, segments: i64, sides: i64) -> PyResult<TriMesh> {
+    let (segments, sides) =
+        (crate::error::count("segments", segments)?, crate::error::count("sides", sides)?);
     Ok(TriMesh { inner: core::shapes::torus(major_radius, minor_radius, segments, sides).py()? })
 }
 
 /// A capsule along the y axis: cylinder `length` between hemispheres of `radius`.
 #[pyfunction]
 #[pyo3(signature = (radius = 0.25, length = 0.5, segments = 32, rings = 8))]
-pub fn mesh_capsule(radius: f64, length: f64, segments: u32, rings: u32) -> PyResult<TriMesh> {
+pub fn mesh_capsule(radius: f64, length: f64, segments: i64, rings: i64) -> PyResult<TriMesh> {
+    let (segments, rings) =
+        (crate::error::count("segments", segments)?, crate::error::count("rings", rings)?);
     Ok(TriMesh { inner: core::shapes::capsule(radius, length, segments, rings).py()? })
 }
 
@@ -224,8 +229,9 @@ pub fn mesh_tetrahedralize(
     surface: &TriMesh,
     spacing: f64,
     method: &str,
-    seed: u64,
+    seed: i64,
 ) -> PyResult<TetMesh> {
+    let seed = crate::error::count("seed", seed)?;
     let options =
         core::TetrahedralizeOptions { spacing, method: core::Method::from_name(method).py()?, seed };
     let s = &surface.inner;

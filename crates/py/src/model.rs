@@ -265,8 +265,8 @@ impl ModelBuilder {
     #[allow(clippy::too_many_arguments)]
     fn add_cloth(
         &mut self,
-        rows: usize,
-        cols: usize,
+        rows: i64,
+        cols: i64,
         size: Option<F64Like<'_>>,
         origin: Option<F64Like<'_>>,
         mass: f64,
@@ -291,6 +291,7 @@ impl ModelBuilder {
             None => [1.0, 1.0],
         };
         let origin = origin.map_or(Ok([0.0, 1.0, 0.0]), |o| vec3(&o, "origin"))?;
+        let (rows, cols) = (crate::error::count("rows", rows)?, crate::error::count("cols", cols)?);
         let spec = core::ClothSpec {
             rows,
             cols,
@@ -316,12 +317,13 @@ impl ModelBuilder {
         &mut self,
         start: F64Like<'_>,
         end: F64Like<'_>,
-        segments: usize,
+        segments: i64,
         mass: f64,
         stiffness: f64,
         damping: f64,
     ) -> PyResult<Body> {
         let (a, b) = (vec3(&start, "start")?, vec3(&end, "end")?);
+        let segments = crate::error::count("segments", segments)?;
         let mut trial = self.inner.clone();
         let body = trial.add_rope(a, b, segments, mass, stiffness, damping).py()?;
         self.inner = trial;
