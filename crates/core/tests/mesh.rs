@@ -24,9 +24,10 @@ fn check(surface: &TriMesh, tets: &TetMesh, spacing: f64, layer: f64) {
     let solid = surface.signed_volume();
     let total: f64 = volumes.iter().sum();
     eprintln!("volume {:.4} of the solid's", total / solid);
-    // within the layer's volume of the solid either way (the mass of a soft body follows)
+    // the tets cover the solid, and reach at most the layer past it, plus the lattice tets at
+    // its edges and corners that meet it with no vertex inside (the mass of a soft body follows)
     let layer = surface.area() * layer * spacing;
-    assert!((total - solid).abs() <= layer, "tets {total}, the solid {solid}, its layer {layer}");
+    assert!(total >= solid && total <= solid + layer, "tets {total}, the solid {solid}, its layer {layer}");
     // every surface vertex embeds with weights in [0, 1], and apply reproduces it
     let e = embed(&surface.vertices, tets).unwrap();
     assert!(e.outside.is_empty(), "{} surface vertices outside", e.outside.len());
@@ -56,7 +57,7 @@ fn bcc_tetrahedralisations_of_box_sphere_and_torus_are_sound() {
     for (name, s, h) in shapes_to_mesh() {
         let t = tetrahedralize(&s, &opts(h, Method::Bcc)).unwrap();
         eprintln!("bcc {name}: {} tets, {:?}", t.tets.len(), t.quality());
-        check(&s, &t, h, LAYER);
+        check(&s, &t, h, 1.5);
         // the BCC lattice's angles (60 and 90 degrees) inside; the conformed layer within the
         // quality floor that conform keeps (10 to 170 degrees, aspect ratio 0.2)
         let q = t.quality();
@@ -132,7 +133,7 @@ fn delaunay_tetrahedralisations_of_box_sphere_and_torus_are_sound() {
     for (name, s, h) in shapes_to_mesh() {
         let t = tetrahedralize(&s, &opts(h, Method::Delaunay)).unwrap();
         eprintln!("delaunay {name}: {} tets, {:?}", t.tets.len(), t.quality());
-        check(&s, &t, h, LAYER);
+        check(&s, &t, h, 1.5);
     }
 }
 

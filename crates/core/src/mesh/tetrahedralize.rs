@@ -6,20 +6,44 @@
 //!   square face between them make a tet (12 per cube, dihedral angles 60 and 90 degrees).
 //! - [`Method::Delaunay`]: a cubic lattice at spacing `h`, each point jittered by up to
 //!   `h/4` per axis (deterministic for a seed), joined by the exact-predicate Delaunay
-//!   triangulation of [`super::delaunay`].
+//!   triangulation of [`super::delaunay`]. Its points are those inside, those within a cell
+//!   or so of a surface triangle, and one lattice step around them, so that no tet that meets
+//!   the solid spans a gap in the points.
 //!
 //! Inside/outside is the generalised winding number ([`super::winding`]), `|w| >= 1/2`, so a
-//! scan with small holes still meshes. Kept: every tet inside (three or four of its vertices,
-//! or two and its centroid: `by_vertices`, `solid_tets`), and every tet that contains a
-//! surface vertex, so that each surface vertex embeds in the result. That layer reaches up to
-//! a spacing past the surface in lattice steps; the outer vertices are then moved to [`LAYER`]
-//! spacings outside their closest surface points (`conform`), as far as the tets keep their
-//! quality (dihedral angles within 10 to 170 degrees) and every surface vertex stays in a
-//! tet, so that the mesh's boundary, which collisions use, follows the surface: a box's faces
-//! come out nearly flat. Vertices are renumbered in lattice order; the result
-//! is the same for the same input on any thread count.
+//! scan with small holes still meshes.
+//!
+//! **Covering.** Kept is every lattice tet that meets the solid: one with a vertex inside, or
+//! one that a surface triangle meets (a separating-axis test of the triangle against the tet,
+//! conservative by a relative `1e-9` spacings, the triangles binned in a grid so that only
+//! the tets near the surface are tested; a tet holding a surface vertex is one of them). A
+//! dropped tet has no vertex inside and no triangle through it, so it lies wholly outside the
+//! solid, and every boundary face of the kept tets (shared with a dropped tet, or on the
+//! lattice's hull, spacings away) misses the solid: the kept tets cover every point of it, and
+//! every surface vertex embeds with weights in `[0, 1]`. (The rule before, a tet with two of
+//! four vertices inside kept by its centroid and one with a single inside vertex dropped, lost
+//! solid near the surface: 2 to 5% of its points, and a surface vertex of a closed
+//! tetrahedron outside every Delaunay tet.) Each kept tet reaches at most its own size past
+//! the solid: a spacing for BCC, under two for Delaunay.
+//!
+//! **The layer.** The vertices outside the solid are then moved to [`LAYER`] spacings outside
+//! their closest surface points (`conform`), so that the mesh's boundary, which collisions
+//! use, follows the surface instead of the lattice's steps: a box's faces come out flat. A
+//! move is kept only where (1) the tets around it keep their quality (dihedral angles within
+//! 10 to 170 degrees, or no worse than they were), (2) no boundary face with a moved vertex
+//! meets a surface triangle, and (3) every surface vertex still lies in a tet. The moved
+//! vertex stays outside (it moves towards its closest surface point, not past it); with (2)
+//! the boundary still misses the solid, and with (3) no part of the solid is cut off, so the
+//! covering survives. The tets' volume comes out between the solid's and the solid's plus
+//! about `LAYER x spacing x area`, more at sharp edges and corners.
+//!
+//! Vertices are renumbered in lattice order; the result is the same for the same input on any
+//! thread count (the parallel loops collect in order). A closed surface whose bounding box's
+//! diagonal is below the spacing, or that holds no lattice point, is refused with
+//! [`Error::InvalidParameter`] naming the spacing.
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::mesh::embed::{INSIDE_TOLERANCE, barycentric, embed};
@@ -75,7 +99,8 @@ const AMBIGUOUS: f64 = 0.3;
 /// use hooke_core::mesh::{shapes, tetrahedralize, Method, TetrahedralizeOptions};
 /// let s = shapes::cuboid([1.0, 1.0, 1.0]).unwrap();
 /// let t = tetrahedralize(&s, &TetrahedralizeOptions { spacing: 0.25, method: Method::Bcc, seed: 0 }).unwrap();
-/// assert!(t.volume() > 0.95 && t.volume() < 1.1); // the unit box, and a thin layer
+/// // the unit box, covered, and a thin layer (0.3 spacings) outside it
+/// assert!(t.volume() >= 1.0 && t.volume() < 1.0 + 6.0 * 0.3 * 0.25 + 0.01, "{}", t.volume());
 /// assert_eq!(t.quality().inverted, 0);
 /// ```
 pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Result<TetMesh> {
@@ -112,10 +137,26 @@ pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Res
             ),
         });
     }
-    let winding = WindingNumber::new(surface);
+    let closed = surface.boundary_edge_count() == 0;
+    if closed && size.norm() < h {
+        return Err(Error::InvalidParameter {
+            name: "spacing",
+            reason: format!(
+                "{h} is larger than the surface (its bounding box's diagonal is {:.3e}); a spacing below that meshes it",
+                size.norm()
+            ),
+        });
+    }
+    let s = Prepared {
+        surface,
+        points,
+        winding: WindingNumber::new(surface),
+        grid: TriangleGrid::new(surface, 1.5 * h),
+        closed,
+    };
     let (mut mesh, inside) = match options.method {
-        Method::Bcc => bcc(surface, &points, &winding, lo, hi, h)?,
-        Method::Delaunay => jittered_delaunay(surface, &points, &winding, lo, hi, h, options.seed)?,
+        Method::Bcc => bcc(&s, lo, hi, h)?,
+        Method::Delaunay => jittered_delaunay(&s, lo, hi, h, options.seed)?,
     };
     if mesh.tets.is_empty() {
         return Err(Error::Mesh("tetrahedralisation produced no tets".into()));
@@ -123,8 +164,19 @@ pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Res
     // vertices in order of first use by the lattice (deterministic), unused ones dropped
     let kept = compact(&mut mesh);
     let inside: Vec<bool> = kept.iter().map(|&v| inside[v as usize]).collect();
-    conform(&mut mesh, &inside, &points, &winding, h)?;
+    conform(&mut mesh, &inside, &s, h)?;
     Ok(mesh)
+}
+
+/// The surface and what the lattices query of it.
+struct Prepared<'a> {
+    surface: &'a TriMesh,
+    /// The vertices that triangles use.
+    points: Vec<Vector3<f64>>,
+    winding: WindingNumber,
+    grid: TriangleGrid,
+    /// Whether every edge has two triangles.
+    closed: bool,
 }
 
 /// Lattice points per block edge in [`classify_grid`].
@@ -259,8 +311,17 @@ fn triangle_boxes(surface: &TriMesh) -> Vec<(Vector3<f64>, Vector3<f64>)> {
 
 /// Checks that the surface encloses a volume: some point inside, and few inside points with
 /// an ambiguous winding number (an open surface such as a hemisphere has many).
-fn check_encloses(inside: &[bool], ambiguous: usize, max: f64, h: f64) -> Result<()> {
+fn check_encloses(inside: &[bool], ambiguous: usize, max: f64, h: f64, closed: bool) -> Result<()> {
     let count = inside.iter().filter(|&&b| b).count();
+    if count == 0 && closed {
+        return Err(Error::InvalidParameter {
+            name: "spacing",
+            reason: format!(
+                "{h} is too coarse for the surface: no lattice point lies inside it (largest |winding number| {max:.3}); \
+                 a spacing below the solid's thickness meshes it"
+            ),
+        });
+    }
     if count == 0 {
         return Err(Error::Mesh(format!(
             "the surface encloses no volume at spacing {h}: no lattice point is inside (largest |winding number| \
@@ -277,14 +338,7 @@ fn check_encloses(inside: &[bool], ambiguous: usize, max: f64, h: f64) -> Result
 }
 
 /// BCC lattice: corners `(i, j, k)`, `0 <= i <= n`, then centres `(i, j, k)`, `0 <= i < n`.
-fn bcc(
-    surface: &TriMesh,
-    surface_points: &[Vector3<f64>],
-    winding: &WindingNumber,
-    lo: Vector3<f64>,
-    hi: Vector3<f64>,
-    h: f64,
-) -> Result<(TetMesh, Vec<bool>)> {
+fn bcc(s: &Prepared, lo: Vector3<f64>, hi: Vector3<f64>, h: f64) -> Result<(TetMesh, Vec<bool>)> {
     // shifted off the bounds by fractions of a spacing, so that the lattice's planes (of
     // corners and of centres) miss axis-aligned faces: a point on the surface has a winding
     // number of 1/2, on the edge of either side, and tets by the centroid rule would follow
@@ -310,12 +364,12 @@ fn bcc(
             }
         }
     }
-    let boxes = triangle_boxes(surface);
-    let a = classify_grid(winding, &boxes, &points[..corners], origin, h, [nx + 1, ny + 1, nz + 1], 0.0);
+    let boxes = triangle_boxes(s.surface);
+    let a = classify_grid(&s.winding, &boxes, &points[..corners], origin, h, [nx + 1, ny + 1, nz + 1], 0.0);
     let centre_origin = origin + Vector3::repeat(0.5 * h);
-    let b = classify_grid(winding, &boxes, &points[corners..], centre_origin, h, [nx, ny, nz], 0.0);
+    let b = classify_grid(&s.winding, &boxes, &points[corners..], centre_origin, h, [nx, ny, nz], 0.0);
     let inside: Vec<bool> = a.inside.iter().chain(&b.inside).copied().collect();
-    check_encloses(&inside, a.ambiguous + b.ambiguous, a.max.max(b.max), h)?;
+    check_encloses(&inside, a.ambiguous + b.ambiguous, a.max.max(b.max), h, s.closed)?;
     // Tet (axis a, cell c, m): centres c and c + e_a with the m-th edge of the face between them.
     let cells = nx * ny * nz;
     let tet_of = |a: usize, i: usize, j: usize, k: usize, m: usize| -> Option<[u32; 4]> {
@@ -336,33 +390,24 @@ fn bcc(
         };
         Some([centre(c[0], c[1], c[2]), centre(d[0], d[1], d[2]), q(square[m]), q(square[(m + 1) % 4])])
     };
-    let mut keep = vec![false; 3 * cells * 4];
     let id = |a: usize, i: usize, j: usize, k: usize, m: usize| (a * cells + i + nx * (j + ny * k)) * 4 + m;
-    // by their inside vertices, two of four: by their centroids ([`solid_tets`])
-    let mut mixed: Vec<(usize, [u32; 4])> = Vec::new();
-    for a in 0..3 {
-        for k in 0..nz {
-            for j in 0..ny {
-                for i in 0..nx {
-                    for m in 0..4 {
-                        if let Some(t) = tet_of(a, i, j, k, m) {
-                            match by_vertices(&t, &inside) {
-                                Some(solid) => keep[id(a, i, j, k, m)] = solid,
-                                None => mixed.push((id(a, i, j, k, m), t)),
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-    let tets: Vec<[u32; 4]> = mixed.iter().map(|&(_, t)| t).collect();
-    for ((slot, _), solid) in mixed.iter().zip(solid_tets(&tets, &points, winding)) {
-        keep[*slot] = solid;
-    }
+    // kept: every tet that meets the solid, by an inside vertex or a surface triangle that
+    // meets it (in parallel, in lattice order)
+    let mut keep: Vec<bool> = (0..3 * cells * 4)
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|slot| {
+            let (m, rest) = (slot % 4, slot / 4);
+            let (a, c) = (rest / cells, rest % cells);
+            let (i, j, k) = (c % nx, (c / nx) % ny, c / (nx * ny));
+            tet_of(a, i, j, k, m).is_some_and(|t| {
+                t.iter().any(|&v| inside[v as usize]) || s.grid.meets_tet(&t.map(|v| points[v as usize]))
+            })
+        })
+        .collect();
     // Every surface vertex in a kept tet: its cube is covered by the 24 tets around its centre
     // (the 6 faces' 4 tets each, on either side).
-    for (s, p) in surface_points.iter().enumerate() {
+    for (sv, p) in s.points.iter().enumerate() {
         let c = ((p - origin) / h).map(|x| x.floor() as usize);
         let mut best: Option<(f64, usize)> = None;
         for a in 0..3 {
@@ -388,7 +433,7 @@ fn bcc(
         }
         match best {
             Some((min, t)) if min >= -INSIDE_TOLERANCE => keep[t] = true,
-            _ => return Err(Error::Mesh(format!("surface vertex {s} lies in no lattice tet (a bug)"))),
+            _ => return Err(Error::Mesh(format!("surface vertex {sv} lies in no lattice tet (a bug)"))),
         }
     }
     let mut tets = Vec::new();
@@ -422,9 +467,7 @@ fn mix(mut z: u64) -> u64 {
 }
 
 fn jittered_delaunay(
-    surface: &TriMesh,
-    surface_points: &[Vector3<f64>],
-    winding: &WindingNumber,
+    s: &Prepared,
     lo: Vector3<f64>,
     hi: Vector3<f64>,
     h: f64,
@@ -445,33 +488,25 @@ fn jittered_delaunay(
             }
         }
     }
-    let c = classify_grid(winding, &triangle_boxes(surface), &lattice, origin, h, [nx, ny, nz], 0.25 * h);
-    check_encloses(&c.inside, c.ambiguous, c.max, h)?;
+    let c =
+        classify_grid(&s.winding, &triangle_boxes(s.surface), &lattice, origin, h, [nx, ny, nz], 0.25 * h);
+    check_encloses(&c.inside, c.ambiguous, c.max, h, s.closed)?;
     let inside = c.inside;
-    // the layer: outside points with an inside point among their 26 neighbours, so that the
-    // kept tets reach past the surface
-    let at = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
+    // the points that the tets meeting the solid need: the inside ones and those in a cell of
+    // `grid` that a triangle reaches (within about a spacing of the surface), and every point
+    // up to RINGS lattice steps from those, so that no tet meeting the solid spans a gap
+    // left in the points (a thin part or sharp corner without inside points, a concavity)
     let mut used = inside.clone();
-    for k in 1..nz - 1 {
-        for j in 1..ny - 1 {
-            for i in 1..nx - 1 {
-                if inside[at(i, j, k)] {
-                    for dk in 0..3 {
-                        for dj in 0..3 {
-                            for di in 0..3 {
-                                used[at(i + di - 1, j + dj - 1, k + dk - 1)] = true;
-                            }
-                        }
-                    }
-                }
-            }
-        }
+    for (p, u) in lattice.iter().zip(used.iter_mut()) {
+        *u |= s.grid.near(p);
     }
+    dilate(&mut used, [nx, ny, nz], RINGS);
     let index: Vec<usize> = (0..lattice.len()).filter(|&p| used[p]).collect();
     let points: Vec<Vector3<f64>> = index.iter().map(|&p| lattice[p]).collect();
     let point_inside: Vec<bool> = index.iter().map(|&p| inside[p]).collect();
     let all = delaunay(&points)?;
-    // drop (near-)flat tets of the hull, keep tets with an inside vertex or a surface vertex
+    // drop (near-)flat tets of the hull; keep every tet that meets the solid, by an inside
+    // vertex or a surface triangle that meets it (in parallel, in order)
     let flat = 1e-9 * h * h * h;
     let sound: Vec<[u32; 4]> = all
         .into_iter()
@@ -481,14 +516,16 @@ fn jittered_delaunay(
         })
         .collect();
     let full = TetMesh::from_parts_unchecked(points, sound);
-    let decided: Vec<Option<bool>> = full.tets.iter().map(|t| by_vertices(t, &point_inside)).collect();
-    let mut keep: Vec<bool> = decided.iter().map(|d| d.unwrap_or(false)).collect();
-    let mixed: Vec<usize> = (0..full.tets.len()).filter(|&t| decided[t].is_none()).collect();
-    let tets: Vec<[u32; 4]> = mixed.iter().map(|&t| full.tets[t]).collect();
-    for (&t, solid) in mixed.iter().zip(solid_tets(&tets, &full.vertices, winding)) {
-        keep[t] = solid;
-    }
-    let located = embed(surface_points, &full)?;
+    let mut keep: Vec<bool> = full
+        .tets
+        .par_iter()
+        .with_min_len(1024)
+        .map(|t| {
+            t.iter().any(|&v| point_inside[v as usize])
+                || s.grid.meets_tet(&t.map(|v| full.vertices[v as usize]))
+        })
+        .collect();
+    let located = embed(&s.points, &full)?;
     if let Some(&s) = located.outside.first() {
         return Err(Error::Mesh(format!(
             "surface vertex {s} lies outside the Delaunay triangulation of the Steiner points (a bug)"
@@ -501,30 +538,24 @@ fn jittered_delaunay(
     Ok((TetMesh::from_parts_unchecked(full.vertices, tets), point_inside))
 }
 
-/// Whether a tet belongs to the solid by its vertices alone: three or four inside, yes; at
-/// most one, no; two: `None`, for [`solid_tets`] to decide.
-fn by_vertices(t: &[u32; 4], inside: &[bool]) -> Option<bool> {
-    match t.iter().filter(|&&v| inside[v as usize]).count() {
-        0 | 1 => Some(false),
-        2 => None,
-        _ => Some(true),
-    }
-}
+/// Lattice steps by which the Delaunay points near the solid are widened ([`dilate`]).
+const RINGS: usize = 1;
 
-/// Whether each of `tets`, two of whose four vertices are inside, belongs to the solid: its
-/// centroid inside (`|w| >= 1/2`; the winding numbers in parallel). A tet with three or four
-/// vertices inside belongs to it, one with at most one does not: deciding those by their
-/// centroids too gave the same volumes within 4% (a unit box at spacing 0.25: 1.044 against
-/// 1.008) in twice the time (spot at spacing 0.02: 1.54 s against 0.86 s; 0.72 s with every
-/// tet with a vertex inside kept). That old rule made a tet mesh a layer of up to a spacing
-/// larger than its surface all round: a unit box at spacing 0.05 came out 22% too large (and
-/// so, with masses lumped by volume, too heavy), a sphere of radius 0.5 at spacing 0.1 41%;
-/// now, with the layer conformed to [`LAYER`], 1% and 6% (bcc; 2% under and 9% over with
-/// delaunay).
-fn solid_tets(tets: &[[u32; 4]], points: &[Vector3<f64>], winding: &WindingNumber) -> Vec<bool> {
-    let centroids: Vec<Vector3<f64>> =
-        tets.iter().map(|t| t.iter().map(|&v| points[v as usize]).sum::<Vector3<f64>>() / 4.0).collect();
-    winding.at_all(&centroids).into_iter().map(|w| w.abs() >= 0.5).collect()
+/// Marks every point of a `dims` lattice within `rings` steps (along each axis, so a cube)
+/// of a marked one: three passes of a one-dimensional widening.
+fn dilate(mark: &mut [bool], dims: [usize; 3], rings: usize) {
+    let stride = [1, dims[0], dims[0] * dims[1]];
+    for a in 0..3 {
+        let src = mark.to_vec();
+        for (p, m) in mark.iter_mut().enumerate() {
+            if *m {
+                continue;
+            }
+            let x = (p / stride[a]) % dims[a];
+            let (from, to) = (x.saturating_sub(rings), (x + rings).min(dims[a] - 1));
+            *m = (from..=to).any(|y| src[p - x * stride[a] + y * stride[a]]);
+        }
+    }
 }
 
 /// Drops unused vertices, numbering the rest in their original order; returns the old index of
@@ -552,12 +583,14 @@ fn compact(mesh: &mut TetMesh) -> Vec<u32> {
 }
 
 /// How far outside the surface [`conform`] puts the layer's outer vertices, in spacings: the
-/// tets' volume exceeds the solid's by up to about this layer's. The thinner the layer, the
+/// tets' volume exceeds the solid's by about this layer's (`LAYER x spacing x area`), more
+/// where the tets at sharp edges and corners keep their vertices. The thinner the layer, the
 /// lighter its vertices (mass is lumped by volume) and the smaller explicit integrators'
-/// critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3) comes out 1% over its
-/// volume with a critical step of 5.5e-5 s at 0.3; 0.5 gave 14% over for a sphere of radius
-/// 0.5 at spacing 0.1, where 0.3 gives 6%. (Before tets were kept by their centroids, the layer
-/// was 0.7: that box came out 68% over, at 1.3e-4 s.)
+/// critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3) had a critical step of
+/// 5.5e-5 s at 0.3, against 1.3e-4 s with the lattice's own layer of up to a spacing. Since
+/// the tets cover the solid (see the module's doc), every boundary vertex is outside it, and
+/// the whole layer adds to the volume: a box of 1 x 0.6 x 0.8 at spacing 0.1 comes out 24%
+/// over, a sphere of radius 0.5 18% (0.3 x spacing x area / volume: 23% and 18%).
 pub const LAYER: f64 = 0.3;
 /// The dihedral angles [degrees] a tet moved by [`conform`] must keep within
 /// `[MIN_DIHEDRAL, 180 - MIN_DIHEDRAL]`.
@@ -570,15 +603,12 @@ const MIN_ASPECT: f64 = 0.2;
 /// mesh's boundary follows the surface (flat on a box's faces) instead of the lattice's steps
 /// a whole spacing out. A move is undone where it would leave a tet inverted or with a
 /// dihedral angle outside `[MIN_DIHEDRAL, 180 - MIN_DIHEDRAL]` degrees or an aspect ratio below
-/// `MIN_ASPECT` (or worse than it was, for a tet that was worse already), and near any surface
-/// vertex that would no longer lie in a tet; what is left is as valid as the lattice was.
-fn conform(
-    mesh: &mut TetMesh,
-    inside: &[bool],
-    surface_points: &[Vector3<f64>],
-    surface: &WindingNumber,
-    h: f64,
-) -> Result<()> {
+/// `MIN_ASPECT` (or worse than it was, for a tet that was worse already), where a boundary face
+/// with a moved vertex would meet a surface triangle, and near any surface vertex that would
+/// no longer lie in a tet; what is left covers the solid as the lattice did (the module's
+/// doc says why).
+fn conform(mesh: &mut TetMesh, inside: &[bool], s: &Prepared, h: f64) -> Result<()> {
+    let surface_points = &s.points[..];
     use rayon::prelude::*;
     let original = mesh.vertices.clone();
     // every vertex outside the solid: the boundary's (the tets beyond a boundary face have no
@@ -592,7 +622,7 @@ fn conform(
             if inside[v] {
                 return None;
             }
-            let (c, d) = surface.closest(p);
+            let (c, d) = s.winding.closest(p);
             // (a vertex on the surface stays: its outward direction is not defined)
             (d > 1e-9 * h && d.is_finite() && (d - layer).abs() > 1e-9 * layer)
                 .then(|| c + (p - c) * (layer / d))
@@ -666,6 +696,33 @@ fn conform(
     // each watched vertex's tet of the band, where it is looked for first
     let band_tets_ref = &band_tets;
     let mut tet_of: Vec<u32> = watched.iter().map(|&i| before.tet_indices[i]).collect();
+    // the boundary faces with a moved vertex: faces of touched tets (every tet around a moved
+    // vertex is touched) that no other tet shares
+    let mut keyed: Vec<[u32; 3]> = touched
+        .iter()
+        .flat_map(|&t| {
+            let q = mesh.tets[t];
+            [[q[1], q[2], q[3]], [q[0], q[2], q[3]], [q[0], q[1], q[3]], [q[0], q[1], q[2]]]
+        })
+        .map(|mut f| {
+            f.sort_unstable();
+            f
+        })
+        .collect();
+    keyed.sort_unstable();
+    let mut faces: Vec<[u32; 3]> = Vec::new();
+    let mut i = 0;
+    while i < keyed.len() {
+        let mut j = i + 1;
+        while j < keyed.len() && keyed[j] == keyed[i] {
+            j += 1;
+        }
+        if j - i == 1 && keyed[i].iter().any(|&v| moved[v as usize]) {
+            faces.push(keyed[i]);
+        }
+        i = j;
+    }
+    drop(keyed);
     let mut pending: Vec<usize> = (0..touched.len()).collect();
     let mut undone_now: Vec<u32> = Vec::new();
     let undo = |v: usize, moved: &mut [bool], mesh: &mut TetMesh, undone_now: &mut Vec<u32>| {
@@ -691,6 +748,28 @@ fn conform(
         undone_now.clear();
         for t in bad {
             for v in mesh.tets[t] {
+                undo(v as usize, &mut moved, mesh, &mut undone_now);
+            }
+        }
+        if !undone_now.is_empty() {
+            pending = neighbours(&undone_now, &starts, &around);
+            continue;
+        }
+        // no boundary face with a moved vertex may meet the surface: then the boundary of the
+        // mesh still misses the solid, and the mesh still covers it (see the module's doc)
+        let x = &mesh.vertices;
+        let moved_ref = &moved;
+        let crossing: Vec<usize> = faces
+            .par_iter()
+            .enumerate()
+            .with_min_len(256)
+            .filter(|(_, f)| {
+                f.iter().any(|&v| moved_ref[v as usize]) && s.grid.meets_triangle(&f.map(|v| x[v as usize]))
+            })
+            .map(|(k, _)| k)
+            .collect();
+        for k in crossing {
+            for v in faces[k] {
                 undo(v as usize, &mut moved, mesh, &mut undone_now);
             }
         }
@@ -758,4 +837,245 @@ fn neighbours(vertices: &[u32], starts: &[u32], around: &[u32]) -> Vec<usize> {
     out.sort_unstable();
     out.dedup();
     out
+}
+
+/// Whether two convex point sets overlap on every axis of `axes` (the separating axis test):
+/// `false` as soon as their projections on one axis are apart by more than `tol` (a length).
+/// Axes of (near) zero length are skipped, so the test errs only towards overlap: a pair it
+/// calls apart is apart.
+fn overlap_on_axes(a: &[Vector3<f64>], b: &[Vector3<f64>], axes: &[Vector3<f64>], tol: f64) -> bool {
+    let range = |p: &[Vector3<f64>], n: &Vector3<f64>| {
+        p.iter().map(|q| q.dot(n)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x), h.max(x)))
+    };
+    axes.iter().all(|n| {
+        let len = n.norm();
+        if len == 0.0 || !len.is_finite() {
+            return true;
+        }
+        let ((a0, a1), (b0, b1)) = (range(a, n), range(b, n));
+        let slack = tol * len;
+        a1 >= b0 - slack && b1 >= a0 - slack
+    })
+}
+
+/// Pushes `u x v`, or nothing where `u` and `v` are (nearly) parallel.
+fn push_cross(axes: &mut Vec<Vector3<f64>>, u: &Vector3<f64>, v: &Vector3<f64>) {
+    let c = u.cross(v);
+    if c.norm_squared() > 1e-24 * u.norm_squared() * v.norm_squared() {
+        axes.push(c);
+    }
+}
+
+/// Whether the triangle `tri` and the tet `tet` (closed sets) meet, up to `tol`: the separating
+/// axis test over the triangle's normal, the tet's four face normals and the 18 crossings of
+/// their edges. Conservative: a pair it calls apart is apart by at least about `tol`.
+pub(crate) fn triangle_meets_tet(tri: &[Vector3<f64>; 3], tet: &[Vector3<f64>; 4], tol: f64) -> bool {
+    let mut axes = Vec::with_capacity(23);
+    let te = [tri[1] - tri[0], tri[2] - tri[1], tri[0] - tri[2]];
+    push_cross(&mut axes, &te[0], &te[2]);
+    let ke = [
+        tet[1] - tet[0],
+        tet[2] - tet[0],
+        tet[3] - tet[0],
+        tet[2] - tet[1],
+        tet[3] - tet[1],
+        tet[3] - tet[2],
+    ];
+    for (u, v) in [(0, 1), (0, 2), (1, 2), (3, 4)] {
+        push_cross(&mut axes, &ke[u], &ke[v]);
+    }
+    for u in &te {
+        for v in &ke {
+            push_cross(&mut axes, u, v);
+        }
+    }
+    overlap_on_axes(tri, tet, &axes, tol)
+}
+
+/// Whether two triangles meet, up to `tol` (the separating axis test over both normals and
+/// the 9 crossings of their edges; conservative as [`triangle_meets_tet`], and coplanar
+/// triangles count as meeting where their planes' slabs do).
+pub(crate) fn triangles_meet(a: &[Vector3<f64>; 3], b: &[Vector3<f64>; 3], tol: f64) -> bool {
+    let mut axes = Vec::with_capacity(11);
+    let ae = [a[1] - a[0], a[2] - a[1], a[0] - a[2]];
+    let be = [b[1] - b[0], b[2] - b[1], b[0] - b[2]];
+    push_cross(&mut axes, &ae[0], &ae[2]);
+    push_cross(&mut axes, &be[0], &be[2]);
+    for u in &ae {
+        for v in &be {
+            push_cross(&mut axes, u, v);
+        }
+    }
+    overlap_on_axes(a, b, &axes, tol)
+}
+
+/// The surface's triangles binned in a uniform grid of cubes (each triangle in every cell whose
+/// cube, widened by the tolerance, its plane's slab and bounding box reach), for the overlap
+/// queries that decide which tets the solid needs.
+struct TriangleGrid {
+    tris: Vec<[Vector3<f64>; 3]>,
+    boxes: Vec<(Vector3<f64>, Vector3<f64>)>,
+    origin: Vector3<f64>,
+    cell: f64,
+    dims: [usize; 3],
+    starts: Vec<u32>,
+    items: Vec<u32>,
+    /// Per cell: whether it or one of its 26 neighbours holds a triangle.
+    near: Vec<bool>,
+    /// Distances below this count as touching.
+    tol: f64,
+}
+
+impl TriangleGrid {
+    /// Bins the triangles of `surface` in cells of edge `cell` (the lattice spacing).
+    fn new(surface: &TriMesh, cell: f64) -> Self {
+        use rayon::prelude::*;
+        let tris: Vec<[Vector3<f64>; 3]> =
+            surface.triangles.iter().map(|t| t.map(|k| surface.vertices[k as usize])).collect();
+        let tol = 1e-9 * cell;
+        let boxes: Vec<(Vector3<f64>, Vector3<f64>)> = tris
+            .iter()
+            .map(|p| {
+                (p[0].inf(&p[1]).inf(&p[2]).add_scalar(-tol), p[0].sup(&p[1]).sup(&p[2]).add_scalar(tol))
+            })
+            .collect();
+        let (lo, hi) = boxes
+            .iter()
+            .fold((Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY)), |(l, h), (a, b)| {
+                (l.inf(a), h.sup(b))
+            });
+        let origin = lo - Vector3::repeat(cell);
+        let dims = [0, 1, 2].map(|a| (((hi[a] - origin[a]) / cell).ceil() as usize + 2).max(1));
+        let mut grid = Self {
+            tris,
+            boxes,
+            origin,
+            cell,
+            dims,
+            starts: Vec::new(),
+            items: Vec::new(),
+            near: Vec::new(),
+            tol,
+        };
+        // the cells of each triangle, in parallel, then counted and filled in triangle order
+        let cells: Vec<Vec<u32>> = (0..grid.tris.len())
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|t| {
+                let (a, b) = grid.boxes[t];
+                let (c0, c1) = (grid.cell_of(&a), grid.cell_of(&b));
+                let p = &grid.tris[t];
+                let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
+                let reach = (0.5 * cell + tol) * n.abs().sum();
+                let mut out = Vec::new();
+                for k in c0[2]..=c1[2] {
+                    for j in c0[1]..=c1[1] {
+                        for i in c0[0]..=c1[0] {
+                            let centre = grid.origin
+                                + cell * Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5);
+                            if n.dot(&(centre - p[0])).abs() <= reach {
+                                out.push(grid.id([i, j, k]) as u32);
+                            }
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        let ncells = dims[0] * dims[1] * dims[2];
+        let mut starts = vec![0u32; ncells + 1];
+        for list in &cells {
+            for &c in list {
+                starts[c as usize + 1] += 1;
+            }
+        }
+        for c in 0..ncells {
+            starts[c + 1] += starts[c];
+        }
+        let mut fill = starts.clone();
+        let mut items = vec![0u32; starts[ncells] as usize];
+        for (t, list) in cells.iter().enumerate() {
+            for &c in list {
+                items[fill[c as usize] as usize] = t as u32;
+                fill[c as usize] += 1;
+            }
+        }
+        let mut near: Vec<bool> = (0..ncells).map(|c| starts[c + 1] > starts[c]).collect();
+        dilate(&mut near, dims, 1);
+        grid.starts = starts;
+        grid.items = items;
+        grid.near = near;
+        grid
+    }
+
+    fn id(&self, c: [usize; 3]) -> usize {
+        c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
+    }
+
+    fn cell_of(&self, p: &Vector3<f64>) -> [usize; 3] {
+        [0, 1, 2]
+            .map(|a| (((p[a] - self.origin[a]) / self.cell).floor().max(0.0) as usize).min(self.dims[a] - 1))
+    }
+
+    /// Whether some triangle in the cells of the box `(lo, hi)` passes `meets`.
+    fn any_in_box(
+        &self,
+        lo: &Vector3<f64>,
+        hi: &Vector3<f64>,
+        meets: impl Fn(&[Vector3<f64>; 3]) -> bool,
+    ) -> bool {
+        let (lo, hi) = (lo.add_scalar(-self.tol), hi.add_scalar(self.tol));
+        // entirely outside the grid: no triangle near
+        if (0..3).any(|a| hi[a] < self.origin[a] || lo[a] > self.origin[a] + self.cell * self.dims[a] as f64)
+        {
+            return false;
+        }
+        let (c0, c1) = (self.cell_of(&lo), self.cell_of(&hi));
+        for k in c0[2]..=c1[2] {
+            for j in c0[1]..=c1[1] {
+                for i in c0[0]..=c1[0] {
+                    let id = self.id([i, j, k]);
+                    for &t in &self.items[self.starts[id] as usize..self.starts[id + 1] as usize] {
+                        let (a, b) = &self.boxes[t as usize];
+                        let apart = (0..3).any(|x| b[x] < lo[x] || a[x] > hi[x]);
+                        if !apart && meets(&self.tris[t as usize]) {
+                            return true;
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// Whether a triangle reaches the cell of `p`.
+    fn near(&self, p: &Vector3<f64>) -> bool {
+        let outside =
+            (0..3).any(|a| p[a] < self.origin[a] || p[a] > self.origin[a] + self.cell * self.dims[a] as f64);
+        let id = self.id(self.cell_of(p));
+        !outside && self.starts[id + 1] > self.starts[id]
+    }
+
+    /// Whether the tet `q` meets a triangle of the surface.
+    fn meets_tet(&self, q: &[Vector3<f64>; 4]) -> bool {
+        let (lo, hi) = q.iter().fold((q[0], q[0]), |(l, h), p| (l.inf(p), h.sup(p)));
+        // a tet no wider than a cell lies in the cells around its first vertex's: none of
+        // them holding a triangle, it meets none
+        let inside_grid = (0..3).all(|a| {
+            q[0][a] >= self.origin[a] && q[0][a] <= self.origin[a] + self.cell * self.dims[a] as f64
+        });
+        if inside_grid
+            && (hi - lo).max() < self.cell - 2.0 * self.tol
+            && !self.near[self.id(self.cell_of(&q[0]))]
+        {
+            return false;
+        }
+        self.any_in_box(&lo, &hi, |t| triangle_meets_tet(t, q, self.tol))
+    }
+
+    /// Whether the triangle `f` meets a triangle of the surface.
+    fn meets_triangle(&self, f: &[Vector3<f64>; 3]) -> bool {
+        let (lo, hi) = (f[0].inf(&f[1]).inf(&f[2]), f[0].sup(&f[1]).sup(&f[2]));
+        self.any_in_box(&lo, &hi, |t| triangles_meet(t, f, self.tol))
+    }
 }
