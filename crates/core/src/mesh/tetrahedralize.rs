@@ -586,8 +586,9 @@ fn compact(mesh: &mut TetMesh) -> Vec<u32> {
 /// tets' volume exceeds the solid's by about this layer's (`LAYER x spacing x area`), more
 /// where the tets at sharp edges and corners keep their vertices. The thinner the layer, the
 /// lighter its vertices (mass is lumped by volume) and the smaller explicit integrators'
-/// critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3) had a critical step of
-/// 5.5e-5 s at 0.3, against 1.3e-4 s with the lattice's own layer of up to a spacing. Since
+/// critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3) has a critical step of
+/// 9.1e-5 s at 0.3 (46% over its volume; 5.5e-5 s and 1% over under the previous rule, which
+/// left solid out, and 1.3e-4 s with the lattice's own layer of up to a spacing). Since
 /// the tets cover the solid (see the module's doc), every boundary vertex is outside it, and
 /// the whole layer adds to the volume: a box of 1 x 0.6 x 0.8 at spacing 0.1 comes out 24%
 /// over, a sphere of radius 0.5 18% (0.3 x spacing x area / volume: 23% and 18%).
