@@ -263,3 +263,10 @@ def test_run_takes_any_real_number_of_seconds():
     for bad in (True, "1", float("nan"), -1.0):
         with pytest.raises(ValueError, match="seconds must be finite"):
             sim.run(bad, progress=False)
+
+
+@pytest.mark.skipif(not (_available_bytes() or 1e12) < 3e10, reason="this machine could hold the lattice")
+def test_tetrahedralize_refuses_a_lattice_larger_than_memory_before_it_starts():
+    # 364^3 = 4.8e7 lattice cells, under MAX_CELLS but about 34 GB of lattice, tets and copies
+    with pytest.raises(MemoryError, match=r"tetrahedralising at spacing 0.0027.*lattice cells"):
+        hooke.mesh.tetrahedralize(hooke.mesh.box((1, 1, 1)), spacing=1 / 364)

@@ -86,6 +86,11 @@ pub struct TetrahedralizeOptions {
     pub seed: u64,
 }
 
+/// Peak memory of [`tetrahedralize`] per lattice cell [bytes], for the estimate it checks
+/// before it starts ([`crate::memory::check`]): the lattice, its classification, the tets and
+/// the mesh's copies, measured on a box filled with tets.
+const BYTES_PER_CELL: f64 = 700.0;
+
 /// Largest number of lattice cells before the spacing is refused as too fine.
 pub const MAX_CELLS: usize = 50_000_000;
 
@@ -137,6 +142,10 @@ pub fn tetrahedralize(surface: &TriMesh, options: &TetrahedralizeOptions) -> Res
             ),
         });
     }
+    // measured: a unit box at spacing 0.01 (1.06e6 lattice cells, 1.2e7 tets) peaks at 680 MB
+    crate::memory::check((cells.product() * BYTES_PER_CELL) as u128, || {
+        format!("tetrahedralising at spacing {h} ({:.2e} lattice cells)", cells.product())
+    })?;
     let closed = surface.boundary_edge_count() == 0;
     if closed && size.norm() < h {
         return Err(Error::InvalidParameter {
