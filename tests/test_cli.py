@@ -141,6 +141,7 @@ ROPE = '[[rope]]\nstart = [0, 1, 0]\nend = [1, 1, 0]\nsegments = 4\n'
     ("[simulation]\nrecord_every = 2.5\n" + ROPE, r"record_every must be an integer >= 1, got 2.5"),
     ("[simulation]\ndt = -1e-3\n" + ROPE, r"dt must be finite and > 0, got -0.001"),
     ("[simulation]\nintegrator = \"rk5\"\n" + ROPE, r"rk5"),
+    ("[[obstacle_mesh]]\nstiffness = 1e4\n", r"\[\[obstacle_mesh\]\] #1: needs a surface"),  # found by benches/fuzz.py
 ])
 def test_scene_errors_are_one_line_with_exit_status_2(tmp_path, capsys, text, message):
     import re

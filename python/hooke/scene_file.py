@@ -270,6 +270,8 @@ def load_scene(source: Union[str, "os.PathLike[str]", Mapping[str, Any]]) -> Tup
 
         if "surface" in e and "mesh" in e:
             raise ValueError("give surface or mesh, not both")
+        if "surface" not in e and "mesh" not in e:
+            raise ValueError("needs a surface = {shape = ...} or a mesh = \"file\"")
         if "mesh" in e:
             return mesh.load(os.path.join(base, e.pop("mesh")))
         spec = dict(e.pop("surface"))
