@@ -270,3 +270,13 @@ def test_tetrahedralize_refuses_a_lattice_larger_than_memory_before_it_starts():
     # 364^3 = 4.8e7 lattice cells, under MAX_CELLS but about 34 GB of lattice, tets and copies
     with pytest.raises(MemoryError, match=r"tetrahedralising at spacing 0.0027.*lattice cells"):
         hooke.mesh.tetrahedralize(hooke.mesh.box((1, 1, 1)), spacing=1 / 364)
+
+
+def test_a_panic_in_native_code_is_an_internal_error_that_except_exception_catches():
+    assert issubclass(hooke.InternalError, Exception)
+    try:
+        hooke._native._panic_for_tests()
+    except Exception as e:  # a PanicException (BaseException) would escape this
+        assert isinstance(e, hooke.InternalError) and "deliberate panic" in str(e), e
+    else:
+        raise AssertionError("no exception")

@@ -13,7 +13,7 @@
 from __future__ import annotations
 
 from . import _native, collide, mesh
-from ._errors import DivergenceError, InvalidIndexError, SolverError
+from ._errors import DivergenceError, InternalError, InvalidIndexError, SolverError
 from ._native import Body, Contacts, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, TetMesh, TriMesh, Verlet
 from .recording import Recorder, Recording, read_recording
 from .simulation import Simulation
@@ -29,6 +29,7 @@ __all__ = [
     "Body",
     "Contacts",
     "DivergenceError",
+    "InternalError",
     "Embedding",
     "Energy",
     "ImplicitEuler",

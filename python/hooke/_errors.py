@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["DivergenceError", "InvalidIndexError", "SolverError"]
+__all__ = ["DivergenceError", "InternalError", "InvalidIndexError", "SolverError"]
 
 
 class DivergenceError(ArithmeticError):
@@ -30,4 +30,13 @@ class SolverError(ArithmeticError):
 
     Typically the system matrix is not positive definite: compressed springs make it
     indefinite when ``clamp_compression=False``. The simulation keeps its state.
+    """
+
+
+class InternalError(RuntimeError):
+    """A bug in hooke: its native code panicked (an invariant failed).
+
+    Raised instead of pyo3's ``PanicException`` (a ``BaseException`` that ``except Exception``
+    does not catch) by the entry points that do real work: stepping, building, meshing,
+    embedding, loading and reading files. The message says where; please report it.
     """

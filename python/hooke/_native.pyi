@@ -9,7 +9,7 @@ from typing_extensions import disjoint_base
 import numpy.typing as npt
 
 
-__all__ = ["Body", "Contacts", "colliding_points", "penetration", "tet_pairs", "mesh_tet_box", "Embedding", "Energy", "INTEGRATORS", "ImplicitEuler", "Model", "ModelBuilder", "NativeRecorder", "Simulation", "StepStats", "TetMesh", "TriMesh", "Verlet", "__version__", "mesh_box", "mesh_capsule", "mesh_embed", "mesh_load", "mesh_load_cleaned", "mesh_load_tets", "mesh_save", "mesh_save_tets", "mesh_sphere", "mesh_tetrahedralize", "mesh_torus", "read_recording_raw"]
+__all__ = ["_panic_for_tests", "Body", "Contacts", "colliding_points", "penetration", "tet_pairs", "mesh_tet_box", "Embedding", "Energy", "INTEGRATORS", "ImplicitEuler", "Model", "ModelBuilder", "NativeRecorder", "Simulation", "StepStats", "TetMesh", "TriMesh", "Verlet", "__version__", "mesh_box", "mesh_capsule", "mesh_embed", "mesh_load", "mesh_load_cleaned", "mesh_load_tets", "mesh_save", "mesh_save_tets", "mesh_sphere", "mesh_tetrahedralize", "mesh_torus", "read_recording_raw"]
 __version__: str
 INTEGRATORS: str
 
@@ -355,3 +355,5 @@ def read_recording_raw(
 ) -> Tuple[
     npt.NDArray[np.float64], npt.NDArray[np.float64], Dict[str, npt.NDArray[np.float64]], Dict[str, Dict[str, str]], Optional[str]
 ]: ...
+
+def _panic_for_tests() -> None: ...

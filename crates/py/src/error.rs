@@ -9,6 +9,7 @@ use pyo3::types::PyType;
 static DIVERGENCE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static INVALID_INDEX: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static SOLVER: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static INTERNAL: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
 fn class<'py>(
     py: Python<'py>,
@@ -70,4 +71,28 @@ impl<T> IntoPyResult<T> for Result<T, Error> {
     fn py(self) -> PyResult<T> {
         self.map_err(to_py)
     }
+}
+
+/// Runs `f`, turning a panic inside it into `hooke.InternalError` (an `Exception`) instead of
+/// pyo3's `PanicException` (a `BaseException`): for the closures the entry points run without
+/// the GIL, where the work (and so any bug) is.
+pub fn guard<T>(what: &str, f: impl FnOnce() -> T) -> PyResult<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|payload| {
+        let detail = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "no message".into());
+        let msg = format!("hooke panicked in {what} (a bug; please report it): {detail}");
+        Python::attach(|py| match class(py, &INTERNAL, "InternalError") {
+            Ok(cls) => PyErr::from_type(cls, msg),
+            Err(_) => pyo3::exceptions::PyRuntimeError::new_err(msg),
+        })
+    })
+}
+
+/// Panics inside [`guard`], so that tests can check that a panic becomes `hooke.InternalError`.
+#[pyfunction]
+pub fn _panic_for_tests() -> PyResult<()> {
+    guard("_panic_for_tests", || panic!("deliberate panic"))
 }

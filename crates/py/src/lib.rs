@@ -21,6 +21,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mesh::TriMesh>()?;
     m.add_class::<mesh::TetMesh>()?;
     m.add_class::<mesh::Embedding>()?;
+    m.add_function(wrap_pyfunction!(error::_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_box, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_sphere, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_torus, m)?)?;

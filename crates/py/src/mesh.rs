@@ -11,7 +11,7 @@ use pyo3::types::PyDict;
 use crate::convert::{
     index_rows_u32, indices_to_numpy, indices1_to_numpy, rows3, to_numpy3, weights_to_numpy,
 };
-use crate::error::IntoPyResult;
+use crate::error::{IntoPyResult, guard};
 
 type F64Like<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 type I64Like<'py> = crate::convert::Indices<'py>;
@@ -235,7 +235,7 @@ pub fn mesh_tetrahedralize(
     let options =
         core::TetrahedralizeOptions { spacing, method: core::Method::from_name(method).py()?, seed };
     let s = &surface.inner;
-    Ok(TetMesh { inner: py.detach(|| core::tetrahedralize(s, &options)).py()? })
+    Ok(TetMesh { inner: guard("tetrahedralize", || py.detach(|| core::tetrahedralize(s, &options)))?.py()? })
 }
 
 /// How far outside its tet a point may lie before [`warn_if_extrapolated`] warns: its
@@ -271,7 +271,7 @@ pub(crate) fn warn_if_extrapolated(
 pub fn mesh_embed(py: Python<'_>, points: F64Like<'_>, tets: &TetMesh) -> PyResult<Embedding> {
     let p = rows3(&points, "points")?;
     let t = &tets.inner;
-    let inner = py.detach(|| core::embed(&p, t)).py()?;
+    let inner = guard("embed", || py.detach(|| core::embed(&p, t)))?.py()?;
     warn_if_extrapolated(py, &inner, "embed", 2)?; // from hooke.mesh.embed, to its caller
     Ok(Embedding { inner })
 }
@@ -279,14 +279,14 @@ pub fn mesh_embed(py: Python<'_>, points: F64Like<'_>, tets: &TetMesh) -> PyResu
 /// Reads a surface file (.obj, .stl, .ply).
 #[pyfunction]
 pub fn mesh_load(py: Python<'_>, path: PathBuf) -> PyResult<TriMesh> {
-    Ok(TriMesh { inner: py.detach(|| core::io::load_surface(&path)).py()? })
+    Ok(TriMesh { inner: guard("load", || py.detach(|| core::io::load_surface(&path)))?.py()? })
 }
 
 /// Reads a surface file, merging repeated vertices and dropping degenerate and duplicate
 /// triangles: the mesh and a description of what was merged and dropped (empty when nothing was).
 #[pyfunction]
 pub fn mesh_load_cleaned(py: Python<'_>, path: PathBuf) -> PyResult<(TriMesh, String)> {
-    let (inner, dropped) = py.detach(|| core::io::load_surface_cleaned(&path)).py()?;
+    let (inner, dropped) = guard("load", || py.detach(|| core::io::load_surface_cleaned(&path)))?.py()?;
     Ok((TriMesh { inner }, dropped.summary()))
 }
 
@@ -300,7 +300,7 @@ pub fn mesh_save(py: Python<'_>, mesh: &TriMesh, path: PathBuf) -> PyResult<()> 
 /// Reads a tet mesh file (.msh, .node/.ele, .vtu).
 #[pyfunction]
 pub fn mesh_load_tets(py: Python<'_>, path: PathBuf) -> PyResult<TetMesh> {
-    Ok(TetMesh { inner: py.detach(|| core::io::load_tets(&path)).py()? })
+    Ok(TetMesh { inner: guard("load_tets", || py.detach(|| core::io::load_tets(&path)))?.py()? })
 }
 
 /// Writes a tet mesh file (.msh, .node/.ele, .vtu).

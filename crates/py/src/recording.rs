@@ -95,7 +95,7 @@ type RawRecording<'py> = (
 /// Reads a recording into `(times, positions (T, 3N) flat, energy dict, metadata dict, truncated)`.
 #[pyfunction]
 pub fn read_recording_raw<'py>(py: Python<'py>, path: PathBuf) -> PyResult<RawRecording<'py>> {
-    let rec = py.detach(|| record::read(&path)).map_err(to_py)?;
+    let rec = crate::error::guard("read_recording", || py.detach(|| record::read(&path)))?.map_err(to_py)?;
     let flat: Vec<f64> = rec.positions.iter().flatten().copied().collect();
     let energy = PyDict::new(py);
     for (k, v) in rec.energy {

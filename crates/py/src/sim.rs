@@ -346,23 +346,25 @@ impl Simulation {
             let sim = &mut self.inner;
             let unconverged = &mut self.unconverged_steps;
             let worst_so_far = &mut worst;
-            let done = py.detach(move || -> core::Result<u64> {
-                let start = std::time::Instant::now();
-                let mut done = 0;
-                while done < left {
-                    let stats = sim.step()?;
-                    if stats.unconverged {
-                        *unconverged += 1;
-                        *worst_so_far =
-                            Some(worst_so_far.map_or(stats.residual, |w: f64| w.max(stats.residual)));
+            let done = crate::error::guard("step", || {
+                py.detach(move || -> core::Result<u64> {
+                    let start = std::time::Instant::now();
+                    let mut done = 0;
+                    while done < left {
+                        let stats = sim.step()?;
+                        if stats.unconverged {
+                            *unconverged += 1;
+                            *worst_so_far =
+                                Some(worst_so_far.map_or(stats.residual, |w: f64| w.max(stats.residual)));
+                        }
+                        done += 1;
+                        if start.elapsed() >= SIGNAL_CHECK {
+                            break;
+                        }
                     }
-                    done += 1;
-                    if start.elapsed() >= SIGNAL_CHECK {
-                        break;
-                    }
-                }
-                Ok(done)
-            });
+                    Ok(done)
+                })
+            })?;
             self.warn_unconverged(py, worst)?;
             left -= done.py()?;
             py.check_signals()?;
