@@ -477,10 +477,15 @@ impl Recorder {
     /// Creates (or overwrites) `path` and writes the metadata of `sim`'s model.
     pub fn create(path: &Path, sim: &Simulation, compression: Compression) -> Result<Self, RecordError> {
         let key = claim(path)?;
-        Self::create_claimed(path, sim, compression).inspect_err(|_| release(&key))
+        Self::create_claimed(path, sim, compression, key.clone()).inspect_err(|_| release(&key))
     }
 
-    fn create_claimed(path: &Path, sim: &Simulation, compression: Compression) -> Result<Self, RecordError> {
+    fn create_claimed(
+        path: &Path,
+        sim: &Simulation,
+        compression: Compression,
+        key: PathBuf,
+    ) -> Result<Self, RecordError> {
         let model = sim.model();
         let mut meta = BTreeMap::new();
         meta.insert("version".to_string(), env!("CARGO_PKG_VERSION").to_string());
@@ -558,7 +563,7 @@ impl Recorder {
             last_scene: None,
             last_frame_time: None,
             particle_count: sim.model().particle_count(),
-            open_key: Some(open_key(path)),
+            open_key: Some(key),
         })
     }
 
