@@ -567,3 +567,37 @@ def test_ctrl_c_stops_step_and_run_promptly_and_leaves_a_readable_recording(tmp_
             warnings.simplefilter("error")  # finished: no truncation warning
             r = hooke.read_recording(path)
         assert r.times[-1] == pytest.approx(int(steps) * 1e-4)
+
+
+def _scene_line_lists(path):
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+    from mcap.reader import make_reader
+
+    lines = []
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(topics=["/hooke/scene"]):
+            update = SceneUpdate()
+            update.ParseFromString(message.data)
+            lines += [(e.id, len(line.points), len(line.indices)) for e in update.entities for line in e.lines]
+    return lines
+
+
+def test_draw_springs_writes_every_spring_as_a_line_list(tmp_path):
+    model = scene()
+    sim = hooke.Simulation(model, integrator="symplectic_euler", dt=2e-4)
+    with hooke.Recorder(tmp_path / "s.mcap", sim, every=10, draw=("springs",)) as rec:
+        sim.run(seconds=0.004, recorder=rec, progress=False)
+    lines = _scene_line_lists(tmp_path / "s.mcap")
+    assert lines
+    for entity, points, indices in lines:
+        assert entity == "springs" and points == model.particle_count and indices == 2 * model.spring_count
+    # the default draws only the springs no surface draws (the rope's); unknown names are refused
+    sim = hooke.Simulation(model, integrator="symplectic_euler", dt=2e-4)
+    with hooke.Recorder(tmp_path / "d.mcap", sim) as rec:
+        pass
+    loose = {i for _, _, i in _scene_line_lists(tmp_path / "d.mcap")}
+    assert len(loose) == 1 and 0 < loose.pop() < 2 * model.spring_count
+    with pytest.raises(ValueError, match="edges"):
+        hooke.Recorder(tmp_path / "x.mcap", sim, draw=("surfaces", "edges"))
+    with pytest.raises(TypeError):
+        hooke.Recorder(tmp_path / "x.mcap", sim, draw="springs")

@@ -19,7 +19,7 @@ import json
 import os
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -46,15 +46,31 @@ class Recorder:
     compresses and writes. Float64 positions compress well only while a body is near its
     initial, regular layout, so ``compression=None`` costs the least time for the most disk
     (``hooke bench recording`` measures both).
+
+    ``draw`` names what the scene updates draw besides the obstacles (always drawn), in any
+    order: ``"surfaces"`` (each body's surface as a triangle list), ``"loose_springs"`` (the
+    springs no body surface draws, such as ropes, as a line list), ``"springs"`` (every spring
+    as the line list, cloth and soft-body springs included; replaces ``"loose_springs"``) and
+    ``"particles"`` (a sphere per particle). The default, ``("surfaces", "loose_springs")``,
+    writes the same files as before the option existed.
     """
 
-    def __init__(self, path: PathLike, sim: Any, every: int = 10, compression: Optional[str] = "zstd") -> None:
+    def __init__(
+        self,
+        path: PathLike,
+        sim: Any,
+        every: int = 10,
+        compression: Optional[str] = "zstd",
+        draw: Sequence[str] = ("surfaces", "loose_springs"),
+    ) -> None:
         if not isinstance(every, int) or isinstance(every, bool) or every < 1:
             raise ValueError(f"every must be an int >= 1, got {every!r}")
+        if isinstance(draw, str):
+            raise TypeError(f"draw must be a sequence of names, not the str {draw!r}")
         self._sim = sim
         self.every = every
         self.path = os.fspath(path)
-        self._native = _native.NativeRecorder(self.path, sim, compression)
+        self._native = _native.NativeRecorder(self.path, sim, compression, list(draw))
 
     @property
     def sim(self) -> Any:

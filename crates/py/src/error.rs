@@ -1,4 +1,5 @@
-//! The one mapping from hooke-core's errors to Python exceptions.
+//! The one mapping from hooke-core's errors ([`to_py`]) and hooke-record's
+//! ([`record_to_py`]) to Python exceptions.
 
 use hooke_core::Error;
 use pyo3::exceptions::{PyFileNotFoundError, PyMemoryError, PyOSError, PyValueError};
@@ -41,6 +42,23 @@ pub fn to_py(err: Error) -> PyErr {
             Err(e) => PyOSError::new_err(format!("{msg} (and hooke._errors could not be imported: {e})")),
         }
     })
+}
+
+/// Converts a recording error into the Python exception the API promises: an I/O failure
+/// `OSError(errno, message, filename)` (Python picks the subclass: `FileNotFoundError`, ...),
+/// or a bare `OSError` without an errno; a malformed file, a refused request or a bad option
+/// `ValueError`.
+pub fn record_to_py(err: hooke_record::Error) -> PyErr {
+    use hooke_record::Error as E;
+    match &err {
+        E::Io { path, source } if source.raw_os_error().is_some() => PyOSError::new_err((
+            source.raw_os_error().unwrap_or_default(),
+            err.to_string(),
+            path.display().to_string(),
+        )),
+        E::Io { .. } => PyOSError::new_err(err.to_string()),
+        E::Invalid { .. } | E::Argument(_) => PyValueError::new_err(err.to_string()),
+    }
 }
 
 /// A `hooke.InvalidIndexError` with this message.

@@ -1,13 +1,12 @@
 //! hooke-py: the Python module `hooke._native`. A thin layer: each method converts its
-//! arguments, calls hooke-core and converts back; errors map through [`error::to_py`].
+//! arguments, calls hooke-core (or hooke-record) and converts back; errors map through
+//! [`error::to_py`] (and [`error::record_to_py`]).
 
 mod collide;
 mod convert;
 mod error;
-mod mcap_read;
 mod mesh;
 mod model;
-pub mod record;
 mod recording;
 mod sim;
 

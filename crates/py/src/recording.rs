@@ -1,45 +1,42 @@
-//! Python bindings of [`crate::record`]: the native half of `hooke.Recorder` and
+//! Python bindings of hooke-record: the native half of `hooke.Recorder` and
 //! `hooke.read_recording` (the Python half adds the context manager and numpy shapes).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use numpy::{IntoPyArray, PyArray1};
-use pyo3::exceptions::{PyOSError, PyValueError};
+use hooke_record::{Compression, Draw};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::record::{self, Compression, RecordError};
+use crate::error::record_to_py as to_py;
 use crate::sim::Simulation;
-
-fn to_py(e: RecordError) -> PyErr {
-    match e {
-        // OSError(errno, message, filename): Python picks the subclass (FileNotFoundError, ...)
-        RecordError::Io(ref path, ref io) if io.raw_os_error().is_some() => PyOSError::new_err((
-            io.raw_os_error().unwrap_or_default(),
-            e.to_string(),
-            path.display().to_string(),
-        )),
-        RecordError::Io(..) => PyOSError::new_err(e.to_string()),
-        RecordError::Invalid(..) => PyValueError::new_err(e.to_string()),
-    }
-}
 
 /// Writes a simulation to an MCAP file (use `hooke.Recorder`, which wraps this).
 // the MCAP writer (with its compressor contexts, raw C pointers) lives on the recorder's writer
 // thread; the recorder itself may be used and dropped on any Python thread
 #[pyclass(module = "hooke._native")]
 pub struct NativeRecorder {
-    inner: record::Recorder,
+    inner: hooke_record::Recorder,
 }
 
 #[pymethods]
 impl NativeRecorder {
+    /// `draw`: the scene's parts by name (`None`: the default, `("surfaces", "loose_springs")`).
     #[new]
-    #[pyo3(signature = (path, sim, compression = Some("zstd")))]
-    fn new(path: PathBuf, sim: PyRef<'_, Simulation>, compression: Option<&str>) -> PyResult<Self> {
-        let compression = Compression::from_name(compression).map_err(PyValueError::new_err)?;
-        Ok(Self { inner: record::Recorder::create(&path, &sim.inner, compression).map_err(to_py)? })
+    #[pyo3(signature = (path, sim, compression = Some("zstd"), draw = None))]
+    fn new(
+        path: PathBuf,
+        sim: PyRef<'_, Simulation>,
+        compression: Option<&str>,
+        draw: Option<Vec<String>>,
+    ) -> PyResult<Self> {
+        let compression = Compression::from_name(compression).map_err(to_py)?;
+        let draw = match draw {
+            Some(names) => Draw::from_names(&names).map_err(to_py)?,
+            None => Draw::DEFAULT,
+        };
+        Ok(Self { inner: hooke_record::Recorder::create(&path, &sim.inner, compression, draw).map_err(to_py)? })
     }
     /// Logs the simulation's current state (with a scene update if at most 60 per simulated
     /// second allow, or `force_scene`).
@@ -95,7 +92,7 @@ type RawRecording<'py> = (
 /// Reads a recording into `(times, positions (T, 3N) flat, energy dict, metadata dict, truncated)`.
 #[pyfunction]
 pub fn read_recording_raw<'py>(py: Python<'py>, path: PathBuf) -> PyResult<RawRecording<'py>> {
-    let rec = crate::error::guard("read_recording", || py.detach(|| record::read(&path)))?.map_err(to_py)?;
+    let rec = crate::error::guard("read_recording", || py.detach(|| hooke_record::read(&path)))?.map_err(to_py)?;
     let flat: Vec<f64> = rec.positions.iter().flatten().copied().collect();
     let energy = PyDict::new(py);
     for (k, v) in rec.energy {
