@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use numpy::{IntoPyArray, PyArray1};
 use hooke_record::{Compression, Draw};
+use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -36,7 +36,9 @@ impl NativeRecorder {
             Some(names) => Draw::from_names(&names).map_err(to_py)?,
             None => Draw::DEFAULT,
         };
-        Ok(Self { inner: hooke_record::Recorder::create(&path, &sim.inner, compression, draw).map_err(to_py)? })
+        Ok(Self {
+            inner: hooke_record::Recorder::create(&path, &sim.inner, compression, draw).map_err(to_py)?,
+        })
     }
     /// Logs the simulation's current state (with a scene update if at most 60 per simulated
     /// second allow, or `force_scene`).
@@ -92,7 +94,8 @@ type RawRecording<'py> = (
 /// Reads a recording into `(times, positions (T, 3N) flat, energy dict, metadata dict, truncated)`.
 #[pyfunction]
 pub fn read_recording_raw<'py>(py: Python<'py>, path: PathBuf) -> PyResult<RawRecording<'py>> {
-    let rec = crate::error::guard("read_recording", || py.detach(|| hooke_record::read(&path)))?.map_err(to_py)?;
+    let rec =
+        crate::error::guard("read_recording", || py.detach(|| hooke_record::read(&path)))?.map_err(to_py)?;
     let flat: Vec<f64> = rec.positions.iter().flatten().copied().collect();
     let energy = PyDict::new(py);
     for (k, v) in rec.energy {

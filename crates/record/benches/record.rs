@@ -8,14 +8,17 @@ use hooke_record::{Compression, Draw, Recorder};
 fn cloth() -> Simulation {
     let mut b = ModelBuilder::new();
     b.add_cloth(&ClothSpec { rows: 32, cols: 32, ..Default::default() }).expect("a cloth");
-    Simulation::new(b.build().expect("a model"), IntegratorConfig::SymplecticEuler, 1e-3).expect("a simulation")
+    Simulation::new(b.build().expect("a model"), IntegratorConfig::SymplecticEuler, 1e-3)
+        .expect("a simulation")
 }
 
 fn record(c: &mut Criterion) {
     let path = std::env::temp_dir().join(format!("hooke-record-bench-{}.mcap", std::process::id()));
     let mut group = c.benchmark_group("record_200_frames");
     group.sample_size(10);
-    for (name, compression) in [("zstd", Compression::Zstd), ("lz4", Compression::Lz4), ("none", Compression::None)] {
+    for (name, compression) in
+        [("zstd", Compression::Zstd), ("lz4", Compression::Lz4), ("none", Compression::None)]
+    {
         group.bench_function(name, |b| {
             b.iter(|| {
                 let mut sim = cloth();

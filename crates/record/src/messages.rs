@@ -74,7 +74,11 @@ pub(crate) fn cloud_positions(cloud: &[u8], out: &mut Vec<nalgebra::Vector3<f64>
 
 /// A float64 field of the point cloud at byte `offset` of a point.
 fn float64_field(name: &str, offset: u32) -> PackedElementField {
-    PackedElementField { name: name.into(), offset, r#type: packed_element_field::NumericType::Float64 as i32 }
+    PackedElementField {
+        name: name.into(),
+        offset,
+        r#type: packed_element_field::NumericType::Float64 as i32,
+    }
 }
 
 /// Encodes the fields of the `/hooke/particles` message of `n` points at `stamp` that come

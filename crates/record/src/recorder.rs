@@ -114,7 +114,8 @@ impl Recorder {
         let writer = std::thread::Builder::new()
             .name("hooke-recorder".into())
             .spawn(move || -> Result<()> {
-                let opened = make().and_then(|sink| FrameWriter::new(sink, &metadata, model, &draw, spare_tx));
+                let opened =
+                    make().and_then(|sink| FrameWriter::new(sink, &metadata, model, &draw, spare_tx));
                 let mut writer = match opened {
                     Ok(writer) => {
                         let _ = ready_tx.send(Ok(()));
@@ -248,9 +249,9 @@ impl Recorder {
     pub fn finish(&mut self) -> Result<()> {
         self.frames_tx = None; // ends the writer's loop
         let result = match self.writer.take() {
-            Some(handle) => {
-                handle.join().unwrap_or_else(|_| Err(Error::invalid(&self.path, "the writer thread panicked")))
-            }
+            Some(handle) => handle
+                .join()
+                .unwrap_or_else(|_| Err(Error::invalid(&self.path, "the writer thread panicked"))),
             None => Ok(()),
         };
         if let Some(key) = self.open_key.take() {

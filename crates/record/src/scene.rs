@@ -18,7 +18,9 @@ use hooke_core::{Model, Shape};
 
 use crate::draw::Draw;
 use crate::messages::identity_pose;
-use crate::proto::{encoded, indices_field, len_key, put_len_field, put_points, points_field_len, varint_len};
+use crate::proto::{
+    encoded, indices_field, len_key, points_field_len, put_len_field, put_points, varint_len,
+};
 
 #[cfg(test)]
 mod tests;
@@ -128,8 +130,7 @@ fn springs_line() -> LinePrimitive {
 
 /// A body's triangle list, its points and indices apart.
 fn body_triangles(k: usize) -> TriangleListPrimitive {
-    TriangleListPrimitive { pose: identity_pose(), color: Some(color(k)), ..Default::default()
-    }
+    TriangleListPrimitive { pose: identity_pose(), color: Some(color(k)), ..Default::default() }
 }
 
 /// The diameter of the particles' spheres and each particle's colour (its body's, else the
@@ -148,7 +149,12 @@ fn particle_style(model: &Model) -> (f64, Vec<Color>) {
 }
 
 /// The particles' entity: a sphere of `diameter` per position.
-fn particle_entity(stamp: Timestamp, x: &[nalgebra::Vector3<f64>], diameter: f64, colors: &[Color]) -> SceneEntity {
+fn particle_entity(
+    stamp: Timestamp,
+    x: &[nalgebra::Vector3<f64>],
+    diameter: f64,
+    colors: &[Color],
+) -> SceneEntity {
     let mut e = entity(stamp, "particles".into());
     e.spheres = x
         .iter()
@@ -256,7 +262,13 @@ impl SceneEncoder {
 
 /// A scene entity with no primitives yet.
 fn entity(stamp: Timestamp, id: String) -> SceneEntity {
-    SceneEntity { timestamp: Some(stamp), frame_id: "world".into(), id, frame_locked: true, ..Default::default() }
+    SceneEntity {
+        timestamp: Some(stamp),
+        frame_id: "world".into(),
+        id,
+        frame_locked: true,
+        ..Default::default()
+    }
 }
 
 /// The obstacles' entities: spheres, planes as thin slabs whose top face is the plane, and the

@@ -73,9 +73,9 @@ impl Compression {
             Some("zstd") => Ok(Self::Zstd),
             Some("lz4") => Ok(Self::Lz4),
             None | Some("none") => Ok(Self::None),
-            Some(other) => {
-                Err(Error::Argument(format!("unknown compression {other:?}; expected one of: zstd, lz4, None")))
-            }
+            Some(other) => Err(Error::Argument(format!(
+                "unknown compression {other:?}; expected one of: zstd, lz4, None"
+            ))),
         }
     }
 }
@@ -150,9 +150,13 @@ impl Sink for McapSink {
         let none = BTreeMap::new();
         for c in channels {
             let schema = *ids.get(c.schema).ok_or_else(|| {
-                Error::invalid(path, format!("channel {} names schema {}, which is not given", c.topic, c.schema))
+                Error::invalid(
+                    path,
+                    format!("channel {} names schema {}, which is not given", c.topic, c.schema),
+                )
             })?;
-            self.channels.push(w.add_channel(schema, &c.topic, &c.message_encoding, &none).map_err(mcap_err)?);
+            self.channels
+                .push(w.add_channel(schema, &c.topic, &c.message_encoding, &none).map_err(mcap_err)?);
         }
         Ok(())
     }

@@ -10,7 +10,9 @@ use hooke_core::Model;
 
 use crate::draw::Draw;
 use crate::error::Result;
-use crate::messages::{CLOUD_ROOM, ENERGY_SCHEMA, TOPICS, cloud_header, cloud_positions, frame_transforms, timestamp};
+use crate::messages::{
+    CLOUD_ROOM, ENERGY_SCHEMA, TOPICS, cloud_header, cloud_positions, frame_transforms, timestamp,
+};
 use crate::scene::SceneEncoder;
 use crate::sink::{Channel, Metadata, Schema, Sink};
 
@@ -48,7 +50,11 @@ fn schemas_and_channels() -> (Vec<Schema>, Vec<Channel>) {
         foxglove_schema(PointCloud::get_schema()),
         foxglove_schema(SceneUpdate::get_schema()),
         foxglove_schema(FrameTransforms::get_schema()),
-        Schema { name: "hooke.Energy".into(), encoding: "jsonschema".into(), data: ENERGY_SCHEMA.as_bytes().to_vec() },
+        Schema {
+            name: "hooke.Energy".into(),
+            encoding: "jsonschema".into(),
+            data: ENERGY_SCHEMA.as_bytes().to_vec(),
+        },
     ];
     let pb = PointCloud::get_message_encoding();
     let channel = |topic: &str, schema, encoding: &str| Channel {

@@ -26,7 +26,13 @@ fn temp(name: &str) -> PathBuf {
 }
 
 /// Records `frames` frames of `sim`, `every` steps apart; returns the positions logged.
-fn record(path: &Path, sim: &mut Simulation, compression: Compression, draw: Draw, frames: usize) -> Vec<Vec<f64>> {
+fn record(
+    path: &Path,
+    sim: &mut Simulation,
+    compression: Compression,
+    draw: Draw,
+    frames: usize,
+) -> Vec<Vec<f64>> {
     let mut rec = Recorder::create(path, sim, compression, draw).unwrap();
     let mut logged = Vec::new();
     for _ in 0..frames {

@@ -22,7 +22,11 @@ fn model() -> Model {
 #[test]
 fn scene_updates_are_byte_for_byte_what_prost_writes() {
     let model = model();
-    assert_eq!(SceneEncoder::new(&model, &Draw::DEFAULT).meshes.len(), 3, "springs, the cloth and the soft body");
+    assert_eq!(
+        SceneEncoder::new(&model, &Draw::DEFAULT).meshes.len(),
+        3,
+        "springs, the cloth and the soft body"
+    );
     let x0 = model.initial_state().x.clone();
     // the rest pose (with exact zeros, which prost leaves out), a moved one, and odd values
     let moved: Vec<_> =
