@@ -10,7 +10,7 @@
 //! - `/hooke/energy`: JSON `{t, kinetic, spring, gravity, contact, total, contacts, iterations, residual}`.
 //! - `/tf`: `foxglove.FrameTransforms` from the z-up frame `map` to hooke's y-up `world`.
 //!
-//! The metadata records `hooke` and `hooke.topology` come first ([`metadata`]).
+//! The metadata records `hooke` and `hooke.topology` come first (module `metadata`).
 //!
 //! Modules, each using only those listed before it:
 //! - [`error`]: [`Error`], the one error type.

@@ -1,5 +1,5 @@
 //! [`Recorder`]: logs a simulation's states. The calling thread only copies the state and
-//! computes the energies; a writer thread ([`crate::writer`]) encodes, compresses and writes,
+//! computes the energies; a writer thread (module `writer`) encodes, compresses and writes,
 //! so recording costs the simulation little. A file recorder claims its file's canonical
 //! path for the process, so that a second recorder on an open file is refused instead of
 //! truncating the first one's frames.

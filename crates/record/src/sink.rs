@@ -1,7 +1,7 @@
 //! Where encoded messages go: the [`Sink`] trait and [`McapSink`], the MCAP file sink (with
 //! its [`Compression`]).
 //!
-//! The encoders ([`crate::messages`], [`crate::scene`]) produce, per message, a channel (its
+//! The encoders (modules `messages` and `scene`) produce, per message, a channel (its
 //! topic and [`Schema`]), the message's bytes and its log time; a sink only writes them. A
 //! sink is opened once with the metadata records, the schemas and the channels, in the order
 //! given (an MCAP file's schema and channel ids follow that order), and then receives
