@@ -8,7 +8,7 @@ use hooke_record::{Compression, Draw, Recorder};
 fn cloth() -> Simulation {
     let mut b = ModelBuilder::new();
     b.add_cloth(&ClothSpec { rows: 32, cols: 32, ..Default::default() }).expect("a cloth");
-    Simulation::new(b.build().expect("a model"), IntegratorConfig::SymplecticEuler, 1e-3)
+    Simulation::new(b.build().expect("a model"), IntegratorConfig::SymplecticEuler, 2e-4)
         .expect("a simulation")
 }
 

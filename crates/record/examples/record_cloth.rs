@@ -1,4 +1,4 @@
-//! Records two seconds of a 24 x 24 cloth pinned at two corners to `cloth.mcap` (or the path
+//! Records a second of a 24 x 24 cloth pinned at two corners to `cloth.mcap` (or the path
 //! given as the first argument), drawing its surface, springs and particles; open the file in
 //! Foxglove (the 3D panel shows `/hooke/scene`, a plot `/hooke/energy`).
 //!
@@ -16,12 +16,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     b.add_cloth(&ClothSpec { rows, cols, origin: [0.0, 1.5, 0.0], ..Default::default() })?;
     b.fix(0)?;
     b.fix(cols - 1)?;
-    let mut sim = Simulation::new(b.build()?, IntegratorConfig::SymplecticEuler, 1e-3)?;
+    let mut sim = Simulation::new(b.build()?, IntegratorConfig::SymplecticEuler, 2e-4)?;
     let draw = Draw::from_names(&["surfaces", "springs", "particles"])?;
     let mut rec = Recorder::create(&path, &sim, Compression::Zstd, draw)?;
     rec.log(&mut sim, true)?;
     for _ in 0..200 {
-        for _ in 0..10 {
+        for _ in 0..25 {
             sim.step()?;
         }
         rec.log(&mut sim, false)?;
