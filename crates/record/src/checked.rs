@@ -1,5 +1,5 @@
-//! A checked reader of MCAP files: every length read from the file is bounded by the bytes
-//! that remain before it is used, every chunk's CRC (and the data section's) is verified
+//! The checked MCAP reader (what [`crate::read()`] decodes a file with): every length read
+//! from the file is bounded by the bytes that remain before it is used, every chunk's CRC (and the data section's) is verified
 //! before its records are, and decompression writes into a buffer allocated fallibly for the
 //! size the chunk declares. No file, however damaged, makes it allocate without bound, panic
 //! or abort: it returns the records it could trust, or an error that says where it stopped.
