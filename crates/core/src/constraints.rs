@@ -1,4 +1,6 @@
-//! Position constraints projected after a Verlet step (seed part 6).
+//! Position constraints projected after a Verlet step (seed part 6), with the options of
+//! that projection: [`VerletOptions`] and the direction rule [`Projection`]; [`project`] does
+//! the Gauss-Seidel sweeps, [`max_violation`] measures what is left.
 //!
 //! With [`Projection::Shake`] the correction runs along the particles' difference at the
 //! start of the step instead, `d_old`, by the amount that makes the length exact: with
@@ -16,9 +18,70 @@
 
 use nalgebra::Vector3;
 
+use crate::error::{Error, Result};
 use crate::forces::obstacle::penetration;
-use crate::integrate::{Projection, VerletOptions};
 use crate::model::{DistanceKind, Model};
+
+/// Along which direction a distance constraint moves its two particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Projection {
+    /// The seed's rule (Jakobsen's): along the predicted positions' difference, onto the
+    /// closest configuration of the right length. Simple and robust, but it acts like a drag
+    /// of order `g h / L` on a swinging rod: first order in `h` (a pendulum loses 9.6% of its
+    /// amplitude in 10 periods at `h = 1e-3`).
+    Seed,
+    /// SHAKE: along the particles' difference at the start of the step, by the exact amount
+    /// that restores the length (a quadratic per constraint). Keeps Verlet second order and
+    /// symplectic: the same pendulum loses less than 1e-4 of its amplitude. Falls back to the
+    /// seed's rule where the quadratic has no root (a rod turned by more than 90 degrees in one
+    /// step). The default.
+    #[default]
+    Shake,
+}
+
+impl Projection {
+    /// Parses "seed" or "shake".
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "seed" => Ok(Self::Seed),
+            "shake" => Ok(Self::Shake),
+            _ => Err(Error::UnknownName { what: "projection", name: name.into(), expected: "seed, shake" }),
+        }
+    }
+
+    /// The name accepted by [`Projection::from_name`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Seed => "seed",
+            Self::Shake => "shake",
+        }
+    }
+}
+
+/// Options of position Verlet's constraint projection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VerletOptions {
+    /// Gauss-Seidel sweeps over all constraints per step (at least 1).
+    pub constraint_iterations: u32,
+    /// Stop sweeping once the largest violation is at most this [m] (0: always do all sweeps).
+    pub tolerance: f64,
+    /// Also project particles out of obstacles (non-penetration constraints).
+    pub project_obstacles: bool,
+    /// The direction distance constraints correct along.
+    pub projection: Projection,
+}
+
+impl Default for VerletOptions {
+    fn default() -> Self {
+        Self {
+            constraint_iterations: 20,
+            tolerance: 0.0,
+            project_obstacles: true,
+            // the same default as `Projection`'s, `hooke.Verlet()`'s and the docs': SHAKE
+            projection: Projection::default(),
+        }
+    }
+}
 
 /// The violation of every constraint at `x`: `(largest violation [m])`.
 pub fn max_violation(model: &Model, x: &[Vector3<f64>], obstacles: bool) -> f64 {

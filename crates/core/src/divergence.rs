@@ -42,7 +42,8 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use crate::forces::{CHUNK, Energy};
+use crate::forces::Energy;
+use crate::parallel::CHUNK;
 use crate::model::Model;
 use crate::state::State;
 

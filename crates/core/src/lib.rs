@@ -27,6 +27,7 @@ pub mod integrate;
 pub mod memory;
 pub mod mesh;
 pub mod model;
+pub mod parallel;
 pub mod simulation;
 pub mod state;
 #[cfg(test)]
@@ -37,9 +38,10 @@ pub use diagnostics::{angular_momentum, critical_dt, momentum};
 pub use error::{Error, Result};
 pub use forces::external::{ExternalForce, ExternalStats};
 pub use forces::{Energy, ForceField, energy};
+pub use constraints::{Projection, VerletOptions};
 pub use integrate::{
-    INTEGRATOR_NAMES, ImplicitOptions, Integrator, IntegratorConfig, LinearSolver, Preconditioner,
-    Projection, StepStats, Unconverged, VerletOptions,
+    INTEGRATOR_NAMES, ImplicitOptions, Integrator, IntegratorConfig, LinearSolver, Preconditioner, Step,
+    StepStats, Unconverged,
 };
 pub use model::{
     Anchor, Body, CollisionSettings, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle,

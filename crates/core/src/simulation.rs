@@ -10,7 +10,7 @@ use crate::divergence::{self, Budget};
 use crate::error::{Error, Result};
 use crate::forces::obstacle::penetration;
 use crate::forces::{self, Energy, ForceField};
-use crate::integrate::{Integrator, IntegratorConfig, StepStats};
+use crate::integrate::{Integrator, IntegratorConfig, Step, StepStats};
 use crate::model::Model;
 use crate::state::State;
 
@@ -143,8 +143,13 @@ impl Simulation {
                 b
             }
         };
-        let mut stats =
-            self.integrator.step(&self.model, &mut self.forces, &self.state, &mut self.next, self.dt)?;
+        let mut stats = self.integrator.step(&mut Step {
+            model: &self.model,
+            forces: &mut self.forces,
+            cur: &self.state,
+            next: &mut self.next,
+            h: self.dt,
+        })?;
         // an integrator that checked its output in its own loop saves a pass; otherwise (or if
         // that check failed) scan for the first bad particle
         let bad = if self.integrator.checked_finite() {

@@ -39,7 +39,7 @@ impl State {
         let chunk_ok = |(xs, vs): (&[Vector3<f64>], &[Vector3<f64>])| {
             xs.iter().zip(vs).fold(true, |ok, (x, v)| ok & finite6(x, v))
         };
-        const CHUNK: usize = crate::forces::CHUNK;
+        use crate::parallel::CHUNK;
         if self.x.len() > CHUNK {
             self.x.par_chunks(CHUNK).zip(self.v.par_chunks(CHUNK)).all(chunk_ok)
         } else {

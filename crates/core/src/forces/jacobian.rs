@@ -18,6 +18,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::obstacle::FRICTION_EPS;
+use super::spring::{SpringEnds, SpringParams};
 use crate::model::{Model, Obstacle, Shape};
 
 /// Which derivative to take.
@@ -36,18 +37,9 @@ pub enum Jacobian {
 /// `(B, C)` of a spring: `dF/dd` and `dF/d(dv)` of the force `F` on its first end.
 /// Zero for coincident ends (where the force is defined as zero).
 #[inline]
-#[allow(clippy::too_many_arguments)]
-pub fn spring_blocks(
-    xi: Vector3<f64>,
-    xj: Vector3<f64>,
-    vi: Vector3<f64>,
-    vj: Vector3<f64>,
-    rest: f64,
-    k: f64,
-    kd: f64,
-    mode: Jacobian,
-) -> (Matrix3<f64>, Matrix3<f64>) {
-    let d = xj - xi;
+pub fn spring_blocks(e: &SpringEnds, p: &SpringParams, mode: Jacobian) -> (Matrix3<f64>, Matrix3<f64>) {
+    let SpringParams { rest, k, kd } = *p;
+    let d = e.xj - e.xi;
     let l2 = d.norm_squared();
     if l2 == 0.0 {
         return (Matrix3::zeros(), Matrix3::zeros());
@@ -62,7 +54,7 @@ pub fn spring_blocks(
     let mut b = rr * k + (Matrix3::identity() - rr) * transverse;
     let c = rr * kd;
     if mode == Jacobian::Exact && kd != 0.0 {
-        let dv = vj - vi;
+        let dv = e.vj - e.vi;
         let dvd = dv.dot(&d);
         b += ((d * dv.transpose() + Matrix3::identity() * dvd) / l2
             - (d * d.transpose()) * (2.0 * dvd / (l2 * l2)))
@@ -170,9 +162,7 @@ pub fn jacobians(model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>]) -> (Trip
     let sp = model.springs();
     for (s, &[i, j]) in sp.ends.iter().enumerate() {
         let (i, j) = (i as usize, j as usize);
-        let ks = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
-        let (b, c) =
-            spring_blocks(x[i], x[j], v[i], v[j], sp.rest_length[s], ks, sp.damping[s], Jacobian::Exact);
+        let (b, c) = spring_blocks(&SpringEnds::of(x, v, i, j), &SpringParams::of(model, s), Jacobian::Exact);
         for (t, m) in [(&mut k, b), (&mut d, c)] {
             t.add_block(i, i, &-m);
             t.add_block(i, j, &m);
@@ -182,16 +172,8 @@ pub fn jacobians(model: &Model, x: &[Vector3<f64>], v: &[Vector3<f64>]) -> (Trip
     }
     for a in model.anchors() {
         let i = a.particle as usize;
-        let (b, c) = spring_blocks(
-            x[i],
-            a.target,
-            v[i],
-            Vector3::zeros(),
-            0.0,
-            a.stiffness,
-            a.damping,
-            Jacobian::Exact,
-        );
+        let ends = SpringEnds::to_point(x[i], v[i], a.target);
+        let (b, c) = spring_blocks(&ends, &SpringParams::anchor(a), Jacobian::Exact);
         k.add_block(i, i, &-b);
         d.add_block(i, i, &-c);
     }
@@ -236,14 +218,14 @@ mod tests {
             let len = (xj - xi).norm();
             let rest = len * [0.6, 1.4, 1.0][case % 3];
             let (k, kd) = (rng.uniform(1.0, 50.0), rng.uniform(0.0, 2.0));
-            let (b, c) = spring_blocks(xi, xj, vi, vj, rest, k, kd, Jacobian::Exact);
-            let fb = fd(|x| spring_force(xi, x, vi, vj, rest, k, kd), xj, 1e-6);
-            let fc = fd(|v| spring_force(xi, xj, vi, v, rest, k, kd), vj, 1e-6);
+            let (b, c) = spring_blocks(&SpringEnds { xi, xj, vi, vj }, &SpringParams { rest, k, kd }, Jacobian::Exact);
+            let fb = fd(|x| spring_force(&SpringEnds { xi, xj: x, vi, vj }, &SpringParams { rest, k, kd }), xj, 1e-6);
+            let fc = fd(|v| spring_force(&SpringEnds { xi, xj, vi, vj: v }, &SpringParams { rest, k, kd }), vj, 1e-6);
             let scale = 1.0 + b.norm();
             assert!((b - fb).norm() < 1e-6 * scale, "case {case}: B\n{b}\nvs FD\n{fb}");
             assert!((c - fc).norm() < 1e-6 * (1.0 + c.norm()), "case {case}: C");
             // K_ii = -B: the derivative with respect to the first end
-            let fi = fd(|x| spring_force(x, xj, vi, vj, rest, k, kd), xi, 1e-6);
+            let fi = fd(|x| spring_force(&SpringEnds { xi: x, xj, vi, vj }, &SpringParams { rest, k, kd }), xi, 1e-6);
             assert!((fi + b).norm() < 1e-6 * scale);
         }
     }
@@ -257,9 +239,9 @@ mod tests {
         let l: f64 = d.norm();
         let slide =
             (Matrix3::identity() * (-1.0 + rest / l) + d * d.transpose() * (2.0 * rest / l.powi(3))) * k;
-        let fi = fd(|x| spring_force(x, xj, Vector3::zeros(), Vector3::zeros(), rest, k, 0.0), xi, 1e-6);
+        let fi = fd(|x| spring_force(&SpringEnds { xi: x, xj, vi: Vector3::zeros(), vj: Vector3::zeros() }, &SpringParams { rest, k, kd: 0.0 }), xi, 1e-6);
         assert!((slide - fi).norm() > 1.0, "the slide's formula should be visibly wrong");
-        let (b, _) = spring_blocks(xi, xj, Vector3::zeros(), Vector3::zeros(), rest, k, 0.0, Jacobian::Exact);
+        let (b, _) = spring_blocks(&SpringEnds { xi, xj, vi: Vector3::zeros(), vj: Vector3::zeros() }, &SpringParams { rest, k, kd: 0.0 }, Jacobian::Exact);
         assert!((-b - fi).norm() < 1e-6);
     }
 
@@ -268,11 +250,11 @@ mod tests {
         let (xi, xj) = (Vector3::zeros(), Vector3::new(0.5, 0.0, 0.0));
         let (vi, vj) = (Vector3::new(0.0, 1.0, 0.0), Vector3::new(0.3, -1.0, 2.0));
         // compressed to half its rest length: transverse k (1 - 2) = -k
-        let (b, c) = spring_blocks(xi, xj, vi, vj, 1.0, 4.0, 0.5, Jacobian::System { clamp: true });
+        let (b, c) = spring_blocks(&SpringEnds { xi, xj, vi, vj }, &SpringParams { rest: 1.0, k: 4.0, kd: 0.5 }, Jacobian::System { clamp: true });
         assert_eq!(b, b.transpose());
         let eig = b.symmetric_eigenvalues();
         assert!(eig.iter().all(|&e| e >= 0.0), "{eig}");
-        let (b2, _) = spring_blocks(xi, xj, vi, vj, 1.0, 4.0, 0.5, Jacobian::System { clamp: false });
+        let (b2, _) = spring_blocks(&SpringEnds { xi, xj, vi, vj }, &SpringParams { rest: 1.0, k: 4.0, kd: 0.5 }, Jacobian::System { clamp: false });
         assert!(b2.symmetric_eigenvalues().iter().any(|&e| (e + 4.0).abs() < 1e-12));
         assert_eq!(c, c.transpose());
     }

@@ -62,10 +62,11 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::block_ops::{BlockJacobi, BlockOp, CgEnd, CgWork, SpringOperator, Sym3, block_inverse, pcg};
 use super::multigrid::Multigrid;
-use super::{Integrator, StepStats, zeros};
+use super::{Integrator, Step, StepStats, zeros};
 use crate::error::{Error, Result};
 use crate::forces::ForceField;
 use crate::forces::jacobian::{Jacobian, obstacle_blocks, spring_blocks};
+use crate::forces::spring::{SpringEnds, SpringParams};
 use crate::forces::obstacle::penetration;
 use crate::model::Model;
 use crate::state::State;
@@ -584,8 +585,7 @@ impl ImplicitEuler {
             |(s, (b_out, on_out))| {
                 let [i, j] = sp.ends[s];
                 let (i, j) = (i as usize, j as usize);
-                let k = law.effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
-                let (b, c) = spring_blocks(x[i], x[j], v[i], v[j], sp.rest_length[s], k, sp.damping[s], mode);
+                let (b, c) = spring_blocks(&SpringEnds::of(x, v, i, j), &SpringParams::of(model, s), mode);
                 *b_out = b;
                 *on_out = Sym3::from_matrix(&(c * h + b * h2));
             },
@@ -632,16 +632,8 @@ impl ImplicitEuler {
                 }
                 for &an in &p.anchors[p.anchor_offsets[a] as usize..p.anchor_offsets[a + 1] as usize] {
                     let anchor = &model.anchors()[an as usize];
-                    let (b, c) = spring_blocks(
-                        x[i],
-                        anchor.target,
-                        v[i],
-                        Vector3::zeros(),
-                        0.0,
-                        anchor.stiffness,
-                        anchor.damping,
-                        mode,
-                    );
+                    let ends = SpringEnds::to_point(x[i], v[i], anchor.target);
+                    let (b, c) = spring_blocks(&ends, &SpringParams::anchor(anchor), mode);
                     block += c * h + b * h2; // the anchor's K = -B, D = -C
                     acc -= b * v[i];
                 }
@@ -1075,14 +1067,9 @@ impl Integrator for ImplicitEuler {
         "implicit_euler"
     }
 
-    fn step(
-        &mut self,
-        model: &Model,
-        forces: &mut ForceField,
-        cur: &State,
-        next: &mut State,
-        h: f64,
-    ) -> Result<StepStats> {
+    fn step(&mut self, s: &mut Step<'_>) -> Result<StepStats> {
+        let Step { model, forces, cur, next, h } = s;
+        let (model, cur, h): (&Model, &State, f64) = (model, cur, *h);
         let w = model.inv_masses();
         let m = model.masses();
         let mut stats = StepStats::default();
@@ -1332,16 +1319,8 @@ mod tests {
         for an in model.anchors() {
             let i = an.particle as usize;
             if free[i] != usize::MAX {
-                let (b, c) = spring_blocks(
-                    x[i],
-                    an.target,
-                    v[i],
-                    Vector3::zeros(),
-                    0.0,
-                    an.stiffness,
-                    an.damping,
-                    mode,
-                );
+                let ends = SpringEnds::to_point(x[i], v[i], an.target);
+                let (b, c) = spring_blocks(&ends, &SpringParams::anchor(an), mode);
                 add(free[i], free[i], c * h + b * h * h);
             }
         }
@@ -1349,7 +1328,7 @@ mod tests {
         for (s, &[i, j]) in sp.ends.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
             let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
-            let (b, c) = spring_blocks(x[i], x[j], v[i], v[j], sp.rest_length[s], k, sp.damping[s], mode);
+            let (b, c) = spring_blocks(&SpringEnds::of(x, v, i, j), &SpringParams { rest: sp.rest_length[s], k, kd: sp.damping[s] }, mode);
             let on = c * h + b * h * h;
             for (e, o) in [(i, j), (j, i)] {
                 if free[e] != usize::MAX {

@@ -11,10 +11,8 @@
 
 use nalgebra::Vector3;
 
-use super::{Integrator, StepStats, update_particles, zeros};
+use super::{Integrator, Step, StepStats, update_particles, zeros};
 use crate::error::Result;
-use crate::forces::ForceField;
-use crate::model::Model;
 use crate::state::State;
 
 /// Midpoint / RK2; scratch: one force buffer and the half-step state.
@@ -36,29 +34,23 @@ impl Integrator for Midpoint {
         "midpoint"
     }
 
-    fn step(
-        &mut self,
-        model: &Model,
-        forces: &mut ForceField,
-        cur: &State,
-        next: &mut State,
-        h: f64,
-    ) -> Result<StepStats> {
-        let w = model.inv_masses();
-        forces.eval(model, &cur.x, &cur.v, &mut self.f);
+    fn step(&mut self, s: &mut Step<'_>) -> Result<StepStats> {
+        let (cur, h) = (s.cur, s.h);
+        let w = s.model.inv_masses();
+        s.eval_current(&mut self.f);
         let f = &self.f;
         // half step: x_t + h/2 a1, v_t + h/2 a2 (= b1)
         update_particles(&mut self.half.x, &mut self.half.v, |i, x, v| {
             *x = cur.x[i] + cur.v[i] * (0.5 * h);
             *v = cur.v[i] + f[i] * (0.5 * h * w[i]);
         });
-        forces.eval(model, &self.half.x, &self.half.v, &mut self.f);
+        s.eval(&self.half.x, &self.half.v, &mut self.f);
         let (f, b1) = (&self.f, &self.half.v);
-        update_particles(&mut next.x, &mut next.v, |i, x, v| {
+        update_particles(&mut s.next.x, &mut s.next.v, |i, x, v| {
             *x = cur.x[i] + b1[i] * h;
             *v = cur.v[i] + f[i] * (h * w[i]);
         });
-        next.t = cur.t + h;
+        s.advance_time();
         Ok(StepStats::default())
     }
 }

@@ -1,138 +1,49 @@
-//! Time integrators, one per file, each a transcription of its formula in the seed
-//! (`shared/seed/SUMMARY.md`, parts 4 and 5):
+//! Time integrators, one per file, each a transcription of its formula in the seed (parts 4
+//! to 9; restated with their files in `docs/physics.md`):
 //!
 //! | integrator | file | order | force evaluations | stability (undamped, `w = sqrt(k/m)`) |
 //! |---|---|---|---|---|
 //! | explicit Euler | [`euler`] | 1 | 1 | none: energy grows by `1 + (w h)^2` every step |
-//! | symplectic Euler | [`symplectic_euler`] | 1 | 1 | `w h < 2` |
+//! | symplectic Euler | [`euler`] (the same loop, the new velocity in `x`) | 1 | 1 | `w h < 2` |
 //! | midpoint (the seed's RK2) | [`midpoint`] | 2 | 2 | none: energy grows by `1 + (w h)^4 / 4` |
 //! | RK4 | [`rk4`] | 4 | 4 | `w h < 2 sqrt(2)` |
 //! | position Verlet (+ constraints) | [`verlet`] | 2 | 1 | `w h < 2` |
 //! | velocity Verlet | [`velocity_verlet`] | 2 | 2 (1 without velocity forces) | `w h < 2` |
 //! | implicit Euler | [`implicit_euler`] | 1 | 1 + one sparse solve per Newton iteration | unconditional |
 //!
-//! An integrator reads the current [`State`] and writes the next one; it may keep scratch
-//! buffers but no physics state a user cannot read back. [`Simulation`](crate::Simulation)
-//! checks the result for non-finite values and keeps the last finite state.
+//! Besides the schemes: [`step`] holds the interface ([`Integrator`], the [`Step`] context,
+//! [`StepStats`]); this file the [`IntegratorConfig`] that names and builds them, and the
+//! per-particle update loops they share. Verlet's options ([`VerletOptions`], [`Projection`])
+//! live with its projection in [`crate::constraints`]; implicit Euler's linear algebra in
+//! [`crate::linear`].
+//!
+//! An integrator reads the current [`State`](crate::State) and writes the next one; it may
+//! keep scratch buffers but no physics state a user cannot read back.
+//! [`Simulation`](crate::Simulation) checks the result for non-finite values and keeps the
+//! last finite state.
 
-pub(crate) mod block_ops;
 pub mod euler;
 pub mod implicit_euler;
 pub mod midpoint;
-pub(crate) mod multigrid;
 pub mod rk4;
-pub mod symplectic_euler;
+pub mod step;
 pub mod velocity_verlet;
 pub mod verlet;
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
+pub use crate::constraints::{Projection, VerletOptions};
 use crate::error::{Error, Result};
-use crate::forces::{CHUNK, ForceField};
 use crate::model::Model;
-use crate::state::State;
+use crate::parallel::CHUNK;
+pub use euler::{ExplicitEuler, SymplecticEuler};
 pub use implicit_euler::{ImplicitOptions, LinearSolver, Preconditioner, Unconverged};
+pub use step::{Integrator, Step, StepStats};
 
-/// What a step reports besides the new state.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct StepStats {
-    /// Solver or constraint iterations used by the step (0 for plain explicit schemes).
-    pub iterations: u32,
-    /// Final relative residual of an iterative solver (0 when there is none).
-    pub residual: f64,
-    /// Largest remaining constraint violation after projection [m] (0 without constraints).
-    pub constraint_error: f64,
-    /// Number of particles penetrating an obstacle at the end of the step, plus the contacts
-    /// external forces (collisions) found at its start.
-    pub contacts: u32,
-    /// Wall time spent in collision detection during the step [s].
-    pub collision_seconds: f64,
-    /// Whether a linear solve of the step ended above its tolerance (implicit Euler).
-    pub unconverged: bool,
-}
-
-/// One time-stepping scheme. `step` must write every particle of `next` (and `next.t`).
-pub trait Integrator: Send + Sync + std::fmt::Debug {
-    /// The name accepted by [`IntegratorConfig::from_name`].
-    fn name(&self) -> &'static str;
-    /// Writes the state `dt` seconds after `cur` into `next`.
-    fn step(
-        &mut self,
-        model: &Model,
-        forces: &mut ForceField,
-        cur: &State,
-        next: &mut State,
-        dt: f64,
-    ) -> Result<StepStats>;
-    /// Forgets anything derived from earlier steps (the state was set from outside).
-    fn reset(&mut self) {}
-    /// Whether the last `step` already checked that `next` is all finite (fused into its
-    /// update loop), so the simulation need not scan it again.
-    fn checked_finite(&self) -> bool {
-        false
-    }
-}
-
-/// Along which direction a distance constraint moves its two particles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Projection {
-    /// The seed's rule (Jakobsen's): along the predicted positions' difference, onto the
-    /// closest configuration of the right length. Simple and robust, but it acts like a drag
-    /// of order `g h / L` on a swinging rod: first order in `h` (a pendulum loses 9.6% of its
-    /// amplitude in 10 periods at `h = 1e-3`).
-    Seed,
-    /// SHAKE: along the particles' difference at the start of the step, by the exact amount
-    /// that restores the length (a quadratic per constraint). Keeps Verlet second order and
-    /// symplectic: the same pendulum loses less than 1e-4 of its amplitude. Falls back to the
-    /// seed's rule where the quadratic has no root (a rod turned by more than 90 degrees in one
-    /// step). The default.
-    #[default]
-    Shake,
-}
-
-impl Projection {
-    /// Parses "seed" or "shake".
-    pub fn from_name(name: &str) -> Result<Self> {
-        match name {
-            "seed" => Ok(Self::Seed),
-            "shake" => Ok(Self::Shake),
-            _ => Err(Error::UnknownName { what: "projection", name: name.into(), expected: "seed, shake" }),
-        }
-    }
-
-    /// The name accepted by [`Projection::from_name`].
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Seed => "seed",
-            Self::Shake => "shake",
-        }
-    }
-}
-
-/// Options of position Verlet's constraint projection.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct VerletOptions {
-    /// Gauss-Seidel sweeps over all constraints per step (at least 1).
-    pub constraint_iterations: u32,
-    /// Stop sweeping once the largest violation is at most this [m] (0: always do all sweeps).
-    pub tolerance: f64,
-    /// Also project particles out of obstacles (non-penetration constraints).
-    pub project_obstacles: bool,
-    /// The direction distance constraints correct along.
-    pub projection: Projection,
-}
-
-impl Default for VerletOptions {
-    fn default() -> Self {
-        Self {
-            constraint_iterations: 20,
-            tolerance: 0.0,
-            project_obstacles: true,
-            // the same default as `Projection`'s, `hooke.Verlet()`'s and the docs': SHAKE
-            projection: Projection::default(),
-        }
-    }
+/// The symplectic Euler scheme, kept under its own path; it shares [`euler`]'s loop.
+pub mod symplectic_euler {
+    pub use super::euler::SymplecticEuler;
 }
 
 /// Which integrator a [`Simulation`](crate::Simulation) uses, with its options.
@@ -140,7 +51,7 @@ impl Default for VerletOptions {
 pub enum IntegratorConfig {
     /// [`euler::ExplicitEuler`].
     Euler,
-    /// [`symplectic_euler::SymplecticEuler`].
+    /// [`euler::SymplecticEuler`].
     SymplecticEuler,
     /// [`midpoint::Midpoint`] (the seed's RK2).
     Midpoint,
@@ -226,7 +137,7 @@ impl IntegratorConfig {
         let n = model.particle_count();
         Ok(match *self {
             Self::Euler => Box::new(euler::ExplicitEuler::new(n)),
-            Self::SymplecticEuler => Box::new(symplectic_euler::SymplecticEuler::new(n)),
+            Self::SymplecticEuler => Box::new(euler::SymplecticEuler::new(n)),
             Self::Midpoint => Box::new(midpoint::Midpoint::new(n)),
             Self::Rk4 => Box::new(rk4::Rk4::new(n)),
             Self::Verlet(o) => Box::new(verlet::Verlet::new(n, o)),

@@ -13,10 +13,8 @@
 
 use nalgebra::Vector3;
 
-use super::{Integrator, StepStats, update_particles, zeros};
+use super::{Integrator, Step, StepStats, update_particles, zeros};
 use crate::error::Result;
-use crate::forces::ForceField;
-use crate::model::Model;
 use crate::state::State;
 
 /// RK4; scratch: a force buffer, a stage state and the two weighted sums.
@@ -42,17 +40,11 @@ impl Integrator for Rk4 {
         "rk4"
     }
 
-    fn step(
-        &mut self,
-        model: &Model,
-        forces: &mut ForceField,
-        cur: &State,
-        next: &mut State,
-        h: f64,
-    ) -> Result<StepStats> {
-        let w = model.inv_masses();
+    fn step(&mut self, s: &mut Step<'_>) -> Result<StepStats> {
+        let (cur, h) = (s.cur, s.h);
+        let w = s.model.inv_masses();
         // k1
-        forces.eval(model, &cur.x, &cur.v, &mut self.f);
+        s.eval_current(&mut self.f);
         {
             let f = &self.f;
             update_particles(&mut self.sum_v, &mut self.sum_f, |i, sv, sf| {
@@ -66,7 +58,7 @@ impl Integrator for Rk4 {
         }
         // k2 and k3: the stage velocity is the k of x; the stage force that of v
         for c in [0.5, 1.0] {
-            forces.eval(model, &self.stage.x, &self.stage.v, &mut self.f);
+            s.eval(&self.stage.x, &self.stage.v, &mut self.f);
             let (f, sv) = (&self.f, &self.stage.v);
             update_particles(&mut self.sum_v, &mut self.sum_f, |i, a, b| {
                 *a += sv[i] * 2.0;
@@ -79,14 +71,14 @@ impl Integrator for Rk4 {
             });
         }
         // k4
-        forces.eval(model, &self.stage.x, &self.stage.v, &mut self.f);
+        s.eval(&self.stage.x, &self.stage.v, &mut self.f);
         let (f, v4, sum_v, sum_f) = (&self.f, &self.stage.v, &self.sum_v, &self.sum_f);
         let h6 = h / 6.0;
-        update_particles(&mut next.x, &mut next.v, |i, x, v| {
+        update_particles(&mut s.next.x, &mut s.next.v, |i, x, v| {
             *x = cur.x[i] + (sum_v[i] + v4[i]) * h6;
             *v = cur.v[i] + (sum_f[i] + f[i]) * (h6 * w[i]);
         });
-        next.t = cur.t + h;
+        s.advance_time();
         Ok(StepStats::default())
     }
 }

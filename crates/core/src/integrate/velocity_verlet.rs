@@ -12,11 +12,8 @@
 
 use nalgebra::Vector3;
 
-use super::{Integrator, StepStats, update_each, update_particles, zeros};
+use super::{Integrator, Step, StepStats, update_each, update_particles, zeros};
 use crate::error::Result;
-use crate::forces::ForceField;
-use crate::model::Model;
-use crate::state::State;
 
 /// Velocity Verlet; scratch: the forces at both ends of the step and the predicted velocity.
 #[derive(Debug, Clone)]
@@ -40,29 +37,23 @@ impl Integrator for VelocityVerlet {
         "velocity_verlet"
     }
 
-    fn step(
-        &mut self,
-        model: &Model,
-        forces: &mut ForceField,
-        cur: &State,
-        next: &mut State,
-        h: f64,
-    ) -> Result<StepStats> {
-        let w = model.inv_masses();
-        let velocity_forces = model.has_velocity_forces();
+    fn step(&mut self, s: &mut Step<'_>) -> Result<StepStats> {
+        let (cur, h) = (s.cur, s.h);
+        let w = s.model.inv_masses();
+        let velocity_forces = s.model.has_velocity_forces();
         if !self.cached {
-            forces.eval(model, &cur.x, &cur.v, &mut self.f0);
+            s.eval_current(&mut self.f0);
         }
         let f0 = &self.f0;
-        update_particles(&mut next.x, &mut self.v_pred, |i, x, vp| {
+        update_particles(&mut s.next.x, &mut self.v_pred, |i, x, vp| {
             let a = f0[i] * w[i];
             *x = cur.x[i] + cur.v[i] * h + a * (0.5 * h * h);
             *vp = cur.v[i] + a * h;
         });
-        forces.eval(model, &next.x, &self.v_pred, &mut self.f1);
+        s.forces.eval(s.model, &s.next.x, &self.v_pred, &mut self.f1);
         let (f0, f1) = (&self.f0, &self.f1);
-        update_each(&mut next.v, |i, v| *v = cur.v[i] + (f0[i] + f1[i]) * (0.5 * h * w[i]));
-        next.t = cur.t + h;
+        update_each(&mut s.next.v, |i, v| *v = cur.v[i] + (f0[i] + f1[i]) * (0.5 * h * w[i]));
+        s.advance_time();
         std::mem::swap(&mut self.f0, &mut self.f1);
         self.cached = !velocity_forces;
         Ok(StepStats::default())

@@ -12,18 +12,15 @@
 //! outside, the next step is again the Taylor start, with the given velocity.
 //!
 //! Second order, one force evaluation, stable for `w h < 2`. Distance constraints are
-//! projected by SHAKE by default ([`Projection::Shake`](super::Projection::Shake)), which keeps
+//! projected by SHAKE by default ([`Projection::Shake`](crate::constraints::Projection::Shake)), which keeps
 //! the constrained motion second order; the seed's literal rule
-//! ([`Projection::Seed`](super::Projection::Seed)) is an artificial first-order drag.
+//! ([`Projection::Seed`](crate::constraints::Projection::Seed)) is an artificial first-order drag.
 
 use nalgebra::Vector3;
 
-use super::{Integrator, StepStats, VerletOptions, update_each, zeros};
-use crate::constraints;
+use super::{Integrator, Step, StepStats, update_each, zeros};
+use crate::constraints::{self, VerletOptions};
 use crate::error::Result;
-use crate::forces::ForceField;
-use crate::model::Model;
-use crate::state::State;
 
 /// Position Verlet; scratch: one force buffer.
 #[derive(Debug, Clone)]
@@ -46,24 +43,19 @@ impl Integrator for Verlet {
         "verlet"
     }
 
-    fn step(
-        &mut self,
-        model: &Model,
-        forces: &mut ForceField,
-        cur: &State,
-        next: &mut State,
-        h: f64,
-    ) -> Result<StepStats> {
+    fn step(&mut self, s: &mut Step<'_>) -> Result<StepStats> {
+        let (model, cur, h) = (s.model, s.cur, s.h);
         let w = model.inv_masses();
-        forces.eval(model, &cur.x, &cur.v, &mut self.f);
+        s.eval_current(&mut self.f);
         // Taylor start: h^2/2; afterwards the full h^2 of the recurrence.
         let c = if self.started { h * h } else { 0.5 * h * h };
         let f = &self.f;
+        let next = &mut *s.next;
         update_each(&mut next.x, |i, x| *x = cur.x[i] + cur.v[i] * h + f[i] * (c * w[i]));
         let (iterations, error) = constraints::project(model, &mut next.x, &cur.x, &self.options);
         let (inv_h, xn) = (1.0 / h, &next.x);
         update_each(&mut next.v, |i, v| *v = (xn[i] - cur.x[i]) * inv_h);
-        next.t = cur.t + h;
+        s.advance_time();
         self.started = true;
         Ok(StepStats { iterations, constraint_error: error, ..Default::default() })
     }
