@@ -1,19 +1,26 @@
 //! hooke-core: the mass-spring engine of hooke, free of Python.
 //!
-//! Map of the crate (data below, physics above; arrows point down only):
-//! - [`model`]: [`ModelBuilder`] -> [`Model`] (masses, springs, anchors, obstacles,
-//!   constraints, bodies), validated once; [`state`]: [`State`] (x, v, t).
+//! Map of the crate, top to bottom; a module uses only modules listed below it (the import
+//! graph is a DAG), and every module uses [`error`]:
+//! - [`Simulation`] ([`simulation`]): model + state + integrator, with the divergence guard.
+//! - [`integrate`]: one file per scheme (explicit and symplectic Euler, midpoint/RK2, RK4,
+//!   position Verlet, velocity Verlet, implicit Euler) behind [`Integrator`], which works on
+//!   a [`Step`] context.
+//! - [`constraints`]: Verlet's options and its projection of distance and non-penetration
+//!   constraints.
+//! - [`divergence`]: the energy budget by which [`Simulation`] catches a blow-up while it is
+//!   still finite; [`diagnostics`]: momenta and the critical time step.
 //! - [`forces`]: per-element kernels ([`forces::spring`], [`forces::gravity`],
-//!   [`forces::obstacle`]), the deterministic parallel loop [`ForceField`] and [`forces::energy`].
-//! - [`integrate`]: one file per scheme (explicit Euler, symplectic Euler, midpoint/RK2, RK4,
-//!   position Verlet, velocity Verlet) behind [`Integrator`]; [`constraints`]: Verlet's
-//!   projection of distance and non-penetration constraints.
-//! - [`diagnostics`]: momenta and the critical time step; [`divergence`]: the energy budget
-//!   by which [`Simulation`] catches a blow-up while it is still finite; [`memory`]: fallible
-//!   allocation and memory estimates for sizes from user input and files.
+//!   [`forces::obstacle`]), their Jacobians, the deterministic parallel loop [`ForceField`]
+//!   and [`forces::energy`].
 //! - [`builders`]: cloth grids and ropes.
+//! - [`model`]: [`ModelBuilder`] -> [`Model`] (masses, springs, anchors, obstacles,
+//!   constraints, bodies), validated once.
 //! - [`mesh`]: triangle and tet meshes, their files, tetrahedralisation, embedding.
-//! - [`Simulation`]: model + state + integrator, with the divergence guard.
+//! - `linear` (crate-private): implicit Euler's linear algebra (spring operator, conjugate
+//!   gradients, multigrid, sparse Cholesky).
+//! - [`state`]: [`State`] (x, v, t); [`parallel`]: the chunk size of the parallel loops;
+//!   [`memory`]: fallible allocation and memory estimates for sizes from user input and files.
 //!
 //! Units are SI, f64 throughout, y up, gravity (0, -9.81, 0) by default.
 
@@ -24,6 +31,7 @@ pub mod divergence;
 pub mod error;
 pub mod forces;
 pub mod integrate;
+pub(crate) mod linear;
 pub mod memory;
 pub mod mesh;
 pub mod model;

@@ -8,15 +8,13 @@
 //!   what is still left starts aggregates of its own), in index order. On the fine level they
 //!   follow the strong springs only ([`strong_graph`]: no longer than [`STRONG`] times the
 //!   shortest spring at either end), so that a cloth's bend springs, which reach two
-//!   particles away, do not make aggregates of radius two: on the cloth-81 benchmark that
-//!   took 354 iterations over its first 20 steps instead of 393, in about 6% less time;
+//!   particles away, do not make aggregates of radius two (fewer iterations on cloth);
 //! - prolongation: the piecewise-constant (per aggregate, per axis) tentative prolongation
 //!   `P0` smoothed by one damped block-Jacobi step. On the fine level that step follows the
 //!   matrix, refreshed every step: `P = (I - 2/3 D_f^-1 A_f) P0`, `A_f` the system with only
 //!   the strong springs (the others' blocks moved onto the diagonal, so that `P`'s pattern is
-//!   the strong graph's), whose 3x3 blocks follow each spring's direction: on the cloth-81
-//!   benchmark that took 360 iterations over the first 20 steps instead of 400, and 522 ms for
-//!   them against 554 ms with the graph's weights (4 alternating runs each). On the coarse
+//!   the strong graph's), whose 3x3 blocks follow each spring's direction (fewer iterations
+//!   than the graph's weights on cloth). On the coarse
 //!   levels it is the graph Laplacian's, `P = (I - 2/3 D^-1 L) P0`, scalar weights fixed at
 //!   setup (the matrix's step there took 398 iterations);
 //! - levels until at most [`COARSEST`] nodes are left, whose matrix is factorised densely
@@ -26,8 +24,7 @@
 //! `P^T A P` (as `A P`, then `P^T (A P)`, each output block written by one task in a fixed
 //! order), the inverses of the diagonal blocks, the largest eigenvalue of `D^-1 A` of each
 //! level (a few power iterations) and the dense Cholesky factor of the coarsest level. The
-//! smoother's vector updates run in parallel too (fused, one pass per Chebyshev term: the 20
-//! steps took 554 ms against 611 ms with them sequential).
+//! smoother's vector updates run in parallel too (fused, one pass per Chebyshev term).
 //!
 //! One application is a W-cycle (each coarse level but the last visited twice) with the same
 //! Chebyshev smoother (degree [`DEGREE`], block Jacobi inside, on `[lmax / RATIO, lmax]`)
@@ -36,16 +33,24 @@
 //! every spring's block is positive semi-definite (the clamp) and so are the per-particle
 //! terms (mass, obstacles, anchors), since `(a - b)^T B (a - b) <= 2 (a^T B a + b^T B b)`.
 //! With the fine aggregates along strong springs, degree 2 on `[lmax / 10, lmax]`, W-cycles
-//! and the fine bound measured best on the cloth-81 benchmark: 400 iterations over its first
-//! 20 steps at tolerance 1e-8 (against ~9 000 for block Jacobi), in 537-591 ms for the 20
-//! steps, against 340 iterations and 624-686 ms with degree 3 (4 alternating runs each; 417
-//! and 354 iterations on `[lmax / 6, lmax]`). Before the strong aggregates, degree 3 on
-//! `[lmax / 6, lmax]` had been best, and degree 2 took 25 to 45 iterations a step.
+//! and the fine bound measured best on the cloth benchmark (fewer iterations than degree 3
+//! pays for, and a small fraction of block Jacobi's).
+//!
+//! Files: this one (the levels, the refresh, the W-cycle), `setup.rs` (strong graph,
+//! aggregates, prolongation), `smooth.rs` (Galerkin products, eigenvalue bound, Chebyshev).
 
 use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Vector3};
 use rayon::prelude::*;
 
-use super::block_ops::{BlockOp, BlockPrecond, Bsr, SpringOperator, block_inverse, dot};
+use super::cg::BlockPrecond;
+use super::operator::{BlockOp, Bsr, SpringOperator, block_inverse, dot};
+
+mod setup;
+mod smooth;
+
+pub(crate) use setup::strong_graph;
+use setup::{aggregate, smooth_from_matrix, smoothed_prolongation};
+use smooth::{chebyshev, galerkin, largest_eigenvalue};
 
 /// Coarsening stops at this many nodes; that level is solved by dense Cholesky.
 const COARSEST: usize = 64;
@@ -412,278 +417,5 @@ impl BlockPrecond for Multigrid {
         self.work[0].b.copy_from_slice(r);
         self.cycle(op, 0);
         z.copy_from_slice(&self.work[0].x);
-    }
-}
-
-/// The strong part of `op`'s graph: particles `a` and `b` joined by a spring of rest length
-/// `l <= STRONG * max(s_a, s_b)`, where `s_p` is the shortest positive rest length among `p`'s
-/// springs (infinite without one, so zero-length springs and particles with only those keep
-/// all their springs); every particle keeps its shortest spring. `rest` is indexed by spring.
-pub(crate) fn strong_graph(op: &SpringOperator, rest: &[f64]) -> Graph {
-    let n = op.size();
-    let shortest: Vec<f64> = (0..n)
-        .map(|a| {
-            op.neighbours(a)
-                .iter()
-                .map(|&(s, _)| rest[s as usize])
-                .filter(|&l| l > 0.0)
-                .fold(f64::INFINITY, f64::min)
-        })
-        .collect();
-    (0..n)
-        .map(|a| {
-            let mut g: Vec<u32> = op
-                .neighbours(a)
-                .iter()
-                .filter(|&&(s, b)| rest[s as usize] <= STRONG * shortest[a].max(shortest[b as usize]))
-                .map(|&(_, b)| b)
-                .collect();
-            g.sort_unstable();
-            g.dedup();
-            g
-        })
-        .collect()
-}
-
-/// Greedy aggregation of `graph` (in index order): each node's aggregate, and their number.
-fn aggregate(graph: &Graph) -> (Vec<u32>, usize) {
-    let n = graph.len();
-    let none = u32::MAX;
-    let mut agg = vec![none; n];
-    let mut count = 0u32;
-    // 1. a node whose neighbours are all unaggregated starts an aggregate with them
-    for i in 0..n {
-        if agg[i] == none && graph[i].iter().all(|&j| agg[j as usize] == none) {
-            agg[i] = count;
-            for &j in &graph[i] {
-                agg[j as usize] = count;
-            }
-            count += 1;
-        }
-    }
-    // 2. a leftover joins the neighbouring aggregate it touches most (the first on ties)
-    let first = agg.clone();
-    for i in 0..n {
-        if first[i] != none {
-            continue;
-        }
-        let mut best = (0usize, none);
-        for &j in &graph[i] {
-            let a = first[j as usize];
-            if a == none {
-                continue;
-            }
-            let touches = graph[i].iter().filter(|&&k| first[k as usize] == a).count();
-            if touches > best.0 {
-                best = (touches, a);
-            }
-        }
-        agg[i] = best.1;
-    }
-    // 3. what is still left (no aggregated neighbour) starts aggregates of its own
-    for i in 0..n {
-        if agg[i] == none {
-            agg[i] = count;
-            for &j in &graph[i] {
-                if agg[j as usize] == none {
-                    agg[j as usize] = count;
-                }
-            }
-            count += 1;
-        }
-    }
-    (agg, count as usize)
-}
-
-/// `P = (I - 2/3 D^-1 L) P0` of the graph Laplacian `L` (unit weights), `P0` the aggregates'
-/// indicator: row `i` weighs its own aggregate 1/3 and each neighbour's aggregate 2/3 over
-/// its degree (rows sum to one: constants are kept).
-fn smoothed_prolongation(graph: &Graph, agg: &[u32], count: usize) -> Prolong {
-    let mut p = Prolong { row_start: vec![0], ..Default::default() };
-    let mut entries: Vec<(u32, f64)> = Vec::new();
-    for (i, nb) in graph.iter().enumerate() {
-        entries.clear();
-        if nb.is_empty() {
-            entries.push((agg[i], 1.0));
-        } else {
-            entries.push((agg[i], 1.0 / 3.0));
-            let w = 2.0 / 3.0 / nb.len() as f64;
-            for &j in nb {
-                entries.push((agg[j as usize], w));
-            }
-        }
-        entries.sort_by_key(|e| e.0);
-        let start = p.row.len();
-        for &(c, w) in &entries {
-            match p.row[start..].last_mut() {
-                Some(last) if last.0 == c => last.1 += Matrix3::from_diagonal_element(w),
-                _ => p.row.push((c, Matrix3::from_diagonal_element(w))),
-            }
-        }
-        p.row_start.push(p.row.len() as u32);
-    }
-    let mut cols: Vec<Vec<(u32, u32)>> = vec![Vec::new(); count];
-    for i in 0..graph.len() {
-        for k in p.row_start[i]..p.row_start[i + 1] {
-            cols[p.row[k as usize].0 as usize].push((i as u32, k));
-        }
-    }
-    p.col_start.push(0);
-    for c in cols {
-        p.col.extend_from_slice(&c);
-        p.col_start.push(p.col.len() as u32);
-    }
-    debug_assert_eq!(p.coarse_size(), count);
-    p
-}
-
-/// A level's prolongation blocks `P = (I - omega D_f^-1 A_f) P0` ([`Smoothing`]): row `i` of
-/// `A_f P0` sums, per aggregate, `A_f`'s blocks of row `i` whose columns are in it.
-fn smooth_from_matrix(op: &dyn BlockOp, sm: &Smoothing, omega: f64, p: &mut Prolong) {
-    let mut rows: Vec<&mut [(u32, Matrix3<f64>)]> = Vec::with_capacity(p.row_start.len() - 1);
-    let mut rest: &mut [(u32, Matrix3<f64>)] = &mut p.row;
-    for i in 0..p.row_start.len() - 1 {
-        let (head, tail) = rest.split_at_mut((p.row_start[i + 1] - p.row_start[i]) as usize);
-        rows.push(head);
-        rest = tail;
-    }
-    rows.into_par_iter().enumerate().with_min_len(ROWS).for_each(|(i, row)| {
-        let kept = if sm.kept.is_empty() {
-            &[][..]
-        } else {
-            &sm.kept[sm.kept_start[i] as usize..sm.kept_start[i + 1] as usize]
-        };
-        for e in row.iter_mut() {
-            e.1 = Matrix3::zeros();
-        }
-        let slot =
-            |row: &[(u32, Matrix3<f64>)], c: u32| row.binary_search_by_key(&c, |e| e.0).expect("P pattern");
-        let own = slot(row, sm.agg[i]);
-        let mut diag = Matrix3::zeros();
-        let mut k = 0;
-        op.row_blocks(i, &mut |j, block| {
-            if j == i {
-                diag += block;
-                return;
-            }
-            if kept.is_empty() || kept[k] {
-                row[slot(row, sm.agg[j])].1 += block;
-            } else {
-                diag += block;
-            }
-            k += 1;
-        });
-        row[own].1 += diag;
-        let inv = block_inverse(&diag) * omega;
-        for e in row.iter_mut() {
-            e.1 = -(inv * e.1);
-        }
-        row[own].1 += Matrix3::identity();
-    });
-}
-
-/// `coarse = P^T A P`, through `ap = A P`; each output block summed by one task in a fixed
-/// order.
-fn galerkin(op: &dyn BlockOp, p: &Prolong, ap: &mut Rect, coarse: &mut Bsr) {
-    let mut rows: Vec<&mut [Matrix3<f64>]> = Vec::with_capacity(ap.start.len() - 1);
-    let mut rest: &mut [Matrix3<f64>] = &mut ap.val;
-    for i in 0..ap.start.len() - 1 {
-        let (head, tail) = rest.split_at_mut((ap.start[i + 1] - ap.start[i]) as usize);
-        rows.push(head);
-        rest = tail;
-    }
-    let (ap_start, ap_col) = (&ap.start, &ap.col);
-    rows.into_par_iter().enumerate().with_min_len(ROWS).for_each(|(i, vals)| {
-        let cols = &ap_col[ap_start[i] as usize..ap_start[i + 1] as usize];
-        vals.fill(Matrix3::zeros());
-        op.row_blocks(i, &mut |j, block| {
-            for (c, w) in p.row(j) {
-                let k = cols.binary_search(c).expect("A P pattern");
-                vals[k] += block * w;
-            }
-        });
-    });
-    let ap = &*ap;
-    let mut rows: Vec<&mut [Matrix3<f64>]> = Vec::with_capacity(coarse.diag.len());
-    let mut rest: &mut [Matrix3<f64>] = &mut coarse.val;
-    for i in 0..coarse.diag.len() {
-        let (head, tail) = rest.split_at_mut((coarse.start[i + 1] - coarse.start[i]) as usize);
-        rows.push(head);
-        rest = tail;
-    }
-    let (c_start, c_col) = (&coarse.start, &coarse.col);
-    rows.into_par_iter().enumerate().with_min_len(8).for_each(|(c, vals)| {
-        let cols = &c_col[c_start[c] as usize..c_start[c + 1] as usize];
-        vals.fill(Matrix3::zeros());
-        for &(i, e) in p.col(c) {
-            let (i, w) = (i as usize, &p.row[e as usize].1);
-            for (k, &d) in (ap.start[i] as usize..ap.start[i + 1] as usize).zip(ap.row_cols(i)) {
-                let slot = cols.binary_search(&d).expect("P^T A P pattern");
-                vals[slot] += w.tr_mul(&ap.val[k]);
-            }
-        }
-    });
-}
-
-/// The largest eigenvalue of `D^-1 A` by power iteration from a fixed start (the Rayleigh
-/// quotient `x^T A x / x^T D x` of the last iterate).
-fn largest_eigenvalue(op: &dyn BlockOp, dinv: &[Matrix3<f64>], w: &mut Work) -> f64 {
-    for (i, x) in w.d.iter_mut().enumerate() {
-        let s = 1.0 + ((i * 7919) % 17) as f64 / 17.0;
-        *x = Vector3::new(s, -0.6 * s, 0.3 + s * s);
-    }
-    let mut lambda = 1.0;
-    for _ in 0..POWER_ITERATIONS {
-        op.apply(&w.d, &mut w.t);
-        let xax = dot(&w.d, &w.t);
-        let xdx: f64 = w.d.iter().enumerate().map(|(i, x)| x.dot(&(op.diag_block(i) * x))).sum();
-        if xdx > 0.0 && xax.is_finite() {
-            lambda = xax / xdx;
-        }
-        for ((x, t), di) in w.d.iter_mut().zip(&w.t).zip(dinv) {
-            *x = di * t;
-        }
-        let norm = dot(&w.d, &w.d).sqrt();
-        if !(norm > 0.0 && norm.is_finite()) {
-            break;
-        }
-        for x in &mut w.d {
-            *x /= norm;
-        }
-    }
-    lambda
-}
-
-/// Chebyshev smoothing of `A x = b` (`w.b`, `w.x`; from zero when `zero`), preconditioned by
-/// the inverse diagonal blocks, on `[lmax / RATIO, lmax]`.
-fn chebyshev(op: &dyn BlockOp, dinv: &[Matrix3<f64>], lmax: f64, w: &mut Work, zero: bool) {
-    let lmin = lmax / RATIO;
-    let (theta, delta) = ((lmax + lmin) / 2.0, (lmax - lmin) / 2.0);
-    let sigma = theta / delta;
-    let mut rho = 1.0 / sigma;
-    if !zero {
-        op.apply(&w.x, &mut w.t);
-    }
-    // r = b - A x (b from zero), d = D^-1 r / theta, x += d
-    let first = 1.0 / theta;
-    (&mut w.r, &mut w.d, &mut w.x, &w.b, &w.t, dinv).into_par_iter().with_min_len(VECTOR_ROWS).for_each(
-        |(r, d, x, b, t, di)| {
-            *r = if zero { *b } else { b - t };
-            *d = di * *r * first;
-            *x = if zero { *d } else { *x + *d };
-        },
-    );
-    for _ in 1..DEGREE {
-        op.apply(&w.d, &mut w.t);
-        let rho_new = 1.0 / (2.0 * sigma - rho);
-        let (a, b) = (rho_new * rho, 2.0 * rho_new / delta);
-        (&mut w.r, &mut w.d, &mut w.x, &w.t, dinv).into_par_iter().with_min_len(VECTOR_ROWS).for_each(
-            |(r, d, x, t, di)| {
-                *r -= t;
-                *d = *d * a + di * *r * b;
-                *x += *d;
-            },
-        );
-        rho = rho_new;
     }
 }
