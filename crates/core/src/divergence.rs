@@ -43,8 +43,8 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::forces::Energy;
-use crate::parallel::CHUNK;
 use crate::model::Model;
+use crate::parallel::CHUNK;
 use crate::state::State;
 
 /// How many times the energy that the baseline and gravity account for the excess kinetic

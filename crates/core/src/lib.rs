@@ -42,11 +42,11 @@ pub mod state;
 pub(crate) mod testing;
 
 pub use builders::ClothSpec;
+pub use constraints::{Projection, VerletOptions};
 pub use diagnostics::{angular_momentum, critical_dt, momentum};
 pub use error::{Error, Result};
 pub use forces::external::{ExternalForce, ExternalStats};
 pub use forces::{Energy, ForceField, energy};
-pub use constraints::{Projection, VerletOptions};
 pub use integrate::{
     INTEGRATOR_NAMES, ImplicitOptions, Integrator, IntegratorConfig, LinearSolver, Preconditioner, Step,
     StepStats, Unconverged,

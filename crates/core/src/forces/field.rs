@@ -347,8 +347,7 @@ impl ForceField {
         let n = model.particle_count();
         assert!(x.len() == n && v.len() == n && f.len() == n, "force buffers must have one row per particle");
         let cross = &self.cross;
-        let cross_kernel =
-            |(p, out): (&Packed, &mut Vector3<f64>)| *out = p.force(x, v);
+        let cross_kernel = |(p, out): (&Packed, &mut Vector3<f64>)| *out = p.force(x, v);
         if self.parallel {
             cross.par_iter().zip(self.cross_force.par_iter_mut()).with_min_len(1024).for_each(cross_kernel);
         } else {
@@ -423,7 +422,8 @@ fn chunk_forces(model: &Model, c: &Chunk, x: &[Vector3<f64>], v: &[Vector3<f64>]
     for &a in &c.anchors {
         let a = &model.anchors()[a as usize];
         let p = a.particle as usize;
-        fc[p - c.start] += spring_force(&SpringEnds::to_point(x[p], v[p], a.target), &SpringParams::anchor(a));
+        fc[p - c.start] +=
+            spring_force(&SpringEnds::to_point(x[p], v[p], a.target), &SpringParams::anchor(a));
     }
 }
 
@@ -450,7 +450,8 @@ fn chunk_springs<const STRAIN: bool>(
             let j = j as usize;
             let [k, kd] = materials[m as usize];
             let k = if STRAIN { k / rest } else { k };
-            let fs = spring_force(&SpringEnds { xi, xj: xc[j], vi, vj: vc[j] }, &SpringParams { rest, k, kd });
+            let fs =
+                spring_force(&SpringEnds { xi, xj: xc[j], vi, vj: vc[j] }, &SpringParams { rest, k, kd });
             acc += fs;
             fc[j] -= fs;
         }

@@ -218,14 +218,27 @@ mod tests {
             let len = (xj - xi).norm();
             let rest = len * [0.6, 1.4, 1.0][case % 3];
             let (k, kd) = (rng.uniform(1.0, 50.0), rng.uniform(0.0, 2.0));
-            let (b, c) = spring_blocks(&SpringEnds { xi, xj, vi, vj }, &SpringParams { rest, k, kd }, Jacobian::Exact);
-            let fb = fd(|x| spring_force(&SpringEnds { xi, xj: x, vi, vj }, &SpringParams { rest, k, kd }), xj, 1e-6);
-            let fc = fd(|v| spring_force(&SpringEnds { xi, xj, vi, vj: v }, &SpringParams { rest, k, kd }), vj, 1e-6);
+            let (b, c) =
+                spring_blocks(&SpringEnds { xi, xj, vi, vj }, &SpringParams { rest, k, kd }, Jacobian::Exact);
+            let fb = fd(
+                |x| spring_force(&SpringEnds { xi, xj: x, vi, vj }, &SpringParams { rest, k, kd }),
+                xj,
+                1e-6,
+            );
+            let fc = fd(
+                |v| spring_force(&SpringEnds { xi, xj, vi, vj: v }, &SpringParams { rest, k, kd }),
+                vj,
+                1e-6,
+            );
             let scale = 1.0 + b.norm();
             assert!((b - fb).norm() < 1e-6 * scale, "case {case}: B\n{b}\nvs FD\n{fb}");
             assert!((c - fc).norm() < 1e-6 * (1.0 + c.norm()), "case {case}: C");
             // K_ii = -B: the derivative with respect to the first end
-            let fi = fd(|x| spring_force(&SpringEnds { xi: x, xj, vi, vj }, &SpringParams { rest, k, kd }), xi, 1e-6);
+            let fi = fd(
+                |x| spring_force(&SpringEnds { xi: x, xj, vi, vj }, &SpringParams { rest, k, kd }),
+                xi,
+                1e-6,
+            );
             assert!((fi + b).norm() < 1e-6 * scale);
         }
     }
@@ -239,9 +252,22 @@ mod tests {
         let l: f64 = d.norm();
         let slide =
             (Matrix3::identity() * (-1.0 + rest / l) + d * d.transpose() * (2.0 * rest / l.powi(3))) * k;
-        let fi = fd(|x| spring_force(&SpringEnds { xi: x, xj, vi: Vector3::zeros(), vj: Vector3::zeros() }, &SpringParams { rest, k, kd: 0.0 }), xi, 1e-6);
+        let fi = fd(
+            |x| {
+                spring_force(
+                    &SpringEnds { xi: x, xj, vi: Vector3::zeros(), vj: Vector3::zeros() },
+                    &SpringParams { rest, k, kd: 0.0 },
+                )
+            },
+            xi,
+            1e-6,
+        );
         assert!((slide - fi).norm() > 1.0, "the slide's formula should be visibly wrong");
-        let (b, _) = spring_blocks(&SpringEnds { xi, xj, vi: Vector3::zeros(), vj: Vector3::zeros() }, &SpringParams { rest, k, kd: 0.0 }, Jacobian::Exact);
+        let (b, _) = spring_blocks(
+            &SpringEnds { xi, xj, vi: Vector3::zeros(), vj: Vector3::zeros() },
+            &SpringParams { rest, k, kd: 0.0 },
+            Jacobian::Exact,
+        );
         assert!((-b - fi).norm() < 1e-6);
     }
 
@@ -250,11 +276,19 @@ mod tests {
         let (xi, xj) = (Vector3::zeros(), Vector3::new(0.5, 0.0, 0.0));
         let (vi, vj) = (Vector3::new(0.0, 1.0, 0.0), Vector3::new(0.3, -1.0, 2.0));
         // compressed to half its rest length: transverse k (1 - 2) = -k
-        let (b, c) = spring_blocks(&SpringEnds { xi, xj, vi, vj }, &SpringParams { rest: 1.0, k: 4.0, kd: 0.5 }, Jacobian::System { clamp: true });
+        let (b, c) = spring_blocks(
+            &SpringEnds { xi, xj, vi, vj },
+            &SpringParams { rest: 1.0, k: 4.0, kd: 0.5 },
+            Jacobian::System { clamp: true },
+        );
         assert_eq!(b, b.transpose());
         let eig = b.symmetric_eigenvalues();
         assert!(eig.iter().all(|&e| e >= 0.0), "{eig}");
-        let (b2, _) = spring_blocks(&SpringEnds { xi, xj, vi, vj }, &SpringParams { rest: 1.0, k: 4.0, kd: 0.5 }, Jacobian::System { clamp: false });
+        let (b2, _) = spring_blocks(
+            &SpringEnds { xi, xj, vi, vj },
+            &SpringParams { rest: 1.0, k: 4.0, kd: 0.5 },
+            Jacobian::System { clamp: false },
+        );
         assert!(b2.symmetric_eigenvalues().iter().any(|&e| (e + 4.0).abs() < 1e-12));
         assert_eq!(c, c.transpose());
     }

@@ -124,7 +124,10 @@ mod tests {
                 let rest = len * [0.5, 1.0 - 1e-3, 1.7][case % 3];
                 let ks = rng.uniform(1.0, 100.0);
                 let k = law.effective_stiffness(ks, rest);
-                let f = spring_force(&ends(xi, xj, Vector3::zeros(), Vector3::zeros()), &SpringParams { rest, k, kd: 0.0 });
+                let f = spring_force(
+                    &ends(xi, xj, Vector3::zeros(), Vector3::zeros()),
+                    &SpringParams { rest, k, kd: 0.0 },
+                );
                 let g = fd_gradient(|x| spring_energy(x, xj, rest, k), xi, 1e-6);
                 assert!(
                     (f + g).norm() <= 1e-6 * (1.0 + f.norm()),
@@ -143,12 +146,14 @@ mod tests {
         let xi = Vector3::zeros();
         let xj = Vector3::new(0.0, 3.0, 4.0); // r = (0, 0.6, 0.8)
         let vj = Vector3::new(7.0, 1.0, 2.0); // (v_j - v_i) . r = 0.6 + 1.6 = 2.2
-        let f = spring_force(&ends(xi, xj, Vector3::zeros(), vj), &SpringParams { rest: 5.0, k: 0.0, kd: 2.0 });
+        let f =
+            spring_force(&ends(xi, xj, Vector3::zeros(), vj), &SpringParams { rest: 5.0, k: 0.0, kd: 2.0 });
         let expect = Vector3::new(0.0, 0.6, 0.8) * (2.0 * 2.2);
         assert!((f - expect).norm() < 1e-14, "{f}");
         // a velocity perpendicular to the spring is not damped
         let vj = Vector3::new(1.0, 0.0, 0.0);
-        let f = spring_force(&ends(xi, xj, Vector3::zeros(), vj), &SpringParams { rest: 5.0, k: 0.0, kd: 2.0 });
+        let f =
+            spring_force(&ends(xi, xj, Vector3::zeros(), vj), &SpringParams { rest: 5.0, k: 0.0, kd: 2.0 });
         assert_eq!(f, Vector3::zeros());
     }
 
@@ -156,7 +161,8 @@ mod tests {
     fn coincident_ends_give_zero_not_nan() {
         let x = Vector3::new(1.0, 2.0, 3.0);
         let vj = Vector3::new(1.0, 0.0, 0.0);
-        let f = spring_force(&ends(x, x, Vector3::zeros(), vj), &SpringParams { rest: 1.0, k: 10.0, kd: 1.0 });
+        let f =
+            spring_force(&ends(x, x, Vector3::zeros(), vj), &SpringParams { rest: 1.0, k: 10.0, kd: 1.0 });
         assert_eq!(f, Vector3::zeros());
     }
 }

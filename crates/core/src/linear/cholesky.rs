@@ -74,7 +74,12 @@ pub(crate) fn not_positive_definite(detail: String) -> Error {
     Error::NotPositiveDefinite { detail }
 }
 
-pub(crate) fn relative_residual(a: SparseColMatRef<'_, usize, f64>, x: &[f64], b: &[f64], b_norm: f64) -> f64 {
+pub(crate) fn relative_residual(
+    a: SparseColMatRef<'_, usize, f64>,
+    x: &[f64],
+    b: &[f64],
+    b_norm: f64,
+) -> f64 {
     // r = b - A x, column by column of the CSC matrix
     let mut r = b.to_vec();
     let (sym, val) = a.parts();

@@ -62,15 +62,15 @@ use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, Triplet}
 use faer::{ColMut, ColRef, MatMut, MatRef, Par, Side};
 use nalgebra::{Matrix3, Vector3};
 
-use crate::linear::cg::{BlockJacobi, BlockPrecond, CgEnd, CgWork, pcg};
-use crate::linear::multigrid::{Multigrid, strong_graph};
-use crate::linear::operator::{BlockOp, SpringOperator, Sym3, block_inverse};
 use super::{Integrator, Step, StepStats, zeros};
 use crate::error::{Error, Result};
 use crate::forces::ForceField;
 use crate::forces::jacobian::{Jacobian, obstacle_blocks, spring_blocks};
-use crate::forces::spring::{SpringEnds, SpringParams};
 use crate::forces::obstacle::penetration;
+use crate::forces::spring::{SpringEnds, SpringParams};
+use crate::linear::cg::{BlockJacobi, BlockPrecond, CgEnd, CgWork, pcg};
+use crate::linear::multigrid::{Multigrid, strong_graph};
+use crate::linear::operator::{BlockOp, SpringOperator, Sym3, block_inverse};
 use crate::model::Model;
 use crate::state::State;
 
@@ -81,9 +81,9 @@ mod solve;
 #[cfg(test)]
 mod tests;
 
+use crate::linear::cholesky::{LltPrecond, factorize_and_solve, not_positive_definite, relative_residual};
 pub use options::{ImplicitOptions, LinearSolver, Preconditioner, Unconverged};
 use pattern::{BlockDiagonal, Pattern};
-use crate::linear::cholesky::{LltPrecond, factorize_and_solve, not_positive_definite, relative_residual};
 
 /// Up to this many unknowns, conjugate gradients with the multigrid preconditioner solve a
 /// system coupled by contacts with its whole Cholesky factorisation (analysed afresh each
@@ -184,9 +184,7 @@ impl ImplicitEuler {
         let op = SpringOperator::new(&ends, nf);
         let multigrid = (options.solver == LinearSolver::Cg
             && options.preconditioner == Preconditioner::Multigrid)
-            .then(|| {
-                Multigrid::new(&op, Some(strong_graph(&op, &model.springs().rest_length)))
-            });
+            .then(|| Multigrid::new(&op, Some(strong_graph(&op, &model.springs().rest_length))));
         let (cholesky, buffer) = match options.solver {
             LinearSolver::Cholesky => {
                 let sym = factorize_symbolic_cholesky(

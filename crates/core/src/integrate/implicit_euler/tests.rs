@@ -87,8 +87,7 @@ fn fine_prolongation_follows_the_strong_springs_matrix() {
     use crate::{ClothSpec, ModelBuilder};
     use nalgebra::DMatrix;
     let mut b = ModelBuilder::new();
-    let body =
-        b.add_cloth(&ClothSpec { rows: 12, cols: 12, stiffness: 1e3, ..Default::default() }).unwrap();
+    let body = b.add_cloth(&ClothSpec { rows: 12, cols: 12, stiffness: 1e3, ..Default::default() }).unwrap();
     b.fix(body.particles[0] as usize).unwrap();
     let model = b.build().unwrap();
     let mut rng = crate::testing::Lcg::new(3);
@@ -200,7 +199,11 @@ fn parallel_assembly_matches_a_dense_reference() {
     for (s, &[i, j]) in sp.ends.iter().enumerate() {
         let (i, j) = (i as usize, j as usize);
         let k = model.spring_law().effective_stiffness(sp.stiffness[s], sp.rest_length[s]);
-        let (b, c) = spring_blocks(&SpringEnds::of(x, v, i, j), &SpringParams { rest: sp.rest_length[s], k, kd: sp.damping[s] }, mode);
+        let (b, c) = spring_blocks(
+            &SpringEnds::of(x, v, i, j),
+            &SpringParams { rest: sp.rest_length[s], k, kd: sp.damping[s] },
+            mode,
+        );
         let on = c * h + b * h * h;
         for (e, o) in [(i, j), (j, i)] {
             if free[e] != usize::MAX {
