@@ -12,9 +12,11 @@
 //! outside, the next step is again the Taylor start, with the given velocity.
 //!
 //! Second order, one force evaluation, stable for `w h < 2`. Distance constraints are
-//! projected by SHAKE by default ([`Projection::Shake`](crate::constraints::Projection::Shake)), which keeps
-//! the constrained motion second order; the seed's literal rule
-//! ([`Projection::Seed`](crate::constraints::Projection::Seed)) is an artificial first-order drag.
+//! projected by SHAKE by default
+//! ([`Projection::Shake`](crate::constraints::Projection::Shake)), which keeps the
+//! constrained motion second order; the seed's literal rule
+//! ([`Projection::Seed`](crate::constraints::Projection::Seed)) is an artificial first-order
+//! drag.
 
 use nalgebra::Vector3;
 
