@@ -3,12 +3,18 @@
 //!
 //! Map of the crate (one algorithm per file; data flows down the list):
 //! - [`Bodies`], [`Config`], [`Error`] (this file): the plain arrays every query works on.
-//! - [`hash`]: Teschner et al. 2003 spatial hashing of vertices against tets:
+//! - [`inside`]: a point in a tet: [`PointHit`], barycentric weights, the inside test and
+//!   the tets' bounding boxes (seed part 12, collision detection).
+//! - [`boundary`]: the bodies' boundary faces, and the rule that a point on a body's surface
+//!   is not inside it (seed part 12, collision detection).
+//! - [`hash`]: Teschner et al. 2003 spatial hashing of vertices against tets (seed part 12):
 //!   [`SpatialHash`], [`colliding_points`] -> [`PointHit`]s.
 //! - [`tet_tet`]: the exact separating-axis test of two tets ([`tets_intersect`],
 //!   [`sat_overlap`]) and the intersecting pairs of a scene ([`tet_pairs`]).
-//! - [`depth`]: Heidelberger et al. 2004 consistent penetration depth: [`Penetration`],
-//!   [`penetration`] -> [`Contacts`].
+//! - [`penetration`](mod@penetration): Heidelberger et al. 2004 consistent penetration depth
+//!   (seed part 13, collision response): [`Penetration`], [`penetration()`] -> [`Contacts`];
+//!   its surface crossings, its one weight `w = 1 / |x - p|^2` and its propagation each in a
+//!   file of their own.
 //! - [`response`]: [`ContactForces`], the penalty response as a [`hooke_core::ExternalForce`].
 //! - [`obstacle`]: static obstacles (plane, sphere, box, closed triangle mesh):
 //!   [`Obstacle`], [`StaticObstacles`].
@@ -27,17 +33,20 @@
 //! assert!(!hits.is_empty());
 //! ```
 
-pub mod depth;
+pub mod boundary;
 pub mod hash;
+pub mod inside;
 pub mod model;
 pub mod obstacle;
+pub mod penetration;
 pub mod response;
 pub mod scenes;
 pub mod tet_tet;
 
-pub use depth::{Contacts, Penetration, penetration};
-pub use hash::{PointHit, SpatialHash, colliding_points};
+pub use hash::{SpatialHash, colliding_points};
+pub use inside::PointHit;
 pub use obstacle::{Obstacle, StaticObstacles};
+pub use penetration::{Contacts, Penetration, penetration};
 pub use response::{ContactForces, ContactParams};
 pub use tet_tet::{sat_overlap, tet_pairs, tets_intersect};
 

@@ -69,8 +69,8 @@ use hooke_core::forces::obstacle::FRICTION_EPS;
 use hooke_core::{ExternalForce, ExternalStats, Model};
 use nalgebra::{Matrix3, Vector3};
 
-use crate::depth::{Contacts, Penetration};
 use crate::hash::SpatialHash;
+use crate::penetration::{Contacts, Penetration};
 use crate::{Bodies, Config, Error, Result};
 
 /// Parameters of [`ContactForces`].

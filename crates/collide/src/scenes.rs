@@ -1,8 +1,10 @@
 //! Tet-mesh scenes for tests, examples and benchmarks: grids of cubes split into six tets
-//! each (the Kuhn/Freudenthal split, which is the same in every cube, so neighbouring cubes
-//! share their faces' triangulations and the mesh is conforming), gathered into one
-//! [`Bodies`] array by [`SceneBuilder`].
+//! each ([`cube_grid`], the Kuhn/Freudenthal split of [`hooke_core::mesh::shapes::tet_box`],
+//! which is the same in every cube, so neighbouring cubes share their faces' triangulations
+//! and the mesh is conforming), gathered into one [`Bodies`] array by [`SceneBuilder`]
+//! ([`overlapping_grids`]: the benchmark scene), and the seeded generator [`Lcg`].
 
+use hooke_core::mesh::shapes::tet_box;
 use nalgebra::Vector3;
 
 use crate::{Bodies, NO_BODY};
@@ -10,13 +12,18 @@ use crate::{Bodies, NO_BODY};
 /// A grid of `n[0] x n[1] x n[2]` cubes of edge `h` \[m\] with its minimum corner at `origin`:
 /// `(n0+1)(n1+1)(n2+1)` vertices, numbered x fastest, and `6 n0 n1 n2` positively oriented tets.
 ///
+/// The tets are those of [`tet_box`] with the same divisions (same order, same vertex
+/// numbering); the vertices are `origin + (i, j, k) h`.
+///
+/// # Panics
+/// When the grid has more than `1e7` cubes ([`tet_box`]'s limit).
+///
 /// ```
 /// let (x, tets) = hooke_collide::scenes::cube_grid([2, 1, 1], nalgebra::Vector3::zeros(), 1.0);
 /// assert_eq!((x.len(), tets.len()), (12, 12));
 /// ```
 pub fn cube_grid(n: [usize; 3], origin: Vector3<f64>, h: f64) -> (Vec<Vector3<f64>>, Vec<[u32; 4]>) {
     let [nx, ny, nz] = n;
-    let id = |i: usize, j: usize, k: usize| (i + (nx + 1) * (j + (ny + 1) * k)) as u32;
     let mut x = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
     for k in 0..=nz {
         for j in 0..=ny {
@@ -25,29 +32,15 @@ pub fn cube_grid(n: [usize; 3], origin: Vector3<f64>, h: f64) -> (Vec<Vector3<f6
             }
         }
     }
-    // The six paths from corner 000 to 111 along the axes, one tet per path.
-    const PERMS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
-    let mut tets = Vec::with_capacity(6 * nx * ny * nz);
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                for perm in PERMS {
-                    let mut c = [i, j, k];
-                    let mut t = [id(c[0], c[1], c[2]); 4];
-                    for (s, &axis) in perm.iter().enumerate() {
-                        c[axis] += 1;
-                        t[s + 1] = id(c[0], c[1], c[2]);
-                    }
-                    let [a, b, cc, d] = t.map(|v| x[v as usize]);
-                    if (b - a).cross(&(cc - a)).dot(&(d - a)) < 0.0 {
-                        t.swap(2, 3);
-                    }
-                    tets.push(t);
-                }
-            }
-        }
+    if n.contains(&0) {
+        return (x, Vec::new());
     }
-    (x, tets)
+    // the split of a box of unit cubes: its orientation test sees exact coordinates, and every
+    // cube of a grid with h > 0 has the same orientations
+    let size = n.map(|c| c as f64);
+    let mesh = tet_box(size, n).expect("a grid of at most 1e7 cubes");
+    debug_assert_eq!(mesh.vertices.len(), x.len());
+    (x, mesh.tets)
 }
 
 /// A small deterministic random number generator (64-bit LCG) for reproducible scenes.
@@ -151,6 +144,68 @@ pub fn overlapping_grids(bodies: usize, n: usize, h: f64, seed: u64) -> SceneBui
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The split `cube_grid` did itself before it took [`tet_box`]'s: the reference that the
+    /// two give the same tets, in the same order.
+    fn former_cube_grid(n: [usize; 3], origin: Vector3<f64>, h: f64) -> (Vec<Vector3<f64>>, Vec<[u32; 4]>) {
+        let [nx, ny, nz] = n;
+        let id = |i: usize, j: usize, k: usize| (i + (nx + 1) * (j + (ny + 1) * k)) as u32;
+        let mut x = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
+        for k in 0..=nz {
+            for j in 0..=ny {
+                for i in 0..=nx {
+                    x.push(origin + Vector3::new(i as f64, j as f64, k as f64) * h);
+                }
+            }
+        }
+        const PERMS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let mut tets = Vec::with_capacity(6 * nx * ny * nz);
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    for perm in PERMS {
+                        let mut c = [i, j, k];
+                        let mut t = [id(c[0], c[1], c[2]); 4];
+                        for (s, &axis) in perm.iter().enumerate() {
+                            c[axis] += 1;
+                            t[s + 1] = id(c[0], c[1], c[2]);
+                        }
+                        let [a, b, cc, d] = t.map(|v| x[v as usize]);
+                        if (b - a).cross(&(cc - a)).dot(&(d - a)) < 0.0 {
+                            t.swap(2, 3);
+                        }
+                        tets.push(t);
+                    }
+                }
+            }
+        }
+        (x, tets)
+    }
+
+    #[test]
+    fn cube_grid_is_bit_identical_to_its_former_split() {
+        let mut rng = Lcg::new(5);
+        let mut cases = vec![
+            ([1, 1, 1], Vector3::zeros(), 1.0),
+            ([4, 4, 4], Vector3::new(-1.0, -1.0, -1.0), 0.5),
+            ([2, 3, 2], Vector3::new(-0.37, 0.9, -0.41), 0.3),
+            ([5, 5, 5], Vector3::new(0.1, 0.1, 0.1), 0.1),
+            ([0, 2, 3], Vector3::new(1.0, 2.0, 3.0), 0.25),
+            ([7, 1, 3], Vector3::new(1e3, -2e3, 5.0), 1e-3),
+        ];
+        for _ in 0..20 {
+            let n = [0, 1, 2].map(|_| 1 + (rng.uniform() * 6.0) as usize);
+            cases.push((n, rng.vec3(10.0), 0.01 + rng.uniform()));
+        }
+        for (n, origin, h) in cases {
+            let (x, t) = cube_grid(n, origin, h);
+            let (wx, wt) = former_cube_grid(n, origin, h);
+            assert_eq!(t, wt, "{n:?} {origin} {h}");
+            let bits =
+                |x: &[Vector3<f64>]| x.iter().flat_map(|p| p.map(f64::to_bits).data.0[0]).collect::<Vec<_>>();
+            assert_eq!(bits(&x), bits(&wx), "{n:?} {origin} {h}");
+        }
+    }
 
     #[test]
     fn kuhn_split_fills_the_cube_with_positive_tets() {
