@@ -7,6 +7,9 @@
 //! - [`msh`]: Gmsh tet meshes, ASCII 2.2 and ASCII or binary 4.1 read; ASCII 4.1 and 2.2 written.
 //! - [`tetgen`]: TetGen `.node` + `.ele` pairs, read and written.
 //! - [`vtu`]: VTK XML unstructured grids, ASCII, base64 (optionally zlib) or appended data read; ASCII written.
+//! - [`frame`]: one frame of an export (points, lone points, triangles, tets, cell and point
+//!   data) written as OBJ, PLY or VTU; the surface and tet writers above use it.
+//! - [`series`]: many frames written in parallel, and the ParaView `.pvd` collection of a series.
 //!
 //! A malformed file gives [`Error::MeshFile`] naming the file, the line, record or byte, and the
 //! problem; a file that cannot be opened gives [`Error::Io`] (`not_found` when it does not exist).
@@ -16,9 +19,11 @@
 //! Every writer prints coordinates in the shortest form that reads back to the same `f64`, so a
 //! mesh written and read again is bit-identical.
 
+pub mod frame;
 pub mod msh;
 pub mod obj;
 pub mod ply;
+pub mod series;
 pub mod stl;
 pub mod tetgen;
 pub mod vtu;

@@ -13,7 +13,7 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
-use super::{Tokens, bad, parse_coord, parse_num, push_f64, read_text, surface, write_bytes};
+use super::{Tokens, bad, parse_coord, parse_num, read_text, surface, write_bytes};
 use crate::error::Result;
 use crate::mesh::TriMesh;
 
@@ -88,20 +88,7 @@ pub(crate) fn read_raw(path: &Path) -> Result<super::RawSurface> {
     Ok((vertices, triangles))
 }
 
-/// Writes an OBJ surface.
+/// Writes an OBJ surface (the text of [`super::frame`]).
 pub fn write(mesh: &TriMesh, path: &Path) -> Result<()> {
-    let mut out = String::with_capacity(40 * mesh.vertices.len() + 24 * mesh.triangles.len() + 32);
-    out.push_str("# written by hooke\n");
-    for v in &mesh.vertices {
-        out.push('v');
-        for c in v.iter() {
-            out.push(' ');
-            push_f64(&mut out, *c);
-        }
-        out.push('\n');
-    }
-    for t in &mesh.triangles {
-        out.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
-    }
-    write_bytes(path, out.as_bytes())
+    write_bytes(path, super::frame::obj_text(&mesh.vertices, &[], &mesh.triangles).as_bytes())
 }

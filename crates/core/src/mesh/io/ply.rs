@@ -202,24 +202,5 @@ fn strip_line(s: &str) -> String {
 
 /// Writes a binary little-endian PLY surface with double coordinates and `uint` indices.
 pub fn write(mesh: &TriMesh, path: &Path) -> Result<()> {
-    let header = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment written by hooke\nelement vertex {}\nproperty double x\n\
-         property double y\nproperty double z\nelement face {}\nproperty list uchar uint vertex_indices\nend_header\n",
-        mesh.vertices.len(),
-        mesh.triangles.len()
-    );
-    let mut out = Vec::with_capacity(header.len() + 24 * mesh.vertices.len() + 13 * mesh.triangles.len());
-    out.extend_from_slice(header.as_bytes());
-    for v in &mesh.vertices {
-        for c in v.iter() {
-            out.extend_from_slice(&c.to_le_bytes());
-        }
-    }
-    for t in &mesh.triangles {
-        out.push(3);
-        for k in t {
-            out.extend_from_slice(&k.to_le_bytes());
-        }
-    }
-    write_bytes(path, &out)
+    write_bytes(path, &super::frame::ply_bytes(&mesh.vertices, &mesh.triangles))
 }

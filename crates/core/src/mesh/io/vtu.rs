@@ -11,9 +11,9 @@
 //! stay those of the file.
 //!
 //! Writing produces ASCII inline data: `Points` as `Float64`, `connectivity` and `offsets` as
-//! `Int64`, `types` as `UInt8` (all 10), which ParaView and meshio read.
+//! `Int64`, `types` as `UInt8` (all 10), which ParaView and meshio read; the text is made by
+//! [`super::frame`], which also writes lone points, triangles and point and cell data.
 
-use std::fmt::Write as _;
 use std::io::Read as _;
 use std::path::Path;
 
@@ -21,7 +21,8 @@ use base64::Engine as _;
 use nalgebra::Vector3;
 use roxmltree::{Document, Node};
 
-use super::{bad, push_f64, read_bytes, tet_mesh, write_bytes};
+use super::frame::{self, Cells};
+use super::{bad, read_bytes, tet_mesh, write_bytes};
 use crate::error::{Error, Result};
 use crate::mesh::TetMesh;
 
@@ -471,41 +472,10 @@ fn unpack(layout: &Layout, raw: &[u8]) -> std::result::Result<Vec<u8>, String> {
     Ok(out)
 }
 
-/// Writes an ASCII `.vtu`.
+/// Writes an ASCII `.vtu` of the tets (the writer of [`super::frame`], with no data).
 pub fn write(mesh: &TetMesh, path: &Path) -> Result<()> {
-    let n = mesh.vertices.len();
-    let m = mesh.tets.len();
-    let mut out = String::with_capacity(64 * n + 64 * m + 1024);
-    out.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n");
-    let _ = writeln!(out, "  <UnstructuredGrid>\n    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{m}\">");
-    out.push_str("      <Points>\n        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" format=\"ascii\">\n");
-    for p in &mesh.vertices {
-        out.push_str("         ");
-        for c in p.iter() {
-            out.push(' ');
-            push_f64(&mut out, *c);
-        }
-        out.push('\n');
-    }
-    out.push_str("        </DataArray>\n      </Points>\n      <Cells>\n");
-    out.push_str("        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
-    for t in &mesh.tets {
-        let _ = writeln!(out, "          {} {} {} {}", t[0], t[1], t[2], t[3]);
-    }
-    out.push_str(
-        "        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n",
-    );
-    for e in 0..m {
-        let _ = writeln!(out, "          {}", 4 * (e + 1));
-    }
-    out.push_str(
-        "        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n",
-    );
-    for _ in 0..m {
-        out.push_str("          10\n");
-    }
-    out.push_str("        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
-    write_bytes(path, out.as_bytes())
+    let cells = Cells { tets: &mesh.tets, ..Cells::default() };
+    write_bytes(path, frame::vtu_text(&mesh.vertices, &cells, &[]).as_bytes())
 }
 
 #[cfg(test)]
