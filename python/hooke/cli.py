@@ -1,4 +1,4 @@
-"""The ``hooke`` command line: ``demo``, ``run``, ``sweep``, ``info``, ``render``, ``bench``."""
+"""The ``hooke`` command line: ``demo``, ``run``, ``sweep``, ``info``, ``render``, ``export``, ``bench``."""
 
 from __future__ import annotations
 
@@ -151,6 +151,16 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export(args: argparse.Namespace) -> int:
+    from .recording import read_recording
+
+    rec = read_recording(args.file)
+    written = rec.export(args.output, format=args.format, tets=args.tets, progress=not args.quiet)
+    print(f"wrote {len(rec.times)} frames of {args.file} as {args.format.lower()} to {args.output}: "
+          + ", ".join(written))
+    return 0
+
+
 def _report(command: str, e: BaseException) -> int:
     """Prints one line for an error of ``command`` and returns the exit status."""
     message = str(e) or type(e).__name__
@@ -224,6 +234,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     rend.add_argument("-o", "--output", required=True, help="out.png or out.gif")
     rend.add_argument("--frame", type=int, default=None, help="PNG: which frame (default the last)")
     rend.add_argument("--frames", type=_positive_int, default=60, help="GIF: how many frames (>= 1)")
+    exp = sub.add_parser("export", help="a recording's frames as mesh files (obj, ply, vtu) with a ParaView .pvd "
+                         "series (see hooke.Recording.export)")
+    exp.add_argument("file", help="the recording (.mcap)")
+    exp.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the files (created if missing)")
+    exp.add_argument("--format", default="vtu", help="obj, ply or vtu (default vtu)")
+    exp.add_argument("--tets", action="store_true", help="also the tet meshes, with velocity (vtu only)")
+    exp.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     bench = sub.add_parser("bench", help="benchmarks side by side: 'cloth' (hooke vs numpy, default), "
                            "'implicit' (implicit Euler vs scipy.sparse) or 'recording' (its overhead)")
     bench.add_argument("which", nargs="?", choices=["cloth", "implicit", "recording"], default="cloth")
@@ -236,7 +253,8 @@ def main(argv: Optional[List[str]] = None) -> int:
 
         print(f"hooke {__version__}")
         return 0
-    commands = {"demo": _demo, "run": _run, "sweep": _sweep, "info": _info, "render": _render}
+    commands = {"demo": _demo, "run": _run, "sweep": _sweep, "info": _info, "render": _render,
+                "export": _export}
     if args.command in commands:
         try:
             return commands[args.command](args)

@@ -19,11 +19,12 @@ import json
 import os
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
 from . import _native
+from ._progress import Progress
 
 __all__ = ["Recorder", "Recording", "read_recording"]
 
@@ -125,6 +126,144 @@ class Recording:
         tets = np.asarray(b["tets"], dtype=np.int64)[np.asarray(emb["tet_indices"], dtype=np.int64)]
         w = np.asarray(emb["weights"], dtype=np.float64)
         return np.einsum("vk,vkd->vd", w, x[tets]), tris
+
+    def export(self, out_dir: PathLike, format: str = "vtu", tets: bool = False,
+               progress: bool = True) -> List[str]:
+        """Writes every frame to ``out_dir`` (created if missing) for ParaView, meshio and the like;
+        returns the paths of the ParaView series files (``.pvd``) written.
+
+        - ``surface_000042.<format>``, one file per frame, holds the surfaces of all bodies (as
+          :meth:`surface` gives them) in one mesh: triangles, and the particles of a body without
+          triangles (a rope) and of no body as lone points (OBJ ``p`` elements, PLY vertices no
+          face uses, VTU vertex cells). ``surface.pvd`` lists these files with the frames' times.
+        - With ``tets=True`` (``format="vtu"`` only: OBJ and PLY hold no tetrahedra), also
+          ``tets_000042.vtu``: the tet meshes of the soft bodies, on their particles, and
+          ``tets.pvd``.
+
+        ``format`` is ``"obj"``, ``"ply"`` (binary, double coordinates) or ``"vtu"`` (ASCII).
+        VTU files also hold a ``velocity`` vector per point (central differences of the
+        positions over the frames' times, one-sided at the first and last frame, zero for a single
+        frame) and a ``body`` index per cell (-1 for particles of no body). Coordinates read back
+        bit-identical. Frame numbers have six digits (more beyond a million frames). ``progress``
+        draws a progress bar on a terminal.
+
+        >>> import hooke, os, tempfile
+        >>> b = hooke.ModelBuilder()
+        >>> _ = b.add_cloth(rows=3, cols=3)
+        >>> sim = hooke.Simulation(b.build(), dt=1e-3)
+        >>> d = tempfile.mkdtemp()
+        >>> with hooke.Recorder(os.path.join(d, "c.mcap"), sim, every=10) as rec:
+        ...     sim.run(seconds=0.02, recorder=rec, progress=False)
+        >>> hooke.read_recording(os.path.join(d, "c.mcap")).export(d, "obj", progress=False)[0][-11:]
+        'surface.pvd'
+        >>> sorted(f for f in os.listdir(d) if f.endswith(".obj"))
+        ['surface_000000.obj', 'surface_000001.obj', 'surface_000002.obj']
+        """
+        name = str(format).lower()
+        if name not in ("obj", "ply", "vtu"):
+            raise ValueError(f"unknown export format {str(format)!r}; expected one of: obj, ply, vtu")
+        if tets and name != "vtu":
+            raise ValueError(f"tets=True needs format='vtu': {name} files hold no tetrahedra")
+        series = [("surface", name, _surface_frames(self))]
+        if tets:
+            meshes = _tet_frames(self)
+            if meshes is None:
+                raise ValueError("tets=True: the recording has no body with tets")
+            series.append(("tets", "vtu", meshes))
+        out = os.fspath(out_dir)
+        os.makedirs(out, exist_ok=True)
+        frames = len(self.times)
+        digits = max(6, len(str(max(frames - 1, 0))))
+        times = [float(t) for t in self.times]
+        bar = Progress(frames * len(series), "export", enabled=progress, unit="frames")
+        written = []
+        try:
+            for k, (stem, ext, (points, lone, tris, tet_cells, body)) in enumerate(series):
+                velocity = _velocity(points, self.times) if ext == "vtu" else None
+                files = [f"{stem}_{i:0{digits}d}.{ext}" for i in range(frames)]
+                pvd = os.path.join(out, f"{stem}.pvd")
+                for start in range(0, max(frames, 1), _EXPORT_CHUNK):
+                    stop = min(start + _EXPORT_CHUNK, frames)
+                    _native.mesh_export_frames(
+                        ext, [os.path.join(out, f) for f in files[start:stop]], list(points[start:stop]), lone,
+                        tris, tet_cells, body if ext == "vtu" else [],
+                        None if velocity is None else list(velocity[start:stop]),
+                        (pvd, times, files) if stop >= frames else None)
+                    bar.update(k * frames + stop)
+                written.append(pvd)
+        finally:
+            bar.close()
+        return written
+
+
+#: Frames written per native call (the progress bar moves between calls).
+_EXPORT_CHUNK = 32
+
+_Frames = Tuple[np.ndarray, List[int], np.ndarray, np.ndarray, List[int]]
+
+
+def _surface_frames(rec: Recording) -> _Frames:
+    """The surface series of ``rec``: points (T, P, 3), lone points, triangles (F, 3), tets (0, 4)
+    and a body index per cell (lone points first, then triangles)."""
+    frames = len(rec.times)
+    bodies = rec.model_info.get("bodies", [])
+    parts: List[np.ndarray] = []  # (T, V_b, 3) per body
+    lone: List[int] = []
+    lone_body: List[int] = []
+    tris: List[np.ndarray] = []
+    tri_body: List[int] = []
+    offset = 0
+    in_body = np.zeros(rec.positions.shape[1], dtype=bool)
+    for b, body in enumerate(bodies):
+        in_body[np.asarray(body["particles"], dtype=np.int64)] = True
+        x = np.array([rec.surface(b, f)[0] for f in range(frames)]).reshape(frames, -1, 3)
+        t = np.asarray(body.get("triangles", []), dtype=np.int64).reshape(-1, 3)
+        if len(t):
+            tris.append(t + offset)
+            tri_body += [b] * len(t)
+        else:
+            lone += range(offset, offset + x.shape[1])
+            lone_body += [b] * x.shape[1]
+        parts.append(x)
+        offset += x.shape[1]
+    free = np.flatnonzero(~in_body)
+    if len(free):
+        parts.append(rec.positions[:, free])
+        lone += range(offset, offset + len(free))
+        lone_body += [-1] * len(free)
+    points = np.concatenate(parts, axis=1) if parts else np.zeros((frames, 0, 3))
+    triangles = np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+    return points, lone, triangles, np.zeros((0, 4), dtype=np.int64), lone_body + tri_body
+
+
+def _tet_frames(rec: Recording) -> Optional[_Frames]:
+    """The tet series of ``rec`` (the bodies with tets, on their particles), or None without any."""
+    parts, tets, tet_body, offset = [], [], [], 0
+    for b, body in enumerate(rec.model_info.get("bodies", [])):
+        t = np.asarray(body.get("tets", []), dtype=np.int64).reshape(-1, 4)
+        if not len(t):
+            continue
+        particles = np.asarray(body["particles"], dtype=np.int64)
+        parts.append(rec.positions[:, particles])
+        tets.append(t + offset)
+        tet_body += [b] * len(t)
+        offset += len(particles)
+    if not parts:
+        return None
+    return np.concatenate(parts, axis=1), [], np.zeros((0, 3), dtype=np.int64), np.concatenate(tets), tet_body
+
+
+def _velocity(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Velocities (T, N, 3) of positions ``x`` (T, N, 3) at times ``t`` (T,): central differences,
+    one-sided at the first and last frame, zero for a single frame."""
+    v = np.zeros_like(x, dtype=np.float64)
+    if len(t) < 2:
+        return v
+    t = np.asarray(t, dtype=np.float64)
+    v[1:-1] = (x[2:] - x[:-2]) / (t[2:] - t[:-2])[:, None, None]
+    v[0] = (x[1] - x[0]) / (t[1] - t[0])
+    v[-1] = (x[-1] - x[-2]) / (t[-1] - t[-2])
+    return v
 
 
 def _parse(value: str) -> Any:

@@ -34,6 +34,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mesh::mesh_save, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_load_tets, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::mesh_save_tets, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::mesh_export_frames, m)?)?;
     m.add_class::<collide::Contacts>()?;
     m.add_function(wrap_pyfunction!(collide::colliding_points, m)?)?;
     m.add_function(wrap_pyfunction!(collide::tet_pairs, m)?)?;

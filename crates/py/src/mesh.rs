@@ -309,3 +309,68 @@ pub fn mesh_save_tets(py: Python<'_>, mesh: &TetMesh, path: PathBuf) -> PyResult
     let m = &mesh.inner;
     py.detach(|| core::io::save_tets(m, &path)).py()
 }
+
+/// Writes frames of an export (see `hooke.Recording.export`): frame `k`'s `points[k]` (N, 3) to
+/// `paths[k]` in `format` ("obj", "ply", "vtu"), all with the cells `lone` (point indices),
+/// `triangles` (F, 3) and `tets` (K, 4), the cell data `body` (one per cell, VTU only, may be
+/// empty) and, when given, the point data `velocity[k]` (N, 3, VTU only). `pvd`, when given, is
+/// `(path, times, files)`: the ParaView collection written after the frames.
+#[pyfunction]
+#[pyo3(signature = (format, paths, points, lone, triangles, tets, body, velocity = None, pvd = None))]
+#[allow(clippy::too_many_arguments, reason = "one flat call from Python: the arrays of one export")]
+pub fn mesh_export_frames(
+    py: Python<'_>,
+    format: &str,
+    paths: Vec<PathBuf>,
+    points: Vec<F64Like<'_>>,
+    lone: Vec<u32>,
+    triangles: I64Like<'_>,
+    tets: I64Like<'_>,
+    body: Vec<i64>,
+    velocity: Option<Vec<F64Like<'_>>>,
+    pvd: Option<(PathBuf, Vec<f64>, Vec<String>)>,
+) -> PyResult<()> {
+    use core::io::{frame, series};
+    let format = frame::Format::from_name(format).py()?;
+    if points.len() != paths.len() {
+        return Err(hooke_core::Error::ShapeMismatch { what: "points", expected: paths.len(), got: points.len() }).py();
+    }
+    let points = points.iter().map(|p| rows3(p, "points")).collect::<PyResult<Vec<_>>>()?;
+    let velocity = match &velocity {
+        Some(v) if v.len() != paths.len() => {
+            return Err(hooke_core::Error::ShapeMismatch { what: "velocity", expected: paths.len(), got: v.len() })
+                .py();
+        }
+        Some(v) => Some(v.iter().map(|p| rows3(p, "velocity")).collect::<PyResult<Vec<_>>>()?),
+        None => None,
+    };
+    let triangles = index_rows_u32::<3>(&triangles, "triangles")?;
+    let tets = index_rows_u32::<4>(&tets, "tets")?;
+    let data = [frame::CellField { name: "body", values: &body }];
+    let cells = frame::Cells {
+        points: &lone,
+        triangles: &triangles,
+        tets: &tets,
+        data: if body.is_empty() { &[] } else { &data },
+    };
+    let frames: Vec<series::FrameFile> = paths
+        .into_iter()
+        .enumerate()
+        .map(|(k, path)| series::FrameFile {
+            path,
+            points: &points[k],
+            point_data: velocity.iter().map(|v| frame::PointField { name: "velocity", values: &v[k] }).collect(),
+        })
+        .collect();
+    py.detach(|| {
+        series::write_frames(format, &cells, &frames)?;
+        match &pvd {
+            Some((path, times, files)) => {
+                let entries: Vec<(f64, &str)> = times.iter().copied().zip(files.iter().map(String::as_str)).collect();
+                series::write_pvd(path, &entries)
+            }
+            None => Ok(()),
+        }
+    })
+    .py()
+}
