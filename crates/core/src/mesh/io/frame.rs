@@ -304,3 +304,170 @@ pub(crate) fn xml_escape(text: &str) -> String {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use std::fmt::Write as _;
+
+    use super::*;
+    use crate::mesh::{TetMesh, TriMesh, io, shapes};
+
+    fn tmp(name: &str) -> std::path::PathBuf {
+        std::env::temp_dir().join(format!("hooke-frame-{}-{name}", std::process::id()))
+    }
+
+    /// The OBJ writer as it was before it moved here, verbatim: the output must not change.
+    fn old_obj(mesh: &TriMesh) -> String {
+        let mut out = String::new();
+        out.push_str("# written by hooke\n");
+        for v in &mesh.vertices {
+            out.push('v');
+            for c in v.iter() {
+                out.push(' ');
+                push_f64(&mut out, *c);
+            }
+            out.push('\n');
+        }
+        for t in &mesh.triangles {
+            out.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
+        }
+        out
+    }
+
+    /// The PLY writer as it was, verbatim.
+    fn old_ply(mesh: &TriMesh) -> Vec<u8> {
+        let header = format!(
+            "ply\nformat binary_little_endian 1.0\ncomment written by hooke\nelement vertex {}\nproperty double x\n\
+             property double y\nproperty double z\nelement face {}\nproperty list uchar uint vertex_indices\nend_header\n",
+            mesh.vertices.len(),
+            mesh.triangles.len()
+        );
+        let mut out = header.into_bytes();
+        for v in &mesh.vertices {
+            for c in v.iter() {
+                out.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        for t in &mesh.triangles {
+            out.push(3);
+            for k in t {
+                out.extend_from_slice(&k.to_le_bytes());
+            }
+        }
+        out
+    }
+
+    /// The VTU writer as it was, verbatim.
+    fn old_vtu(mesh: &TetMesh) -> String {
+        let n = mesh.vertices.len();
+        let m = mesh.tets.len();
+        let mut out = String::new();
+        out.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n");
+        let _ = writeln!(out, "  <UnstructuredGrid>\n    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{m}\">");
+        out.push_str("      <Points>\n        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+        for p in &mesh.vertices {
+            out.push_str("         ");
+            for c in p.iter() {
+                out.push(' ');
+                push_f64(&mut out, *c);
+            }
+            out.push('\n');
+        }
+        out.push_str("        </DataArray>\n      </Points>\n      <Cells>\n");
+        out.push_str("        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
+        for t in &mesh.tets {
+            let _ = writeln!(out, "          {} {} {} {}", t[0], t[1], t[2], t[3]);
+        }
+        out.push_str("        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
+        for e in 0..m {
+            let _ = writeln!(out, "          {}", 4 * (e + 1));
+        }
+        out.push_str("        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
+        for _ in 0..m {
+            out.push_str("          10\n");
+        }
+        out.push_str("        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
+        out
+    }
+
+    #[test]
+    fn the_surface_and_tet_writers_keep_their_bytes() {
+        let s = shapes::sphere(0.37, 2).unwrap();
+        let t = shapes::tet_box([1.1, 0.7, 0.3], [3, 2, 2]).unwrap();
+        let (obj, ply, vtu) = (tmp("s.obj"), tmp("s.ply"), tmp("t.vtu"));
+        io::save_surface(&s, &obj).unwrap();
+        io::save_surface(&s, &ply).unwrap();
+        io::save_tets(&t, &vtu).unwrap();
+        assert_eq!(std::fs::read_to_string(&obj).unwrap(), old_obj(&s));
+        assert_eq!(std::fs::read(&ply).unwrap(), old_ply(&s));
+        assert_eq!(std::fs::read_to_string(&vtu).unwrap(), old_vtu(&t));
+        for p in [obj, ply, vtu] {
+            std::fs::remove_file(p).unwrap();
+        }
+    }
+
+    fn square() -> Vec<Vector3<f64>> {
+        vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(0.1, 1.0 / 3.0, 2.0)]
+    }
+
+    #[test]
+    fn a_mixed_vtu_lists_lone_points_triangles_and_tets_with_their_data() {
+        let (lone, tris, tets) = ([4u32], [[0u32, 1, 2]], [[0u32, 1, 2, 3]]);
+        let body = [-1i64, 0, 1];
+        let data = [CellField { name: "body", values: &body }];
+        let cells = Cells { points: &lone, triangles: &tris, tets: &tets, data: &data };
+        let v: Vec<Vector3<f64>> = square().iter().map(|p| p * 2.0).collect();
+        let fields = [PointField { name: "velocity", values: &v }];
+        let path = tmp("mixed.vtu");
+        write(&path, Format::Vtu, &square(), &cells, &fields).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert!(text.contains("<Piece NumberOfPoints=\"5\" NumberOfCells=\"3\">"));
+        assert!(text.contains("Name=\"velocity\" NumberOfComponents=\"3\""));
+        assert!(text.contains("          0.2 0.6666666666666666 4\n"));
+        assert!(text.contains("<DataArray type=\"Int64\" Name=\"body\" format=\"ascii\">\n          -1\n          0\n          1\n"));
+        assert!(text.contains("          4\n          0 1 2\n          0 1 2 3\n"));
+        assert!(text.contains("Name=\"offsets\" format=\"ascii\">\n          1\n          4\n          8\n"));
+        assert!(text.contains("Name=\"types\" format=\"ascii\">\n          1\n          5\n          10\n"));
+    }
+
+    #[test]
+    fn obj_writes_lone_points_as_p_elements() {
+        let cells = Cells { points: &[3, 4], triangles: &[[0, 1, 2]], ..Cells::default() };
+        let path = tmp("lone.obj");
+        write(&path, Format::Obj, &square(), &cells, &[]).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert!(text.ends_with("v 0.1 0.3333333333333333 2\np 4\np 5\nf 1 2 3\n"), "{text}");
+    }
+
+    #[test]
+    fn bad_frames_are_errors_naming_the_problem() {
+        let path = tmp("never");
+        let p = square();
+        let tets = [[0u32, 1, 2, 3]];
+        let with_tets = Cells { tets: &tets, ..Cells::default() };
+        let e = write(&path, Format::Obj, &p, &with_tets, &[]).unwrap_err();
+        assert_eq!(e.to_string(), "obj files hold no tetrahedra; write tets as vtu");
+        let v = vec![Vector3::zeros(); 5];
+        let e = write(&path, Format::Ply, &p, &Cells::default(), &[PointField { name: "v", values: &v }]).unwrap_err();
+        assert_eq!(e.to_string(), "ply files hold no cell or point data; write vtu");
+        let far = Cells { triangles: &[[0, 1, 5]], ..Cells::default() };
+        let e = write(&path, Format::Vtu, &p, &far, &[]).unwrap_err();
+        assert_eq!(e.to_string(), "triangle index 5 is out of range (there are 5)");
+        let short = [CellField { name: "body", values: &[] }];
+        let e = write(&path, Format::Vtu, &p, &Cells { data: &short, ..with_tets }, &[]).unwrap_err();
+        assert_eq!(e.to_string(), "cell data: expected 1 rows, got 0");
+        let e = write(&path, Format::Vtu, &p, &Cells::default(), &[PointField { name: "v", values: &v[..2] }]);
+        assert_eq!(e.unwrap_err().to_string(), "point data: expected 5 rows, got 2");
+        let e = Format::from_name("stl").unwrap_err();
+        assert_eq!(e.to_string(), "unknown export format \"stl\"; expected one of: obj, ply, vtu");
+        assert_eq!(Format::from_name("VTU").unwrap(), Format::Vtu);
+        assert!(!path.exists());
+    }
+
+    #[test]
+    fn names_are_escaped_for_xml() {
+        assert_eq!(xml_escape("a<b>&\"c'"), "a&lt;b&gt;&amp;&quot;c&apos;");
+    }
+}

@@ -60,3 +60,41 @@ pub fn write_pvd(path: &Path, entries: &[(f64, &str)]) -> Result<()> {
     out.push_str("  </Collection>\n</VTKFile>\n");
     write_bytes(path, out.as_bytes())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_are_written_each_to_its_file_and_listed_in_order() {
+        let dir = std::env::temp_dir().join(format!("hooke-series-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let a = [Vector3::zeros(), Vector3::x(), Vector3::y()];
+        let b = [Vector3::zeros(), Vector3::x() * 0.5, Vector3::y()];
+        let tris = [[0u32, 1, 2]];
+        let cells = Cells { triangles: &tris, ..Cells::default() };
+        let frames: Vec<FrameFile> = [&a[..], &b[..]]
+            .iter()
+            .enumerate()
+            .map(|(k, p)| FrameFile { path: dir.join(format!("f{k}.obj")), points: p, point_data: vec![] })
+            .collect();
+        write_frames(Format::Obj, &cells, &frames).unwrap();
+        let second = std::fs::read_to_string(dir.join("f1.obj")).unwrap();
+        assert!(second.contains("v 0.5 0 0\n"), "{second}");
+        write_pvd(&dir.join("s.pvd"), &[(0.0, "f0.obj"), (1.0 / 3.0, "a&b.obj")]).unwrap();
+        let pvd = std::fs::read_to_string(dir.join("s.pvd")).unwrap();
+        let first = pvd.find("timestep=\"0\" group=\"\" part=\"0\" file=\"f0.obj\"").unwrap();
+        let next = pvd.find("timestep=\"0.3333333333333333\" group=\"\" part=\"0\" file=\"a&amp;b.obj\"").unwrap();
+        assert!(first < next);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_first_failing_frame_is_the_error() {
+        let a = [Vector3::zeros()];
+        let frames = [FrameFile { path: std::env::temp_dir().join("x.obj"), points: &a, point_data: vec![] }];
+        let tets = [[0u32, 0, 0, 0]];
+        let e = write_frames(Format::Ply, &Cells { tets: &tets, ..Cells::default() }, &frames).unwrap_err();
+        assert_eq!(e.to_string(), "ply files hold no tetrahedra; write tets as vtu");
+    }
+}
