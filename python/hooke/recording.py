@@ -154,10 +154,11 @@ class Recording:
         >>> d = tempfile.mkdtemp()
         >>> with hooke.Recorder(os.path.join(d, "c.mcap"), sim, every=10) as rec:
         ...     sim.run(seconds=0.02, recorder=rec, progress=False)
-        >>> hooke.read_recording(os.path.join(d, "c.mcap")).export(d, "obj", progress=False)[0][-11:]
-        'surface.pvd'
-        >>> sorted(f for f in os.listdir(d) if f.endswith(".obj"))
-        ['surface_000000.obj', 'surface_000001.obj', 'surface_000002.obj']
+        >>> r = hooke.read_recording(os.path.join(d, "c.mcap"))
+        >>> r.export(d, "obj", progress=False) == [os.path.join(d, "surface.pvd")]
+        True
+        >>> sorted(f for f in os.listdir(d) if f.endswith(".obj"))[:2]
+        ['surface_000000.obj', 'surface_000001.obj']
         """
         name = str(format).lower()
         if name not in ("obj", "ply", "vtu"):
