@@ -330,43 +330,62 @@ pub fn mesh_export_frames(
     velocity: Option<Vec<F64Like<'_>>>,
     pvd: Option<(PathBuf, Vec<f64>, Vec<String>)>,
 ) -> PyResult<()> {
-    use core::io::{frame, series};
+    use hooke_core::mesh::io::{frame, series};
     let format = frame::Format::from_name(format).py()?;
     if points.len() != paths.len() {
-        return Err(hooke_core::Error::ShapeMismatch { what: "points", expected: paths.len(), got: points.len() }).py();
+        return Err(hooke_core::Error::ShapeMismatch {
+            what: "points",
+            expected: paths.len(),
+            got: points.len(),
+        })
+        .py();
     }
     let points = points.iter().map(|p| rows3(p, "points")).collect::<PyResult<Vec<_>>>()?;
     let velocity = match &velocity {
         Some(v) if v.len() != paths.len() => {
-            return Err(hooke_core::Error::ShapeMismatch { what: "velocity", expected: paths.len(), got: v.len() })
-                .py();
+            return Err(hooke_core::Error::ShapeMismatch {
+                what: "velocity",
+                expected: paths.len(),
+                got: v.len(),
+            })
+            .py();
         }
         Some(v) => Some(v.iter().map(|p| rows3(p, "velocity")).collect::<PyResult<Vec<_>>>()?),
         None => None,
     };
     let triangles = index_rows_u32::<3>(&triangles, "triangles")?;
     let tets = index_rows_u32::<4>(&tets, "tets")?;
-    let data = [frame::CellField { name: "body", values: &body }];
-    let cells = frame::Cells {
-        points: &lone,
-        triangles: &triangles,
-        tets: &tets,
-        data: if body.is_empty() { &[] } else { &data },
-    };
+    let fields = [frame::CellField { name: "body", values: &body }];
+    let data: &[frame::CellField] = if body.is_empty() { &[] } else { &fields };
+    let cells = frame::Cells { points: &lone, triangles: &triangles, tets: &tets, data };
     let frames: Vec<series::FrameFile> = paths
         .into_iter()
         .enumerate()
         .map(|(k, path)| series::FrameFile {
             path,
             points: &points[k],
-            point_data: velocity.iter().map(|v| frame::PointField { name: "velocity", values: &v[k] }).collect(),
+            point_data: velocity
+                .iter()
+                .map(|v| frame::PointField { name: "velocity", values: &v[k] })
+                .collect(),
         })
         .collect();
+    if let Some((_, times, files)) = &pvd
+        && times.len() != files.len()
+    {
+        return Err(hooke_core::Error::ShapeMismatch {
+            what: "pvd times",
+            expected: files.len(),
+            got: times.len(),
+        })
+        .py();
+    }
     py.detach(|| {
         series::write_frames(format, &cells, &frames)?;
         match &pvd {
             Some((path, times, files)) => {
-                let entries: Vec<(f64, &str)> = times.iter().copied().zip(files.iter().map(String::as_str)).collect();
+                let entries: Vec<(f64, &str)> =
+                    times.iter().copied().zip(files.iter().map(String::as_str)).collect();
                 series::write_pvd(path, &entries)
             }
             None => Ok(()),

@@ -363,7 +363,8 @@ mod tests {
         let m = mesh.tets.len();
         let mut out = String::new();
         out.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n");
-        let _ = writeln!(out, "  <UnstructuredGrid>\n    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{m}\">");
+        let _ =
+            writeln!(out, "  <UnstructuredGrid>\n    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{m}\">");
         out.push_str("      <Points>\n        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" format=\"ascii\">\n");
         for p in &mesh.vertices {
             out.push_str("         ");
@@ -378,15 +379,21 @@ mod tests {
         for t in &mesh.tets {
             let _ = writeln!(out, "          {} {} {} {}", t[0], t[1], t[2], t[3]);
         }
-        out.push_str("        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
+        out.push_str(
+            "        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n",
+        );
         for e in 0..m {
             let _ = writeln!(out, "          {}", 4 * (e + 1));
         }
-        out.push_str("        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
+        out.push_str(
+            "        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n",
+        );
         for _ in 0..m {
             out.push_str("          10\n");
         }
-        out.push_str("        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
+        out.push_str(
+            "        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n",
+        );
         out
     }
 
@@ -450,7 +457,8 @@ mod tests {
         let e = write(&path, Format::Obj, &p, &with_tets, &[]).unwrap_err();
         assert_eq!(e.to_string(), "obj files hold no tetrahedra; write tets as vtu");
         let v = vec![Vector3::zeros(); 5];
-        let e = write(&path, Format::Ply, &p, &Cells::default(), &[PointField { name: "v", values: &v }]).unwrap_err();
+        let e = write(&path, Format::Ply, &p, &Cells::default(), &[PointField { name: "v", values: &v }])
+            .unwrap_err();
         assert_eq!(e.to_string(), "ply files hold no cell or point data; write vtu");
         let far = Cells { triangles: &[[0, 1, 5]], ..Cells::default() };
         let e = write(&path, Format::Vtu, &p, &far, &[]).unwrap_err();
@@ -458,7 +466,8 @@ mod tests {
         let short = [CellField { name: "body", values: &[] }];
         let e = write(&path, Format::Vtu, &p, &Cells { data: &short, ..with_tets }, &[]).unwrap_err();
         assert_eq!(e.to_string(), "cell data: expected 1 rows, got 0");
-        let e = write(&path, Format::Vtu, &p, &Cells::default(), &[PointField { name: "v", values: &v[..2] }]);
+        let e =
+            write(&path, Format::Vtu, &p, &Cells::default(), &[PointField { name: "v", values: &v[..2] }]);
         assert_eq!(e.unwrap_err().to_string(), "point data: expected 5 rows, got 2");
         let e = Format::from_name("stl").unwrap_err();
         assert_eq!(e.to_string(), "unknown export format \"stl\"; expected one of: obj, ply, vtu");

@@ -84,7 +84,8 @@ mod tests {
         write_pvd(&dir.join("s.pvd"), &[(0.0, "f0.obj"), (1.0 / 3.0, "a&b.obj")]).unwrap();
         let pvd = std::fs::read_to_string(dir.join("s.pvd")).unwrap();
         let first = pvd.find("timestep=\"0\" group=\"\" part=\"0\" file=\"f0.obj\"").unwrap();
-        let next = pvd.find("timestep=\"0.3333333333333333\" group=\"\" part=\"0\" file=\"a&amp;b.obj\"").unwrap();
+        let next =
+            pvd.find("timestep=\"0.3333333333333333\" group=\"\" part=\"0\" file=\"a&amp;b.obj\"").unwrap();
         assert!(first < next);
         std::fs::remove_dir_all(&dir).unwrap();
     }
