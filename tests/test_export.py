@@ -33,8 +33,8 @@ def scene():
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     path = tmp_path_factory.mktemp("rec") / "run.mcap"
-    sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=5e-4)
-    with hooke.Recorder(path, sim, every=7) as rec:
+    sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=2e-4)
+    with hooke.Recorder(path, sim, every=20) as rec:
         sim.run(seconds=0.02, recorder=rec, progress=False)
     return path, hooke.read_recording(path)
 
