@@ -1,7 +1,9 @@
-"""Coverage of hooke.mesh.tetrahedralize: for every mesh in ../shared/meshes and the procedural
-shapes, both methods, at spacing = bounding-box diagonal / 25 (or --divisions):
+"""Coverage of hooke.mesh.tetrahedralize: for the procedural shapes and every OBJ mesh in a
+folder (--meshes; by default the test meshes of a `shared/meshes` checkout beside the
+repository, when there is one), both methods, at spacing = bounding-box diagonal / 25 (or
+--divisions):
 
-    python benches/tet_coverage.py [--samples 2000] [--divisions 25] [--seed 0]
+    python benches/tet_coverage.py [--samples 2000] [--divisions 25] [--seed 0] [--meshes DIR]
 
 Columns: the fraction of points of the solid (sampled uniformly in the bounding box, kept
 where a brute-force solid-angle sum written here gives a winding number >= 1/2) that lie in
@@ -22,6 +24,7 @@ from scipy.spatial import cKDTree
 
 import hooke
 
+# the test meshes (closed scans such as a cow and a bunny), when checked out beside the repository
 MESHES = pathlib.Path(__file__).resolve().parent.parent.parent / "shared" / "meshes"
 
 
@@ -121,6 +124,7 @@ def main():
     ap.add_argument("--samples", type=int, default=2000)
     ap.add_argument("--divisions", type=float, default=25.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--meshes", type=pathlib.Path, default=MESHES, help="a folder of .obj surfaces to add")
     args = ap.parse_args()
     shapes = [
         ("box", hooke.mesh.box((1.0, 0.6, 0.8))),
@@ -130,11 +134,11 @@ def main():
         ("tetrahedron", hooke.TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
                                       [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])),
     ]
-    if MESHES.is_dir():
-        for f in sorted(MESHES.glob("*.obj")):
+    if args.meshes.is_dir():
+        for f in sorted(args.meshes.glob("*.obj")):
             shapes.append((f.stem, hooke.mesh.load(f)))
     else:
-        print(f"({MESHES} is absent: procedural shapes only)")
+        print(f"({args.meshes} is absent: procedural shapes only)")
     print(f"{'mesh':16s} {'method':9s} {'spacing':>9s} {'tets':>7s} {'uncovered':>9s} {'min weight':>10s} "
           f"{'volume ratio':>16s} {'out [h]':>7s} {'min dih':>8s} {'ms':>8s}")
     for name, surf in shapes:

@@ -43,23 +43,6 @@ def test_entry_point_and_help():
     assert res.returncode == 2 and "demo" in res.stdout
 
 
-def test_bench_prints_a_ratio_table(capsys):
-    assert main(["bench", "--sizes", "8", "--seconds", "0.05"]) == 0
-    out = capsys.readouterr().out
-    row = [line for line in out.splitlines() if line.split()[:1] == ["8"]]
-    assert row, out
-    springs, ratio = int(row[0].split()[1]), row[0].split()[-1]
-    assert springs == 306 and ratio.endswith("x") and float(ratio[:-1]) > 0
-
-
-def test_bench_implicit_prints_both_solvers_and_ratios(capsys):
-    assert main(["bench", "implicit", "--sizes", "6", "--steps", "2"]) == 0
-    out = capsys.readouterr().out
-    rows = {" ".join(line.split()[1:-5]): line for line in out.splitlines() if line.split()[:1] == ["6"]}
-    assert any("cholesky" in k for k in rows) and any("cg" in k for k in rows), out
-    assert all(line.rstrip().endswith("x") for k, line in rows.items() if k.startswith("hooke")), out
-
-
 def test_info_and_render(capsys, tmp_path):
     rec = tmp_path / "r.mcap"
     assert main(["demo", "--seconds", "0.3", "-q", "--no-preview", "-o", str(rec)]) == 0
@@ -114,12 +97,6 @@ def test_scene_errors_name_the_table_and_key(tmp_path, capsys):
     bad.write_text("[simulation\n")
     assert main(["run", str(bad), "-o", str(tmp_path / "x.mcap")]) == 2
     assert "not valid TOML" in capsys.readouterr().err
-
-
-def test_bench_recording_prints_overheads(capsys):
-    assert main(["bench", "recording", "--sizes", "8", "--steps", "2"]) == 0
-    out = capsys.readouterr().out
-    assert "no recording" in out and "zstd, every 10 steps" in out and "none, every 1 steps" in out
 
 
 ROPE = '[[rope]]\nstart = [0, 1, 0]\nend = [1, 1, 0]\nsegments = 4\n'

@@ -1,4 +1,7 @@
-"""The ``hooke`` command line: ``demo``, ``run``, ``sweep``, ``info``, ``render``, ``bench``."""
+"""The ``hooke`` command line: ``demo``, ``run``, ``sweep``, ``info``, ``render``.
+
+The side-by-side benchmarks are scripts in the repository's ``benches/``, not commands.
+"""
 
 from __future__ import annotations
 
@@ -224,12 +227,6 @@ def main(argv: Optional[List[str]] = None) -> int:
     rend.add_argument("-o", "--output", required=True, help="out.png or out.gif")
     rend.add_argument("--frame", type=int, default=None, help="PNG: which frame (default the last)")
     rend.add_argument("--frames", type=_positive_int, default=60, help="GIF: how many frames (>= 1)")
-    bench = sub.add_parser("bench", help="benchmarks side by side: 'cloth' (hooke vs numpy, default), "
-                           "'implicit' (implicit Euler vs scipy.sparse) or 'recording' (its overhead)")
-    bench.add_argument("which", nargs="?", choices=["cloth", "implicit", "recording"], default="cloth")
-    bench.add_argument("--sizes", type=_positive_int, nargs="+", default=None)
-    bench.add_argument("--seconds", type=_positive_float, default=2.0, help="cloth: measuring time per engine and size")
-    bench.add_argument("--steps", type=_positive_int, default=20, help="implicit: timed steps per solver")
     args = parser.parse_args(argv)
     if args.version:
         from . import __version__
@@ -247,21 +244,6 @@ def main(argv: Optional[List[str]] = None) -> int:
             if args.debug:
                 raise
             return _report(args.command, e)
-    if args.command == "bench":
-        if args.which == "recording":
-            from .bench_recording import main as recording_main
-
-            sizes = args.sizes or [128]
-            return recording_main(["--sizes", *map(str, sizes), "--steps", str(args.steps * 20)])
-        if args.which == "implicit":
-            from .bench_implicit import main as implicit_main
-
-            sizes = args.sizes or [81]
-            return implicit_main(["--sizes", *map(str, sizes), "--steps", str(args.steps)])
-        from .bench import main as bench_main
-
-        sizes = args.sizes or [64, 128, 256, 512]
-        return bench_main(["--sizes", *map(str, sizes), "--seconds", str(args.seconds)])
     parser.print_help()
     return 2
 
