@@ -183,6 +183,19 @@ def test_the_sweep_module_examples_pass():
     assert res.attempted >= 6 and res.failed == 0
 
 
+def test_the_overrides_module_examples_pass():
+    import hooke.overrides
+
+    finder = doctest.DocTestFinder(exclude_empty=True)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    for t in finder.find(hooke.overrides, "hooke.overrides"):
+        runner.run(t)
+    res = runner.summarize(verbose=False)
+    assert res.attempted >= 5 and res.failed == 0
+    assert (sweep_module.grid, sweep_module.override, sweep_module.run_id) == (
+        hooke.overrides.grid, hooke.overrides.override, hooke.overrides.run_id)  # still public in hooke.sweep
+
+
 def test_run_one_in_process_records_and_summarises(tmp_path):
     res = run_one(chain, {"k": 100.0}, tmp_path)
     assert res["status"] == res["outcome"] == "ok" and res["error"] is None and not res["skipped"]
