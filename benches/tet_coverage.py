@@ -1,6 +1,6 @@
 """Coverage of hooke.mesh.tetrahedralize: for the procedural shapes and every OBJ mesh in a
-folder (--meshes; by default the test meshes of a `shared/meshes` checkout beside the
-repository, when there is one), both methods, at spacing = bounding-box diagonal / 25 (or
+folder (--meshes DIR, or the folder named by the environment variable HOOKE_MESHES, such
+as a checkout of test scans like the cow and the bunny), both methods, at spacing = bounding-box diagonal / 25 (or
 --divisions):
 
     python benches/tet_coverage.py [--samples 2000] [--divisions 25] [--seed 0] [--meshes DIR]
@@ -16,6 +16,7 @@ the worst dihedral angle (degrees); the time of the tetrahedralize call (best of
 """
 
 import argparse
+import os
 import pathlib
 import time
 
@@ -24,8 +25,8 @@ from scipy.spatial import cKDTree
 
 import hooke
 
-# the test meshes (closed scans such as a cow and a bunny), when checked out beside the repository
-MESHES = pathlib.Path(__file__).resolve().parent.parent.parent / "shared" / "meshes"
+# a folder of test meshes (closed scans such as a cow and a bunny), when one is named
+MESHES = os.environ.get("HOOKE_MESHES")
 
 
 def winding(tris: np.ndarray, points: np.ndarray, chunk: int = 64) -> np.ndarray:
@@ -124,7 +125,8 @@ def main():
     ap.add_argument("--samples", type=int, default=2000)
     ap.add_argument("--divisions", type=float, default=25.0)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--meshes", type=pathlib.Path, default=MESHES, help="a folder of .obj surfaces to add")
+    ap.add_argument("--meshes", type=pathlib.Path, default=pathlib.Path(MESHES) if MESHES else None,
+                    help="a folder of .obj surfaces to add (default: $HOOKE_MESHES)")
     args = ap.parse_args()
     shapes = [
         ("box", hooke.mesh.box((1.0, 0.6, 0.8))),
@@ -134,11 +136,11 @@ def main():
         ("tetrahedron", hooke.TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
                                       [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])),
     ]
-    if args.meshes.is_dir():
+    if args.meshes is not None and args.meshes.is_dir():
         for f in sorted(args.meshes.glob("*.obj")):
             shapes.append((f.stem, hooke.mesh.load(f)))
     else:
-        print(f"({args.meshes} is absent: procedural shapes only)")
+        print(f"({args.meshes or 'no --meshes folder'} is absent: procedural shapes only)")
     print(f"{'mesh':16s} {'method':9s} {'spacing':>9s} {'tets':>7s} {'uncovered':>9s} {'min weight':>10s} "
           f"{'volume ratio':>16s} {'out [h]':>7s} {'min dih':>8s} {'ms':>8s}")
     for name, surf in shapes:
