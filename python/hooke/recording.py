@@ -45,7 +45,7 @@ class Recorder:
     evaluation) and copies the positions on the calling thread; a writer thread encodes,
     compresses and writes. Float64 positions compress well only while a body is near its
     initial, regular layout, so ``compression=None`` costs the least time for the most disk
-    (``hooke bench recording`` measures both).
+    (``python benches/recording.py`` measures both; figures in docs/benchmarks.md).
     """
 
     def __init__(self, path: PathLike, sim: Any, every: int = 10, compression: Optional[str] = "zstd") -> None:
