@@ -26,7 +26,7 @@ echo "== installing the test tools into $venv (pinned: scripts/test-constraints.
 # so that cargo and maturin agree and do not rebuild pyo3 for each other.
 export PYO3_PYTHON="$py"
 # hooke-py's Rust tests are executables, not extension modules (the crate does not turn on
-# pyo3's extension-module feature, maturin sets it up itself), so they link libpython as
+# pyo3's extension-module feature), so they link libpython as
 # soon as a test calls into Python; that library need not be on the loader's path (pyenv,
 # a venv of a non-system Python).
 libdir=$("$py" -c 'import sysconfig; print(sysconfig.get_config_var("LIBDIR") or "")')
