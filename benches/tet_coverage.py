@@ -1,7 +1,9 @@
-"""Coverage of hooke.mesh.tetrahedralize: for every mesh in ../shared/meshes and the procedural
-shapes, both methods, at spacing = bounding-box diagonal / 25 (or --divisions):
+"""Coverage of hooke.mesh.tetrahedralize: for the procedural shapes and every OBJ mesh in a
+folder (--meshes DIR, or the folder named by the environment variable HOOKE_MESHES, such
+as a checkout of test scans like the cow and the bunny), both methods, at spacing = bounding-box diagonal / 25 (or
+--divisions):
 
-    python benches/tet_coverage.py [--samples 2000] [--divisions 25] [--seed 0]
+    python benches/tet_coverage.py [--samples 2000] [--divisions 25] [--seed 0] [--meshes DIR]
 
 Columns: the fraction of points of the solid (sampled uniformly in the bounding box, kept
 where a brute-force solid-angle sum written here gives a winding number >= 1/2) that lie in
@@ -14,6 +16,7 @@ the worst dihedral angle (degrees); the time of the tetrahedralize call (best of
 """
 
 import argparse
+import os
 import pathlib
 import time
 
@@ -22,7 +25,8 @@ from scipy.spatial import cKDTree
 
 import hooke
 
-MESHES = pathlib.Path(__file__).resolve().parent.parent.parent / "shared" / "meshes"
+# a folder of test meshes (closed scans such as a cow and a bunny), when one is named
+MESHES = os.environ.get("HOOKE_MESHES")
 
 
 def winding(tris: np.ndarray, points: np.ndarray, chunk: int = 64) -> np.ndarray:
@@ -121,6 +125,8 @@ def main():
     ap.add_argument("--samples", type=int, default=2000)
     ap.add_argument("--divisions", type=float, default=25.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--meshes", type=pathlib.Path, default=pathlib.Path(MESHES) if MESHES else None,
+                    help="a folder of .obj surfaces to add (default: $HOOKE_MESHES)")
     args = ap.parse_args()
     shapes = [
         ("box", hooke.mesh.box((1.0, 0.6, 0.8))),
@@ -130,11 +136,11 @@ def main():
         ("tetrahedron", hooke.TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
                                       [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])),
     ]
-    if MESHES.is_dir():
-        for f in sorted(MESHES.glob("*.obj")):
+    if args.meshes is not None and args.meshes.is_dir():
+        for f in sorted(args.meshes.glob("*.obj")):
             shapes.append((f.stem, hooke.mesh.load(f)))
     else:
-        print(f"({MESHES} is absent: procedural shapes only)")
+        print(f"({args.meshes or 'no --meshes folder'} is absent: procedural shapes only)")
     print(f"{'mesh':16s} {'method':9s} {'spacing':>9s} {'tets':>7s} {'uncovered':>9s} {'min weight':>10s} "
           f"{'volume ratio':>16s} {'out [h]':>7s} {'min dih':>8s} {'ms':>8s}")
     for name, surf in shapes:

@@ -46,7 +46,7 @@ class Recorder:
     evaluation) and copies the positions on the calling thread; a writer thread encodes,
     compresses and writes. Float64 positions compress well only while a body is near its
     initial, regular layout, so ``compression=None`` costs the least time for the most disk
-    (``hooke bench recording`` measures both).
+    (``python benches/recording.py`` measures both; figures in docs/benchmarks.md).
 
     ``draw`` names what the scene updates draw besides the obstacles (always drawn), in any
     order: ``"surfaces"`` (each body's surface as a triangle list), ``"loose_springs"`` (the
