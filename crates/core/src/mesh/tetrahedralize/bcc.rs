@@ -133,4 +133,3 @@ pub(super) fn bcc(s: &Prepared, lo: Vector3<f64>, hi: Vector3<f64>, h: f64) -> R
     }
     Ok((TetMesh::from_parts_unchecked(points, tets), inside))
 }
-

@@ -147,7 +147,13 @@ pub(super) fn triangle_boxes(surface: &TriMesh) -> Vec<(Vector3<f64>, Vector3<f6
 
 /// Checks that the surface encloses a volume: some point inside, and few inside points with
 /// an ambiguous winding number (an open surface such as a hemisphere has many).
-pub(super) fn check_encloses(inside: &[bool], ambiguous: usize, max: f64, h: f64, closed: bool) -> Result<()> {
+pub(super) fn check_encloses(
+    inside: &[bool],
+    ambiguous: usize,
+    max: f64,
+    h: f64,
+    closed: bool,
+) -> Result<()> {
     let count = inside.iter().filter(|&&b| b).count();
     if count == 0 && closed {
         return Err(Error::InvalidParameter {
@@ -172,4 +178,3 @@ pub(super) fn check_encloses(inside: &[bool], ambiguous: usize, max: f64, h: f64
     }
     Ok(())
 }
-

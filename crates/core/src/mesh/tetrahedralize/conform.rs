@@ -269,4 +269,3 @@ fn neighbours(vertices: &[u32], starts: &[u32], around: &[u32]) -> Vec<usize> {
     out.dedup();
     out
 }
-

@@ -178,4 +178,3 @@ impl TriangleGrid {
         self.any_in_box(&lo, &hi, |t| triangles_meet(t, f, self.tol))
     }
 }
-

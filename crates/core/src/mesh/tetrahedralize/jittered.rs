@@ -96,4 +96,3 @@ pub(super) fn jittered_delaunay(
 
 /// Lattice steps by which the Delaunay points near the solid are widened ([`dilate`]).
 const RINGS: usize = 1;
-

@@ -249,4 +249,3 @@ fn compact(mesh: &mut TetMesh) -> Vec<u32> {
     mesh.vertices = vertices;
     kept
 }
-

@@ -74,4 +74,3 @@ pub(super) fn triangles_meet(a: &[Vector3<f64>; 3], b: &[Vector3<f64>; 3], tol: 
     }
     overlap_on_axes(a, b, &axes, tol)
 }
-
