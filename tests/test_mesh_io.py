@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ import hooke
 
 meshio = pytest.importorskip("meshio")
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+SHARED = Path(os.environ.get("HOOKE_MESHES", "/nonexistent"))
 
 
 @pytest.fixture(scope="module")
@@ -174,7 +175,7 @@ def test_vertices_repeated_along_seams_are_merged_so_the_surface_closes(tmp_path
     assert len(strict.vertices) == 3 * len(box.triangles)
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} (the shared test meshes) is not here")
+@pytest.mark.skipif(not SHARED.is_dir(), reason="HOOKE_MESHES (a folder of real test surfaces) is not set")
 @pytest.mark.parametrize("name, spacing", [("spot.obj", 0.05), ("stanford-bunny.obj", 0.006)])
 @pytest.mark.parametrize("method", ["bcc", "delaunay"])
 def test_real_surfaces_tetrahedralise_and_embed(name: str, spacing: float, method: str) -> None:

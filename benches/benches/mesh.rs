@@ -1,6 +1,6 @@
-//! tetrahedralize/{bcc,delaunay}-{0.05,0.02}: spot.obj (the closed cow of ../shared/meshes) to
+//! tetrahedralize/{bcc,delaunay}-{0.05,0.02}: spot.obj (the closed cow, from the folder $HOOKE_MESHES) to
 //! tets at those spacings; embed/bunny: the Stanford bunny's vertices embedded in its tets.
-//! Prints the tet counts and quality once. Without ../shared/meshes the procedural sphere of
+//! Prints the tet counts and quality once. Without $HOOKE_MESHES the procedural sphere of
 //! radius 0.5 stands in for spot and the torus for the bunny.
 //!
 //! `cargo bench -p hooke-benches --bench mesh`
@@ -11,7 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use hooke_core::mesh::{Method, TetrahedralizeOptions, TriMesh, embed, io, shapes, tetrahedralize};
 
 fn shared(name: &str) -> Option<TriMesh> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/meshes").join(name);
+    let path = PathBuf::from(std::env::var_os("HOOKE_MESHES")?).join(name);
     io::load_surface(&path).ok()
 }
 

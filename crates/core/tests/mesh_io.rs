@@ -564,12 +564,10 @@ fn vtu_appended_raw_and_base64() {
 
 #[test]
 fn shared_meshes_have_their_true_counts() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes");
-    let dir = if dir.is_dir() { dir } else { PathBuf::from("/work/shared/meshes") };
-    if !dir.is_dir() {
-        eprintln!("skipping: {} is absent", dir.display());
+    let Some(dir) = std::env::var_os("HOOKE_MESHES").map(PathBuf::from).filter(|d| d.is_dir()) else {
+        eprintln!("skipping: HOOKE_MESHES (the folder of real test surfaces) is not set or not a folder");
         return;
-    }
+    };
     let spot = io::load_surface(&dir.join("spot.obj")).unwrap();
     assert_eq!((spot.vertices.len(), spot.triangles.len()), (2930, 5856));
     assert_eq!(spot.boundary_edge_count(), 0);

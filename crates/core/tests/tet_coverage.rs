@@ -2,14 +2,14 @@
 //! references written here: points of the solid sampled by a brute-force solid-angle sum, each
 //! looked up in the tets by its own barycentric test, over random rotations, offsets and
 //! scales (1e-3 to 1e3) of the procedural shapes and of the closed meshes of
-//! `../shared/meshes` (skipped, saying so, where that folder is absent).
+//! the folder named by `$HOOKE_MESHES` (skipped, saying so, where it is not set).
 //!
 //! For every mesh: every sampled point of the solid lies in a tet; every surface vertex embeds
 //! with weights in [0, 1]; no tet vertex lies more than 2 spacings outside the solid; the
 //! tets' volume lies between the solid's and the solid's plus 1.5 spacings times its area;
 //! every tet is positive.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use hooke_core::Error;
 use hooke_core::mesh::winding::WindingNumber;
@@ -328,12 +328,14 @@ fn surfaces_smaller_than_the_spacing_are_meshed_or_refused_naming_the_spacing() 
 }
 
 fn shared_meshes() -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes");
-    let dir = if dir.is_dir() { dir } else { PathBuf::from("/work/shared/meshes") };
+    let Some(dir) = std::env::var_os("HOOKE_MESHES").map(PathBuf::from) else {
+        eprintln!("skipping: HOOKE_MESHES (a folder of real .obj surfaces) is not set");
+        return None;
+    };
     if dir.is_dir() {
         Some(dir)
     } else {
-        eprintln!("skipping: {} is absent", dir.display());
+        eprintln!("skipping: HOOKE_MESHES={} is not a folder", dir.display());
         None
     }
 }
