@@ -12,6 +12,8 @@
 //! - [`response`]: [`ContactForces`], the penalty response as a [`hooke_core::ExternalForce`].
 //! - [`obstacle`]: static obstacles (plane, sphere, box, closed triangle mesh):
 //!   [`Obstacle`], [`StaticObstacles`].
+//! - [`attach`]: the entry points that add collisions to a [`hooke_core::Simulation`]
+//!   ([`attach::attach`], [`attach::enable_collisions`]) and the reading of body ids.
 //! - [`scenes`]: tet-mesh scenes for tests and benchmarks (Kuhn-split cube grids).
 //!
 //! parry3d-f64 speaks glam; its types never cross this crate's public API: everything here
@@ -27,6 +29,7 @@
 //! assert!(!hits.is_empty());
 //! ```
 
+pub mod attach;
 pub mod depth;
 pub mod hash;
 pub mod model;

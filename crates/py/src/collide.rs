@@ -124,39 +124,8 @@ fn owned(positions: F64Like<'_>, tets: I64Like<'_>, body_ids: I64Like<'_>) -> Py
                 .ok_or_else(|| PyValueError::new_err(format!("body_ids[{i}] = {b} must be in 0..2^32-1")))
         })
         .collect::<PyResult<_>>()?;
-    // one id per tet (API.md's form) wins when there are as many tets as positions
-    let (tet_body, mut vertex_body) = if ids.len() == tets.len() {
-        let mut vb = vec![collide::NO_BODY; n];
-        for (t, &b) in tets.iter().zip(&ids) {
-            for &k in t {
-                if vb[k as usize] == collide::NO_BODY {
-                    vb[k as usize] = b;
-                }
-            }
-        }
-        (ids, vb)
-    } else if ids.len() == n {
-        let tb = tets.iter().map(|t| ids[t[0] as usize]).collect();
-        (tb, ids)
-    } else {
-        return Err(PyValueError::new_err(format!(
-            "body_ids must have one entry per tet ({}) or per position ({n}), got {}",
-            tets.len(),
-            ids.len()
-        )));
-    };
-    // vertices used by no tet are ignored
-    let mut used = vec![false; n];
-    for t in &tets {
-        for &k in t {
-            used[k as usize] = true;
-        }
-    }
-    for (vb, &u) in vertex_body.iter_mut().zip(&used) {
-        if !u {
-            *vb = collide::NO_BODY;
-        }
-    }
+    let collide::attach::BodyIds { tet_body, vertex_body } =
+        collide::attach::body_ids(&tets, n, ids).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let o = Owned { positions, tets, tet_body, vertex_body };
     o.bodies().validate().map_err(hooke_core::Error::from).py()?;
     Ok(o)

@@ -96,14 +96,8 @@ impl ModelBuilder {
             }
             None => vec![nalgebra::Vector3::zeros(); n],
         };
-        // validate all before adding any, so a bad row leaves the builder unchanged
-        let mut trial = self.inner.clone();
-        let mut ids = Vec::with_capacity(n);
-        for k in 0..n {
-            ids.push(trial.add_particle(x[k].into(), m[k], v[k].into()).py()? as i64);
-        }
-        self.inner = trial;
-        Ok(ids.into_pyarray(py))
+        let ids = self.inner.add_particles(&x, &m, &v).py()?;
+        Ok(ids.map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
     }
 
     /// Adds a spring with damper; `rest_length=None` takes the current distance. Returns its index.
@@ -138,24 +132,25 @@ impl ModelBuilder {
             Some(a) => scalar_or_n(&a, s, "rest_lengths")?.into_iter().map(Some).collect(),
             None => vec![None; s],
         };
-        let mut trial = self.inner.clone();
-        let mut ids = Vec::with_capacity(s);
-        for (q, &[i, j]) in pairs.iter().enumerate() {
-            ids.push(trial.add_spring(i, j, k[q], c[q], rest[q]).py()? as i64);
-        }
-        self.inner = trial;
-        Ok(ids.into_pyarray(py))
+        let ids = self.inner.add_springs(&pairs, &k, &c, &rest).py()?;
+        Ok(ids.map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
     }
 
     /// Pins particles (an index or a sequence of indices): they never move.
     fn fix(&mut self, indices: I64Like<'_>) -> PyResult<()> {
         let view = indices.as_array();
-        let mut trial = self.inner.clone();
+        let mut ids = Vec::with_capacity(view.len());
         for &i in view.iter() {
-            trial.fix(index(i, "particle")?).py()?;
+            match index(i, "particle") {
+                Ok(i) => ids.push(i),
+                Err(e) => {
+                    // an index out of range before the negative one is the first error
+                    self.inner.check_particles(&ids).py()?;
+                    return Err(e);
+                }
+            }
         }
-        self.inner = trial;
-        Ok(())
+        self.inner.fix_all(&ids).py()
     }
 
     /// Ties particle `i` to `target` (default: where it is now) by a zero-length spring.
@@ -305,9 +300,7 @@ impl ModelBuilder {
             bend,
             anchor_stiffness,
         };
-        let mut trial = self.inner.clone();
-        let body = trial.add_cloth(&spec).py()?;
-        self.inner = trial;
+        let body = self.inner.all_or_nothing(|b| b.add_cloth(&spec)).py()?;
         Ok(Body { inner: body })
     }
 
@@ -324,9 +317,8 @@ impl ModelBuilder {
     ) -> PyResult<Body> {
         let (a, b) = (vec3(&start, "start")?, vec3(&end, "end")?);
         let segments = crate::error::count("segments", segments)?;
-        let mut trial = self.inner.clone();
-        let body = trial.add_rope(a, b, segments, mass, stiffness, damping).py()?;
-        self.inner = trial;
+        let body =
+            self.inner.all_or_nothing(|m| m.add_rope(a, b, segments, mass, stiffness, damping)).py()?;
         Ok(Body { inner: body })
     }
 
@@ -345,14 +337,16 @@ impl ModelBuilder {
         damping: f64,
         surface: Option<&crate::mesh::TriMesh>,
     ) -> PyResult<Body> {
-        let mut trial = self.inner.clone();
-        let body = trial
-            .add_soft_body(&tetmesh.inner, density, stiffness, damping, surface.map(|s| &s.inner))
-            .py()?;
-        if let Some(e) = &body.embedding {
-            crate::mesh::warn_if_extrapolated(py, e, "add_soft_body's surface", 1)?;
-        }
-        self.inner = trial;
+        // a warning raised as an error also leaves the builder as it was
+        let body = self.inner.all_or_nothing(|b| {
+            let body = b
+                .add_soft_body(&tetmesh.inner, density, stiffness, damping, surface.map(|s| &s.inner))
+                .py()?;
+            if let Some(e) = &body.embedding {
+                crate::mesh::warn_if_extrapolated(py, e, "add_soft_body's surface", 1)?;
+            }
+            Ok(body)
+        })?;
         Ok(Body { inner: body })
     }
 

@@ -303,7 +303,7 @@ impl Simulation {
         };
         let mut inner = core::Simulation::new(model.get().inner.clone(), config, dt).py()?;
         // contacts between soft bodies and mesh obstacles, if the model asks for them
-        hooke_collide::model::attach(&mut inner).py()?;
+        hooke_collide::attach::attach(&mut inner).py()?;
         if inner.dt_exceeds_critical() {
             let msg = format!(
                 "dt = {dt:e} s exceeds the estimated critical time step {:.3e} s of the explicit integrator \"{}\"; \

@@ -153,11 +153,18 @@ impl ModelBuilder {
     /// Pins every particle of `indices` ([`Self::fix`]); all are checked first, so an index out
     /// of range pins none.
     pub fn fix_all(&mut self, indices: &[usize]) -> Result<()> {
-        for &i in indices {
-            self.check_particle(i)?;
-        }
+        self.check_particles(indices)?;
         for &i in indices {
             self.fixed[i] = true;
+        }
+        Ok(())
+    }
+
+    /// Checks that every particle of `indices` exists, in order: the first that does not is
+    /// [`Error::IndexOutOfRange`]. Changes nothing.
+    pub fn check_particles(&self, indices: &[usize]) -> Result<()> {
+        for &i in indices {
+            self.check_particle(i)?;
         }
         Ok(())
     }

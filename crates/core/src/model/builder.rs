@@ -126,17 +126,7 @@ impl ModelBuilder {
     /// [N/m] and `damping` [N s/m] along the consistent penetration direction, and Coulomb
     /// `friction` against the contacts' relative sliding.
     pub fn enable_collisions(&mut self, settings: CollisionSettings) -> Result<()> {
-        let bad = |name: &'static str, reason: String| Error::InvalidParameter { name, reason };
-        crate::error::non_negative(settings.stiffness, "stiffness")
-            .map_err(|r| bad("collision stiffness", r))?;
-        crate::error::non_negative(settings.damping, "damping").map_err(|r| bad("collision damping", r))?;
-        crate::error::non_negative(settings.friction, "friction")
-            .map_err(|r| bad("collision friction", r))?;
-        if let Some(h) = settings.cell_size
-            && !(h.is_finite() && h > 0.0)
-        {
-            return Err(bad("cell_size", format!("must be finite and > 0, got {h}")));
-        }
+        settings.validate()?;
         self.collisions = Some(settings);
         Ok(())
     }

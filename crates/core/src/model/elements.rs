@@ -179,6 +179,23 @@ pub struct CollisionSettings {
     pub friction: f64,
 }
 
+impl CollisionSettings {
+    /// Checks the settings: stiffness, damping and friction >= 0, a cell size (when given)
+    /// finite and > 0. What [`super::ModelBuilder::enable_collisions`] checks.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &'static str, reason: String| Error::InvalidParameter { name, reason };
+        crate::error::non_negative(self.stiffness, "stiffness").map_err(|r| bad("collision stiffness", r))?;
+        crate::error::non_negative(self.damping, "damping").map_err(|r| bad("collision damping", r))?;
+        crate::error::non_negative(self.friction, "friction").map_err(|r| bad("collision friction", r))?;
+        if let Some(h) = self.cell_size
+            && !(h.is_finite() && h > 0.0)
+        {
+            return Err(bad("cell_size", format!("must be finite and > 0, got {h}")));
+        }
+        Ok(())
+    }
+}
+
 impl Default for CollisionSettings {
     /// The defaults of `enable_collisions`: `k_c = 1e4`, `c_c = 10`, self-collisions on, the
     /// cell size from the meshes, and friction 0.5 (the common default of game engines), so

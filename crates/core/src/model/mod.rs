@@ -127,3 +127,6 @@ impl Model {
             || self.obstacles.iter().any(|o| o.damping != 0.0 || o.friction != 0.0)
     }
 }
+
+#[cfg(test)]
+mod tests;
