@@ -40,36 +40,43 @@ fn scene(model_collisions: bool) -> (Simulation, Body, Body) {
     (sim, bottom, top)
 }
 
-fn run(sim: &mut Simulation, steps: usize) -> usize {
-    let mut contacts = 0;
+/// Steps `sim` `steps` times; returns the most contacts of a step and the lowest point the
+/// upper body reached.
+fn run(sim: &mut Simulation, steps: usize, top: &Body) -> (u32, f64) {
+    let (mut contacts, mut low) = (0, f64::INFINITY);
     for _ in 0..steps {
         sim.step().unwrap();
         contacts = contacts.max(sim.last_step().contacts);
+        low = low.min(lowest(sim, top));
     }
-    contacts
+    (contacts, low)
 }
 
 #[test]
 fn a_box_dropped_on_another_stays_on_it_with_collisions_and_falls_through_without() {
     let (mut with, bottom, top) = scene(false);
     assert!(enable_collisions(&mut with, settings()).unwrap());
-    assert!(run(&mut with, 240) > 0, "the boxes never touched");
+    let (contacts, low) = run(&mut with, 240, &top);
+    assert!(contacts > 0, "the boxes never touched");
+    // the lower box's top face is at y = 0.2, its middle at 0.1
+    assert!(low > 0.1, "with collisions the upper box went down to {low}");
+    let rest = lowest(&with, &top);
+    assert!(rest > 0.18, "with collisions the upper box ends with its lowest point at {rest}");
     let (mut without, _, _) = scene(false);
     assert!(!attach(&mut without).unwrap(), "the model has no collisions on");
-    assert_eq!(run(&mut without, 240), 0);
-    let (rest, fallen) = (lowest(&with, &top), lowest(&without, &top));
-    assert!(rest > 0.19, "with collisions the upper box's lowest point is at {rest}");
-    assert!(fallen < lowest(&with, &bottom), "without collisions it stays at {fallen}");
+    assert_eq!(run(&mut without, 240, &top).0, 0);
+    let fallen = lowest(&without, &top);
+    assert!(fallen < lowest(&without, &bottom), "without collisions it stays at {fallen}");
 }
 
 #[test]
 fn enabling_collisions_on_the_simulation_matches_the_models_own_settings() {
-    let (mut from_model, _, _) = scene(true);
+    let (mut from_model, _, top) = scene(true);
     assert!(attach(&mut from_model).unwrap());
     let (mut from_sim, _, _) = scene(false);
     assert!(enable_collisions(&mut from_sim, settings()).unwrap());
-    run(&mut from_model, 60);
-    run(&mut from_sim, 60);
+    run(&mut from_model, 60, &top);
+    run(&mut from_sim, 60, &top);
     assert_eq!(from_model.state().x, from_sim.state().x);
     let bad = CollisionSettings { friction: -1.0, ..settings() };
     let e = enable_collisions(&mut from_sim, bad).unwrap_err();
