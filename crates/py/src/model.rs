@@ -345,7 +345,7 @@ impl ModelBuilder {
             if let Some(e) = &body.embedding {
                 crate::mesh::warn_if_extrapolated(py, e, "add_soft_body's surface", 1)?;
             }
-            Ok(body)
+            Ok::<_, PyErr>(body)
         })?;
         Ok(Body { inner: body })
     }
