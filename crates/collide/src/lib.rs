@@ -18,6 +18,8 @@
 //! - [`response`]: [`ContactForces`], the penalty response as a [`hooke_core::ExternalForce`].
 //! - [`obstacle`]: static obstacles (plane, sphere, box, closed triangle mesh):
 //!   [`Obstacle`], [`StaticObstacles`].
+//! - [`model`]: a [`hooke_core::Model`]'s contact forces and mesh obstacles, and a
+//!   simulation's last contacts.
 //! - [`attach`]: the entry points that add collisions to a [`hooke_core::Simulation`]
 //!   ([`attach::attach`], [`attach::enable_collisions`]) and the reading of body ids.
 //! - [`scenes`]: tet-mesh scenes for tests and benchmarks (Kuhn-split cube grids).

@@ -1,6 +1,6 @@
 //! From a [`hooke_core::Model`] to its collision forces: the soft bodies' contacts (when the
-//! model has collisions on) and its static mesh obstacles. This is the composition that the
-//! bindings (and Rust users) apply to a [`hooke_core::Simulation`].
+//! model has collisions on), its static mesh obstacles and the last contacts of a simulation.
+//! The entry points that attach them to a [`hooke_core::Simulation`] are in [`crate::attach`].
 //!
 //! ```
 //! use hooke_core::mesh::{shapes, tetrahedralize, Method, TetrahedralizeOptions};
@@ -18,41 +18,16 @@
 
 use hooke_core::{Model, Simulation};
 
-use crate::{Config, ContactForces, ContactParams, NO_BODY, Obstacle, Result, StaticObstacles};
+use crate::{ContactForces, Obstacle, Result, StaticObstacles};
 
-/// The contact forces between the model's soft bodies (the bodies with tets), or `None` when
-/// collisions are off or no body has tets. Body indices are the model's.
+/// The contact forces between the model's soft bodies under the model's own collision
+/// settings, or `None` when collisions are off or no body has tets
+/// ([`crate::attach::contact_forces`] with the model's settings).
 pub fn contact_forces(model: &Model) -> Result<Option<ContactForces>> {
-    let Some(settings) = model.collisions() else { return Ok(None) };
-    let mut vertex_body = vec![NO_BODY; model.particle_count()];
-    let (mut tets, mut tet_body) = (Vec::new(), Vec::new());
-    for (b, body) in model.bodies().iter().enumerate() {
-        if body.tets.is_empty() {
-            continue;
-        }
-        for &p in &body.particles {
-            vertex_body[p as usize] = b as u32;
-        }
-        for t in &body.tets {
-            tets.push(t.map(|k| body.particles[k as usize]));
-            tet_body.push(b as u32);
-        }
+    match model.collisions() {
+        Some(settings) => crate::attach::contact_forces(model, settings),
+        None => Ok(None),
     }
-    if tets.is_empty() {
-        return Ok(None);
-    }
-    let config = Config {
-        cell_size: settings.cell_size,
-        self_collisions: settings.self_collisions,
-        ..Config::default()
-    };
-    let params = ContactParams {
-        stiffness: settings.stiffness,
-        damping: settings.damping,
-        friction: settings.friction,
-        config,
-    };
-    ContactForces::try_new(tets, tet_body, vertex_body, params).map(Some)
 }
 
 /// One static-obstacle force per mesh obstacle of the model.
@@ -67,18 +42,11 @@ pub fn mesh_obstacles(model: &Model) -> Result<Vec<StaticObstacles>> {
         .collect()
 }
 
-/// Adds the model's collision forces (contacts, mesh obstacles) to `sim`; returns whether the
-/// contact force was added.
+/// Adds the model's collision forces (mesh obstacles, then contacts) to `sim`; returns
+/// whether the contact force was added. The same as [`crate::attach::attach`], kept at this
+/// path for existing callers.
 pub fn attach(sim: &mut Simulation) -> hooke_core::Result<bool> {
-    let contacts = contact_forces(sim.model())?;
-    for o in mesh_obstacles(sim.model())? {
-        sim.add_external_force(Box::new(o));
-    }
-    let any = contacts.is_some();
-    if let Some(c) = contacts {
-        sim.add_external_force(Box::new(c));
-    }
-    Ok(any)
+    crate::attach::attach(sim)
 }
 
 /// The contacts of the last refresh ([`Simulation::refresh_externals`]: at the start of the last
