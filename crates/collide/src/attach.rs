@@ -2,6 +2,7 @@
 //! and Rust users alike, and the interpretation of user-given body ids.
 //!
 //! - [`contact_forces`]: the contact force between a model's soft bodies under given settings.
+//! - [`mesh_obstacles`]: one static-obstacle force per mesh obstacle of a model.
 //! - [`attach`]: what a model asks for (its mesh obstacles, and contacts between its soft
 //!   bodies when it was built with [`hooke_core::ModelBuilder::enable_collisions`]).
 //! - [`enable_collisions`]: contacts between a simulation's soft bodies with given
@@ -27,8 +28,7 @@ use std::fmt;
 
 use hooke_core::{CollisionSettings, Model, Simulation};
 
-use crate::model::mesh_obstacles;
-use crate::{Config, ContactForces, ContactParams, NO_BODY};
+use crate::{Config, ContactForces, ContactParams, NO_BODY, Obstacle, StaticObstacles};
 
 /// The contact forces between the soft bodies (the bodies with tets) of `model` under
 /// `settings`, or `None` when no body has tets. Body indices are the model's.
@@ -62,6 +62,18 @@ pub fn contact_forces(model: &Model, settings: &CollisionSettings) -> crate::Res
         config,
     };
     ContactForces::try_new(tets, tet_body, vertex_body, params).map(Some)
+}
+
+/// One static-obstacle force per mesh obstacle of the model.
+pub fn mesh_obstacles(model: &Model) -> crate::Result<Vec<StaticObstacles>> {
+    model
+        .obstacle_meshes()
+        .iter()
+        .map(|m| {
+            let o = Obstacle::mesh(&m.surface.vertices, &m.surface.triangles)?;
+            StaticObstacles::try_new(vec![o], m.stiffness, m.damping)
+        })
+        .collect()
 }
 
 /// Adds the collision forces `sim`'s model asks for: one static-obstacle force per mesh

@@ -18,7 +18,7 @@
 
 use hooke_core::{Model, Simulation};
 
-use crate::{ContactForces, Obstacle, Result, StaticObstacles};
+use crate::{ContactForces, Result};
 
 /// The contact forces between the model's soft bodies under the model's own collision
 /// settings, or `None` when collisions are off or no body has tets
@@ -30,17 +30,7 @@ pub fn contact_forces(model: &Model) -> Result<Option<ContactForces>> {
     }
 }
 
-/// One static-obstacle force per mesh obstacle of the model.
-pub fn mesh_obstacles(model: &Model) -> Result<Vec<StaticObstacles>> {
-    model
-        .obstacle_meshes()
-        .iter()
-        .map(|m| {
-            let o = Obstacle::mesh(&m.surface.vertices, &m.surface.triangles)?;
-            StaticObstacles::try_new(vec![o], m.stiffness, m.damping)
-        })
-        .collect()
-}
+pub use crate::attach::mesh_obstacles;
 
 /// Adds the model's collision forces (mesh obstacles, then contacts) to `sim`; returns
 /// whether the contact force was added. The same as [`crate::attach::attach`], kept at this
