@@ -335,6 +335,56 @@ impl Simulation {
         self.budget.as_ref()
     }
 
+    /// The warnings a user should see about this simulation's setup, in words: `dt` above the
+    /// explicit integrator's critical step ([`Self::dt_exceeds_critical`]), and an integrator
+    /// unstable at any step on this model ([`Self::unstable_at_any_dt`]). Empty when neither.
+    pub fn setup_warnings(&self) -> Vec<String> {
+        let config = self.config;
+        let mut out = Vec::new();
+        if self.dt_exceeds_critical() {
+            out.push(format!(
+                "dt = {:e} s exceeds the estimated critical time step {:.3e} s of the explicit integrator \"{}\"; \
+                 the simulation will likely blow up (reduce dt or use a stabler integrator)",
+                self.dt,
+                self.critical_dt() * config.stability_factor(),
+                config.name()
+            ));
+        }
+        if self.unstable_at_any_dt() {
+            let growth = match config {
+                IntegratorConfig::Euler => "1 + (w dt)^2",
+                _ => "1 + (w dt)^4 / 4",
+            };
+            out.push(format!(
+                "the integrator \"{}\" is unstable at any dt on this model: its springs are undamped, and it \
+                 multiplies an undamped oscillation's energy by {growth} every step; use \"symplectic_euler\", \
+                 \"verlet\" or \"rk4\" (stable below the critical time step {:.3e} s) or \"implicit_euler\" (any dt)",
+                config.name(),
+                self.critical_dt()
+            ));
+        }
+        out
+    }
+
+    /// The warning for `steps` steps whose linear solve ended above the tolerance (the worst at
+    /// relative residual `worst`), or `None` when the integrator is not implicit Euler or its
+    /// options do not ask to warn ([`Unconverged::Warn`](crate::Unconverged::Warn)).
+    pub fn unconverged_warning(&self, steps: u64, worst: f64) -> Option<String> {
+        let IntegratorConfig::ImplicitEuler(o) = &self.config else { return None };
+        if o.on_unconverged != crate::Unconverged::Warn {
+            return None;
+        }
+        Some(format!(
+            "implicit Euler: {steps} step(s) ended above the {} solver's tolerance {:.0e} (worst relative residual \
+             {worst:.2e}): the steps are less accurate than asked. Raise max_iterations, choose \
+             preconditioner=\"multigrid\" or solver=\"cholesky\", or loosen the tolerance; \
+             ImplicitEuler(on_unconverged=\"raise\") makes it an error. Further such steps are counted in \
+             sim.unconverged_steps, not warned of again.",
+            o.solver.name(),
+            o.tolerance
+        ))
+    }
+
     /// Whether the integrator is unstable at every `dt` on this model: explicit Euler and
     /// midpoint multiply an undamped oscillator's energy by `1 + (w h)^2` and `1 + (w h)^4 / 4`
     /// every step, so a model whose springs and anchors are all undamped (and at least one

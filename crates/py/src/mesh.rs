@@ -238,30 +238,16 @@ pub fn mesh_tetrahedralize(
     Ok(TetMesh { inner: guard("tetrahedralize", || py.detach(|| core::tetrahedralize(s, &options)))?.py()? })
 }
 
-/// How far outside its tet a point may lie before [`warn_if_extrapolated`] warns: its
-/// smallest weight below minus this (a quarter of the tet's height beyond the face).
-const FAR_OUTSIDE: f64 = 0.25;
-
-/// A `UserWarning` when some of `e`'s points lie far outside every tet ([`FAR_OUTSIDE`]):
-/// their weights extrapolate the nearest tet, so they swing with its every deformation.
-/// `stacklevel` as `warnings.warn` takes it, counted from the native call.
+/// A `UserWarning` when some of `e`'s points lie far outside every tet
+/// ([`core::Embedding::extrapolation_warning`]). `stacklevel` as `warnings.warn` takes it,
+/// counted from the native call.
 pub(crate) fn warn_if_extrapolated(
     py: Python<'_>,
     e: &core::Embedding,
     what: &str,
     stacklevel: i32,
 ) -> PyResult<()> {
-    let (far, lowest) = e.extrapolated_beyond(FAR_OUTSIDE);
-    if far == 0 {
-        return Ok(());
-    }
-    let msg = format!(
-        "{what}: {far} of {} points lie outside every tet by more than {FAR_OUTSIDE} of its height \
-         (the farthest with weight {lowest:.3}); their positions are extrapolated from the nearest tet \
-         and swing with its every deformation (embed a surface the tets enclose, such as the one \
-         tetrahedralize filled; `Embedding.outside` lists every point outside)",
-        e.tet_indices.len()
-    );
+    let Some(msg) = e.extrapolation_warning(what) else { return Ok(()) };
     let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
     PyErr::warn(py, &category, &std::ffi::CString::new(msg).expect("no NUL in message"), stacklevel)
 }

@@ -304,28 +304,7 @@ impl Simulation {
         let mut inner = core::Simulation::new(model.get().inner.clone(), config, dt).py()?;
         // contacts between soft bodies and mesh obstacles, if the model asks for them
         hooke_collide::attach::attach(&mut inner).py()?;
-        if inner.dt_exceeds_critical() {
-            let msg = format!(
-                "dt = {dt:e} s exceeds the estimated critical time step {:.3e} s of the explicit integrator \"{}\"; \
-                 the simulation will likely blow up (reduce dt or use a stabler integrator)",
-                inner.critical_dt() * config.stability_factor(),
-                config.name()
-            );
-            let category = py.get_type::<PyRuntimeWarning>();
-            PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
-        }
-        if inner.unstable_at_any_dt() {
-            let growth = match config {
-                core::IntegratorConfig::Euler => "1 + (w dt)^2",
-                _ => "1 + (w dt)^4 / 4",
-            };
-            let msg = format!(
-                "the integrator \"{}\" is unstable at any dt on this model: its springs are undamped, and it \
-                 multiplies an undamped oscillation's energy by {growth} every step; use \"symplectic_euler\", \
-                 \"verlet\" or \"rk4\" (stable below the critical time step {:.3e} s) or \"implicit_euler\" (any dt)",
-                config.name(),
-                inner.critical_dt()
-            );
+        for msg in inner.setup_warnings() {
             let category = py.get_type::<PyRuntimeWarning>();
             PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
         }
@@ -506,21 +485,8 @@ impl Simulation {
     /// tolerance, when the integrator's options say to.
     fn warn_unconverged(&mut self, py: Python<'_>, worst: Option<f64>) -> PyResult<()> {
         let (Some(worst), false) = (worst, self.warned_unconverged) else { return Ok(()) };
-        let core::IntegratorConfig::ImplicitEuler(o) = self.inner.integrator() else { return Ok(()) };
-        if o.on_unconverged != core::Unconverged::Warn {
-            return Ok(());
-        }
+        let Some(msg) = self.inner.unconverged_warning(self.unconverged_steps, worst) else { return Ok(()) };
         self.warned_unconverged = true;
-        let msg = format!(
-            "implicit Euler: {} step(s) ended above the {} solver's tolerance {:.0e} (worst relative residual \
-             {worst:.2e}): the steps are less accurate than asked. Raise max_iterations, choose \
-             preconditioner=\"multigrid\" or solver=\"cholesky\", or loosen the tolerance; \
-             ImplicitEuler(on_unconverged=\"raise\") makes it an error. Further such steps are counted in \
-             sim.unconverged_steps, not warned of again.",
-            self.unconverged_steps,
-            o.solver.name(),
-            o.tolerance
-        );
         let category = py.get_type::<PyRuntimeWarning>();
         PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)
     }

@@ -43,6 +43,10 @@ pub struct Embedding {
     pub outside: Vec<u32>,
 }
 
+/// How far outside its tet a point may lie before [`Embedding::extrapolation_warning`] warns:
+/// its smallest weight below minus this (a quarter of the tet's height beyond the face).
+pub const FAR_OUTSIDE: f64 = 0.25;
+
 impl Embedding {
     /// The points outside every tet whose smallest weight is below `-depth` (`depth >= 0`: how
     /// far out, as a fraction of the tet's height over the face they lie beyond), and the
@@ -64,6 +68,23 @@ impl Embedding {
             .map(|&i| lowest(i))
             .filter(|&w| w < -depth)
             .fold((0, 0.0), |(n, m), w| (n + 1, w.min(m)))
+    }
+
+    /// The warning for points that lie far outside every tet (smallest weight below
+    /// `-`[`FAR_OUTSIDE`]): their weights extrapolate the nearest tet, so they swing with its
+    /// every deformation. `what` names the caller. `None` when there are none.
+    pub fn extrapolation_warning(&self, what: &str) -> Option<String> {
+        let (far, lowest) = self.extrapolated_beyond(FAR_OUTSIDE);
+        if far == 0 {
+            return None;
+        }
+        Some(format!(
+            "{what}: {far} of {} points lie outside every tet by more than {FAR_OUTSIDE} of its height \
+             (the farthest with weight {lowest:.3}); their positions are extrapolated from the nearest tet \
+             and swing with its every deformation (embed a surface the tets enclose, such as the one \
+             tetrahedralize filled; `Embedding.outside` lists every point outside)",
+            self.tet_indices.len()
+        ))
     }
 
     /// The embedded points for tet-mesh vertex positions `positions` (one row per mesh vertex).

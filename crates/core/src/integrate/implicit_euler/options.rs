@@ -23,7 +23,7 @@ pub enum Preconditioner {
     /// The inverse of each particle's 3x3 diagonal block.
     BlockJacobi,
     /// Smoothed-aggregation algebraic multigrid on 3x3 blocks, one V-cycle per iteration
-    /// (`integrate/multigrid.rs`). With external forces that couple particles (contacts
+    /// (`linear/multigrid/`). With external forces that couple particles (contacts
     /// between bodies), the coupled system is factorised whole instead (its exact inverse as
     /// the preconditioner: one iteration) up to [`DIRECT_COUPLED_MAX_DOF`] unknowns, and
     /// preconditioned by block Jacobi above.
