@@ -1,6 +1,6 @@
 //! Helpers shared by the integration tests: a small deterministic random generator, the
 //! one-spring oscillator and the list of integrators.
-#![allow(dead_code)]
+#![allow(dead_code, reason = "each test binary uses a different subset of these helpers")]
 
 use hooke_core::{IntegratorConfig, Model, ModelBuilder, Simulation, VerletOptions};
 use nalgebra::Vector3;
