@@ -257,7 +257,10 @@ impl ModelBuilder {
     /// total); returns its `Body`.
     #[pyo3(signature = (rows = 32, cols = 32, size = None, origin = None, mass = 1.0, stiffness = 1e3,
                         damping = 0.1, structural = true, shear = true, bend = true, anchor_stiffness = 0.0))]
-    #[allow(clippy::too_many_arguments, reason = "mirrors the keyword arguments of hooke.ModelBuilder.add_cloth")]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "mirrors the keyword arguments of hooke.ModelBuilder.add_cloth"
+    )]
     fn add_cloth(
         &mut self,
         rows: i64,
