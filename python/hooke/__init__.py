@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from . import _native, collide, mesh
 from ._errors import DivergenceError, InternalError, InvalidIndexError, SolverError
-from ._native import Body, Contacts, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, StepStats, TetMesh, TriMesh, Verlet
+from ._native import Body, Contacts, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, ProjectiveDynamics, StepStats, TetMesh, TriMesh, Verlet
 from .recording import Recorder, Recording, read_recording
 from .simulation import Simulation
 from .sweep import grid, sweep  # the function shadows the module: from hooke.sweep import ... still works
@@ -33,6 +33,7 @@ __all__ = [
     "Embedding",
     "Energy",
     "ImplicitEuler",
+    "ProjectiveDynamics",
     "InvalidIndexError",
     "Model",
     "ModelBuilder",

@@ -14,7 +14,7 @@ __version__: str
 INTEGRATORS: str
 
 _F = npt.ArrayLike
-_Integrator = Union[str, "Verlet", "ImplicitEuler"]
+_Integrator = Union[str, "Verlet", "ImplicitEuler", "ProjectiveDynamics"]
 
 @final
 class ModelBuilder:
@@ -273,6 +273,21 @@ class ImplicitEuler:
     def preconditioner(self) -> str: ...
     @property
     def on_unconverged(self) -> str: ...
+
+@final
+class ProjectiveDynamics:
+    def __new__(
+        cls,
+        iterations: int = 10,
+        acceleration: str | None = "chebyshev",
+        rho: float | None = None,
+    ) -> "ProjectiveDynamics": ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def acceleration(self) -> str | None: ...
+    @property
+    def rho(self) -> float | None: ...
 
 @final
 class Energy:

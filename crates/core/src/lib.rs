@@ -51,6 +51,7 @@ pub use integrate::{
     INTEGRATOR_NAMES, ImplicitOptions, Integrator, IntegratorConfig, LinearSolver, Preconditioner, Step,
     StepStats, Unconverged,
 };
+pub use integrate::{Acceleration, ProjectiveDynamics, ProjectiveOptions};
 pub use model::{
     Anchor, Body, CollisionSettings, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle,
     ObstacleMesh, Plane, Shape, Sphere, SpringLaw, Springs,

@@ -41,6 +41,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::Simulation>()?;
     m.add_class::<sim::Verlet>()?;
     m.add_class::<sim::ImplicitEuler>()?;
+    m.add_class::<sim::ProjectiveDynamics>()?;
     m.add_class::<sim::Energy>()?;
     m.add_class::<sim::StepStats>()?;
     m.add_class::<recording::NativeRecorder>()?;

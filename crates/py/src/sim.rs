@@ -166,6 +166,60 @@ impl ImplicitEuler {
     }
 }
 
+/// Projective dynamics (the local/global solver of Liu et al. 2013, with Wang's Chebyshev
+/// acceleration), as an integrator option object.
+///
+/// >>> import hooke
+/// >>> hooke.ProjectiveDynamics(iterations=20).iterations
+/// 20
+#[pyclass(module = "hooke._native", frozen)]
+#[derive(Clone)]
+pub struct ProjectiveDynamics {
+    inner: core::ProjectiveOptions,
+}
+
+#[pymethods]
+impl ProjectiveDynamics {
+    #[new]
+    #[pyo3(signature = (iterations = 10, acceleration = Some("chebyshev"), rho = None))]
+    fn new(iterations: i64, acceleration: Option<&str>, rho: Option<f64>) -> PyResult<Self> {
+        let iterations = crate::error::count("iterations", iterations)?;
+        let acceleration = match acceleration {
+            Some(name) => core::Acceleration::from_name(name).py()?,
+            None => core::Acceleration::None,
+        };
+        let inner = core::ProjectiveOptions { iterations, acceleration, rho };
+        inner.validate().py()?;
+        Ok(Self { inner })
+    }
+    /// Local/global iterations per step.
+    #[getter]
+    fn iterations(&self) -> u32 {
+        self.inner.iterations
+    }
+    /// "chebyshev", or None for plain iterations.
+    #[getter]
+    fn acceleration(&self) -> Option<&'static str> {
+        match self.inner.acceleration {
+            core::Acceleration::None => None,
+            a => Some(a.name()),
+        }
+    }
+    /// The spectral radius Chebyshev's weights use, or None (estimated every step).
+    #[getter]
+    fn rho(&self) -> Option<f64> {
+        self.inner.rho
+    }
+    fn __repr__(&self) -> String {
+        let acc = match self.acceleration() {
+            Some(a) => format!("{a:?}"),
+            None => "None".into(),
+        };
+        let rho = self.inner.rho.map_or("None".into(), |r| format!("{r}"));
+        format!("ProjectiveDynamics(iterations={}, acceleration={acc}, rho={rho})", self.inner.iterations)
+    }
+}
+
 /// Energies of a state [J].
 #[pyclass(module = "hooke._native", frozen, get_all)]
 #[derive(Clone)]
@@ -262,8 +316,11 @@ fn integrator_config(obj: &Bound<'_, PyAny>) -> PyResult<core::IntegratorConfig>
     if let Ok(v) = obj.cast::<ImplicitEuler>() {
         return Ok(core::IntegratorConfig::ImplicitEuler(v.get().inner));
     }
+    if let Ok(v) = obj.cast::<ProjectiveDynamics>() {
+        return Ok(core::IntegratorConfig::ProjectiveDynamics(v.get().inner));
+    }
     Err(PyTypeError::new_err(format!(
-        "integrator must be a name ({}), a hooke.Verlet or a hooke.ImplicitEuler, got {}",
+        "integrator must be a name ({}), a hooke.Verlet, a hooke.ImplicitEuler or a hooke.ProjectiveDynamics, got {}",
         core::INTEGRATOR_NAMES,
         obj.get_type().name()?
     )))

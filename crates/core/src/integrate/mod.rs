@@ -10,6 +10,7 @@
 //! | position Verlet (+ constraints) | [`verlet`] | 2 | 1 | `w h < 2` |
 //! | velocity Verlet | [`velocity_verlet`] | 2 | 2 (1 without velocity forces) | `w h < 2` |
 //! | implicit Euler | [`implicit_euler`] | 1 | 1 + one sparse solve per Newton iteration | unconditional |
+//! | projective dynamics | [`projective`] | 1 | 1 explicit + per iteration a local step and 3 solves with one factor | unconditional (springs; obstacles explicit) |
 //!
 //! Besides the schemes: [`step`] holds the interface ([`Integrator`], the [`Step`] context,
 //! [`StepStats`]); this file the [`IntegratorConfig`] that names and builds them, and the
@@ -25,6 +26,7 @@
 pub mod euler;
 pub mod implicit_euler;
 pub mod midpoint;
+pub mod projective;
 pub mod rk4;
 pub mod step;
 pub mod velocity_verlet;
@@ -39,6 +41,7 @@ use crate::model::Model;
 use crate::parallel::CHUNK;
 pub use euler::{ExplicitEuler, SymplecticEuler};
 pub use implicit_euler::{ImplicitOptions, LinearSolver, Preconditioner, Unconverged};
+pub use projective::{Acceleration, ProjectiveDynamics, ProjectiveOptions};
 pub use step::{Integrator, Step, StepStats};
 
 /// The symplectic Euler scheme, kept under its own path; it shares [`euler`]'s loop.
@@ -63,11 +66,13 @@ pub enum IntegratorConfig {
     VelocityVerlet,
     /// [`implicit_euler::ImplicitEuler`].
     ImplicitEuler(ImplicitOptions),
+    /// [`projective::ProjectiveDynamics`].
+    ProjectiveDynamics(ProjectiveOptions),
 }
 
 /// The integrator names [`IntegratorConfig::from_name`] accepts.
 pub const INTEGRATOR_NAMES: &str =
-    "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet, implicit_euler";
+    "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet, implicit_euler, projective_dynamics";
 
 impl IntegratorConfig {
     /// Parses an integrator name (`"rk2"` is an alias of `"midpoint"`).
@@ -80,6 +85,7 @@ impl IntegratorConfig {
             "verlet" => Self::Verlet(VerletOptions::default()),
             "velocity_verlet" => Self::VelocityVerlet,
             "implicit_euler" | "backward_euler" => Self::ImplicitEuler(ImplicitOptions::default()),
+            "projective_dynamics" | "projective" => Self::ProjectiveDynamics(ProjectiveOptions::default()),
             _ => {
                 return Err(Error::UnknownName {
                     what: "integrator",
@@ -100,13 +106,14 @@ impl IntegratorConfig {
             Self::Verlet(_) => "verlet",
             Self::VelocityVerlet => "velocity_verlet",
             Self::ImplicitEuler(_) => "implicit_euler",
+            Self::ProjectiveDynamics(_) => "projective_dynamics",
         }
     }
 
     /// Order of accuracy in `dt`.
     pub fn order(&self) -> u32 {
         match self {
-            Self::Euler | Self::SymplecticEuler | Self::ImplicitEuler(_) => 1,
+            Self::Euler | Self::SymplecticEuler | Self::ImplicitEuler(_) | Self::ProjectiveDynamics(_) => 1,
             Self::Midpoint | Self::Verlet(_) | Self::VelocityVerlet => 2,
             Self::Rk4 => 4,
         }
@@ -114,7 +121,7 @@ impl IntegratorConfig {
 
     /// Whether the scheme is explicit (subject to [`crate::critical_dt`]).
     pub fn is_explicit(&self) -> bool {
-        !matches!(self, Self::ImplicitEuler(_))
+        !matches!(self, Self::ImplicitEuler(_) | Self::ProjectiveDynamics(_))
     }
 
     /// How far past [`crate::critical_dt`] (the limit `w h < 2`) this scheme stays stable:
@@ -154,6 +161,7 @@ impl IntegratorConfig {
                 })?;
                 Box::new(implicit_euler::ImplicitEuler::new(model, o)?)
             }
+            Self::ProjectiveDynamics(o) => Box::new(projective::ProjectiveDynamics::new(model, o)?),
         })
     }
 }
