@@ -47,11 +47,11 @@ pub use diagnostics::{angular_momentum, critical_dt, momentum};
 pub use error::{Error, Result};
 pub use forces::external::{ExternalForce, ExternalStats};
 pub use forces::{Energy, ForceField, energy};
+pub use integrate::{Acceleration, ProjectiveDynamics, ProjectiveOptions};
 pub use integrate::{
     INTEGRATOR_NAMES, ImplicitOptions, Integrator, IntegratorConfig, LinearSolver, Preconditioner, Step,
     StepStats, Unconverged,
 };
-pub use integrate::{Acceleration, ProjectiveDynamics, ProjectiveOptions};
 pub use model::{
     Anchor, Body, CollisionSettings, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle,
     ObstacleMesh, Plane, Shape, Sphere, SpringLaw, Springs,

@@ -3,8 +3,8 @@
 
 use hooke_core::forces::ForceField;
 use hooke_core::{
-    Acceleration, ClothSpec, ImplicitOptions, Integrator, IntegratorConfig, LinearSolver, Model, ModelBuilder,
-    ProjectiveDynamics, ProjectiveOptions, Simulation, SpringLaw, State, Step,
+    Acceleration, ClothSpec, ImplicitOptions, Integrator, IntegratorConfig, LinearSolver, Model,
+    ModelBuilder, ProjectiveDynamics, ProjectiveOptions, Simulation, SpringLaw, State, Step,
 };
 use nalgebra::Vector3;
 

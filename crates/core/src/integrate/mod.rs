@@ -71,8 +71,7 @@ pub enum IntegratorConfig {
 }
 
 /// The integrator names [`IntegratorConfig::from_name`] accepts.
-pub const INTEGRATOR_NAMES: &str =
-    "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet, implicit_euler, projective_dynamics";
+pub const INTEGRATOR_NAMES: &str = "euler, symplectic_euler, midpoint (rk2), rk4, verlet, velocity_verlet, implicit_euler, projective_dynamics";
 
 impl IntegratorConfig {
     /// Parses an integrator name (`"rk2"` is an alias of `"midpoint"`).

@@ -48,7 +48,9 @@
 //! zero velocity. Files: `options.rs` (the options), this file (the solver).
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky};
+use faer::sparse::linalg::cholesky::{
+    LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Conj, MatMut, Par, Side};
 use nalgebra::Vector3;
@@ -142,12 +144,18 @@ impl ProjectiveDynamics {
         }
         let sp = model.springs();
         let law = model.spring_law();
-        let k: Vec<f64> =
-            sp.stiffness.iter().zip(&sp.rest_length).map(|(&ks, &r)| law.effective_stiffness(ks, r)).collect();
+        let k: Vec<f64> = sp
+            .stiffness
+            .iter()
+            .zip(&sp.rest_length)
+            .map(|(&ks, &r)| law.effective_stiffness(ks, r))
+            .collect();
         let ends = &sp.ends;
         let (inc_offsets, incident) = adjacency(
             n,
-            ends.iter().enumerate().flat_map(|(s, &[i, j])| [(i as usize, 2 * s as u32), (j as usize, 2 * s as u32 + 1)]),
+            ends.iter()
+                .enumerate()
+                .flat_map(|(s, &[i, j])| [(i as usize, 2 * s as u32), (j as usize, 2 * s as u32 + 1)]),
         );
         let (anchor_offsets, anchors) =
             adjacency(n, model.anchors().iter().enumerate().map(|(a, an)| (an.particle as usize, a as u32)));
@@ -177,8 +185,13 @@ impl ProjectiveDynamics {
         };
         if !me.particle.is_empty() {
             let a = me.matrix(model, 1.0)?;
-            let sym = factorize_symbolic_cholesky(a.symbolic(), Side::Lower, SymmetricOrdering::Amd, Default::default())
-                .map_err(|e| Error::Solver(format!("symbolic Cholesky analysis failed: {e:?}")))?;
+            let sym = factorize_symbolic_cholesky(
+                a.symbolic(),
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                Default::default(),
+            )
+            .map_err(|e| Error::Solver(format!("symbolic Cholesky analysis failed: {e:?}")))?;
             me.buffer = MemBuffer::new(StackReq::any_of(&[
                 sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
                 sym.solve_in_place_scratch::<f64>(3, Par::Seq),
@@ -276,7 +289,8 @@ impl ProjectiveDynamics {
         let h2 = h * h;
         let (m, sp, anchors) = (model.masses(), model.springs(), model.anchors());
         let (y, k, c, free) = (&self.y, &self.k, &self.c, &self.free);
-        let (off, inc, aoff, alist) = (&self.inc_offsets, &self.incident, &self.anchor_offsets, &self.anchors);
+        let (off, inc, aoff, alist) =
+            (&self.inc_offsets, &self.incident, &self.anchor_offsets, &self.anchors);
         let particle = &self.particle;
         self.rhs0.par_iter_mut().enumerate().with_min_len(256).for_each(|(a, out)| {
             let p = particle[a] as usize;
@@ -321,8 +335,12 @@ impl ProjectiveDynamics {
             (&self.d, &self.k, &self.inc_offsets, &self.incident, &self.particle, &self.rhs0);
         let (cx, rest) = self.rhs.split_at_mut(nf);
         let (cy, cz) = rest.split_at_mut(nf);
-        cx.par_iter_mut().zip(cy.par_iter_mut()).zip(cz.par_iter_mut()).enumerate().with_min_len(256).for_each(
-            |(a, ((bx, by), bz))| {
+        cx.par_iter_mut()
+            .zip(cy.par_iter_mut())
+            .zip(cz.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(a, ((bx, by), bz))| {
                 let p = particle[a] as usize;
                 let mut acc = rhs0[a];
                 for &code in &inc[off[p] as usize..off[p + 1] as usize] {
@@ -331,8 +349,7 @@ impl ProjectiveDynamics {
                     if code % 2 == 0 { acc += jd } else { acc -= jd }
                 }
                 (*bx, *by, *bz) = (acc.x, acc.y, acc.z);
-            },
-        );
+            });
         if let Some(sym) = &self.sym {
             let llt = LltRef::new(sym, &self.l);
             llt.solve_in_place_with_conj(
@@ -376,9 +393,8 @@ impl Integrator for ProjectiveDynamics {
         for e in forces.externals() {
             e.add_forces(&cur.x, &cur.v, &mut self.f_ext);
         }
-        for i in 0..cur.x.len() {
-            self.y[i] =
-                if self.free[i] == u32::MAX { cur.x[i] } else { cur.x[i] + (cur.v[i] + self.f_ext[i] * (h * w[i])) * h };
+        for (i, (y, f)) in self.y.iter_mut().zip(&self.f_ext).enumerate() {
+            *y = if self.free[i] == u32::MAX { cur.x[i] } else { cur.x[i] + (cur.v[i] + f * (h * w[i])) * h };
         }
         self.constant_rhs(model, &cur.x, h);
         self.x.copy_from_slice(&self.y);

@@ -19,7 +19,11 @@ impl Acceleration {
         match name {
             "chebyshev" => Ok(Self::Chebyshev),
             "none" => Ok(Self::None),
-            _ => Err(Error::UnknownName { what: "acceleration", name: name.into(), expected: "chebyshev, none" }),
+            _ => Err(Error::UnknownName {
+                what: "acceleration",
+                name: name.into(),
+                expected: "chebyshev, none",
+            }),
         }
     }
 
