@@ -9,7 +9,7 @@ from typing_extensions import disjoint_base
 import numpy.typing as npt
 
 
-__all__ = ["_panic_for_tests", "Body", "Contacts", "colliding_points", "penetration", "tet_pairs", "mesh_tet_box", "Embedding", "Energy", "INTEGRATORS", "ImplicitEuler", "Model", "ModelBuilder", "NativeRecorder", "Simulation", "StepStats", "TetMesh", "TriMesh", "Verlet", "__version__", "mesh_box", "mesh_capsule", "mesh_embed", "mesh_load", "mesh_load_cleaned", "mesh_load_tets", "mesh_save", "mesh_save_tets", "mesh_export_frames", "mesh_sphere", "mesh_tetrahedralize", "mesh_torus", "read_recording_raw"]
+__all__ = ["_panic_for_tests", "Body", "Contacts", "colliding_points", "penetration", "tet_pairs", "mesh_tet_box", "Embedding", "Energy", "INTEGRATORS", "ImplicitEuler", "Model", "ModelBuilder", "NativeRecorder", "ProjectiveDynamics", "Simulation", "StepStats", "TetMesh", "TriMesh", "Verlet", "__version__", "mesh_box", "mesh_capsule", "mesh_embed", "mesh_load", "mesh_load_cleaned", "mesh_load_tets", "mesh_save", "mesh_save_tets", "mesh_export_frames", "mesh_sphere", "mesh_tetrahedralize", "mesh_torus", "read_recording_raw"]
 __version__: str
 INTEGRATORS: str
 

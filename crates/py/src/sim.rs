@@ -181,7 +181,8 @@ pub struct ProjectiveDynamics {
 #[pymethods]
 impl ProjectiveDynamics {
     #[new]
-    #[pyo3(signature = (iterations = 10, acceleration = Some("chebyshev"), rho = None))]
+    #[pyo3(signature = (iterations = 10, acceleration = Some("chebyshev"), rho = None),
+           text_signature = "(iterations=10, acceleration='chebyshev', rho=None)")]
     fn new(iterations: i64, acceleration: Option<&str>, rho: Option<f64>) -> PyResult<Self> {
         let iterations = crate::error::count("iterations", iterations)?;
         let acceleration = match acceleration {
