@@ -242,8 +242,9 @@ impl ProjectiveDynamics {
             .map_err(|e| Error::Solver(format!("assembling the projective dynamics matrix failed: {e:?}")))
     }
 
-    /// Factorises the matrix numerically for `h` (keeping the symbolic analysis).
-    fn refactor(&mut self, model: &Model, h: f64) -> Result<()> {
+    /// Factorises the matrix numerically for the step `h` (keeping the symbolic analysis);
+    /// a step does it itself when `h` differs from the last one factorised.
+    pub fn refactor(&mut self, model: &Model, h: f64) -> Result<()> {
         let a = self.matrix(model, h)?;
         let Some(sym) = &self.sym else { return Ok(()) };
         sym.factorize_numeric_llt(
