@@ -82,6 +82,7 @@ fn plain_iterations_never_raise_g_and_chebyshev_gets_closer() {
     let h = 1.0 / 30.0;
     let opts = |iterations, acceleration| ProjectiveOptions { iterations, acceleration, rho: None };
     let mut plain = ProjectiveDynamics::new(&model, opts(10, Acceleration::None)).unwrap();
+    plain.record_objective(true);
     let x_plain = one_step(&model, &state, &mut plain, h).x;
     let g = plain.objective_history();
     assert_eq!(g.len(), 11);

@@ -100,6 +100,8 @@ pub struct ProjectiveDynamics {
     rhs: Vec<f64>,
     f_ext: Vec<Vector3<f64>>,
     history: Vec<f64>,
+    /// Whether plain iterations record `g` (otherwise only the first and the last two).
+    record: bool,
 }
 
 impl std::fmt::Debug for ProjectiveDynamics {
@@ -181,6 +183,7 @@ impl ProjectiveDynamics {
             rhs: vec![0.0; 3 * particle.len()],
             f_ext: zeros(n),
             history: Vec::new(),
+            record: false,
             particle,
         };
         if !me.particle.is_empty() {
@@ -207,10 +210,17 @@ impl ProjectiveDynamics {
         &self.options
     }
 
-    /// `g` at the start and after each iteration of the last step (the test hook of the
-    /// descent property).
+    /// `g` at the start and after iterations of the last step: after every one with
+    /// Chebyshev acceleration or [`Self::record_objective`], else after the last two only
+    /// (each costs a pass over the springs).
     pub fn objective_history(&self) -> &[f64] {
         &self.history
+    }
+
+    /// Makes plain iterations record `g` after every iteration (the test hook of the descent
+    /// property).
+    pub fn record_objective(&mut self, on: bool) {
+        self.record = on;
     }
 
     /// The lower triangle of `M + h D + h^2 L` over the free particles.
@@ -270,12 +280,24 @@ impl ProjectiveDynamics {
             g += 0.5 * m[p] * (x[p] - self.y[p]).norm_squared();
         }
         let sp = model.springs();
-        for (s, &[i, j]) in sp.ends.iter().enumerate() {
-            let (i, j) = (i as usize, j as usize);
-            let p = x[i] - x[j];
-            let e = p.norm() - sp.rest_length[s];
-            g += 0.5 * h * self.c[s] * (p - (xn[i] - xn[j])).norm_squared() + 0.5 * h2 * self.k[s] * e * e;
-        }
+        // fixed chunks summed in order: the same bits on any thread count
+        let springs: Vec<f64> = (0..sp.len())
+            .into_par_iter()
+            .step_by(4096)
+            .map(|start| {
+                let mut acc = 0.0;
+                for s in start..(start + 4096).min(sp.len()) {
+                    let [i, j] = sp.ends[s];
+                    let (i, j) = (i as usize, j as usize);
+                    let p = x[i] - x[j];
+                    let e = p.norm() - sp.rest_length[s];
+                    acc += 0.5 * h * self.c[s] * (p - (xn[i] - xn[j])).norm_squared()
+                        + 0.5 * h2 * self.k[s] * e * e;
+                }
+                acc
+            })
+            .collect();
+        g += springs.iter().sum::<f64>();
         for an in model.anchors() {
             let i = an.particle as usize;
             g += 0.5 * h * an.damping * (x[i] - xn[i]).norm_squared()
@@ -417,8 +439,10 @@ impl Integrator for ProjectiveDynamics {
             if !accelerate || it + 1 < warm_up {
                 std::mem::swap(&mut self.x_prev, &mut self.x);
                 std::mem::swap(&mut self.x, &mut self.x_hat);
-                g_k = self.objective(model, &cur.x, &self.x, h);
-                self.history.push(g_k);
+                if self.record || accelerate || it + 2 >= iterations {
+                    g_k = self.objective(model, &cur.x, &self.x, h);
+                    self.history.push(g_k);
+                }
                 continue;
             }
             omega = if it + 1 == warm_up { 2.0 / (2.0 - rho * rho) } else { 4.0 / (4.0 - rho * rho * omega) };
