@@ -140,10 +140,12 @@ fn run<T: Send>(
     cell_size: Option<f64>,
     f: impl FnOnce(&collide::Bodies<'_>, &collide::Config) -> collide::Result<T> + Send,
 ) -> PyResult<T> {
-    let o = owned(positions, tets, body_ids)?;
-    let c = collide::Config { cell_size, self_collisions, ..collide::Config::default() };
-    c.validate().map_err(hooke_core::Error::from).py()?;
-    py.detach(|| f(&o.bodies(), &c)).map_err(hooke_core::Error::from).py()
+    crate::error::guarded("hooke.collide", || {
+        let o = owned(positions, tets, body_ids)?;
+        let c = collide::Config { cell_size, self_collisions, ..collide::Config::default() };
+        c.validate().map_err(hooke_core::Error::from).py()?;
+        py.detach(|| f(&o.bodies(), &c)).map_err(hooke_core::Error::from).py()
+    })
 }
 
 /// (K, 2) (vertex, tet) pairs: a vertex inside a tet of another body (or, with

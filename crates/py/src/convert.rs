@@ -53,7 +53,19 @@ impl<'a, 'py> pyo3::FromPyObject<'a, 'py> for Indices<'py> {
             let a = np.call_method1("asarray", (ob,))?;
             let kind: String = a.getattr("dtype")?.getattr("kind")?.extract()?;
             match kind.as_str() {
-                "i" | "u" => {}
+                "i" => {}
+                "u" => {
+                    // numpy's cast to int64 would wrap 2**63 to a negative index
+                    if a.getattr("size")?.extract::<usize>()? > 0 {
+                        let max: u64 = np.call_method1("max", (&a,))?.extract()?;
+                        if max > i64::MAX as u64 {
+                            return Err(crate::error::invalid_index(format!(
+                                "index {max} is out of range (at most {})",
+                                i64::MAX
+                            )));
+                        }
+                    }
+                }
                 "f" => {
                     let finite = np.call_method1("isfinite", (&a,))?;
                     let integral = np.call_method1("equal", (&a, np.call_method1("trunc", (&a,))?))?;
@@ -131,8 +143,17 @@ pub fn index_rows_u32<const K: usize>(
 }
 
 /// A non-negative Python int as an index.
-pub fn index(i: i64, what: &str) -> PyResult<usize> {
-    usize::try_from(i).map_err(|_| crate::error::invalid_index(format!("{what} index {i} is negative")))
+pub fn index<V: Copy + Default + PartialOrd + std::fmt::Display>(i: V, what: &str) -> PyResult<usize>
+where
+    usize: TryFrom<V>,
+{
+    usize::try_from(i).map_err(|_| {
+        crate::error::invalid_index(if i < V::default() {
+            format!("{what} index {i} is negative")
+        } else {
+            format!("{what} index {i} is out of range")
+        })
+    })
 }
 
 /// Vectors as a fresh `(N, 3)` float64 array.

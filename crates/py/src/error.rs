@@ -71,7 +71,7 @@ pub fn invalid_index(msg: String) -> PyErr {
 
 /// A count argument (`int`) as the unsigned type the core takes: `ValueError` naming it when it
 /// is negative or too large, where pyo3's own conversion raises a bare `OverflowError`.
-pub fn count<T: TryFrom<i64>>(name: &str, value: i64) -> PyResult<T> {
+pub fn count<T: TryFrom<V>, V: Copy + std::fmt::Display>(name: &str, value: V) -> PyResult<T> {
     T::try_from(value).map_err(|_| {
         pyo3::exceptions::PyValueError::new_err(format!(
             "{name} must be a non-negative integer in range, got {value}"
@@ -113,4 +113,10 @@ pub fn guard<T>(what: &str, f: impl FnOnce() -> T) -> PyResult<T> {
 #[pyfunction]
 pub fn _panic_for_tests() -> PyResult<()> {
     guard("_panic_for_tests", || panic!("deliberate panic"))
+}
+
+/// [`guard`] around an entry point's whole body (conversions and core calls alike): a panic
+/// becomes `hooke.InternalError`, an error it returns stays that error.
+pub fn guarded<T>(what: &str, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    guard(what, f)?
 }

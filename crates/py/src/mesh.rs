@@ -32,9 +32,11 @@ pub struct TriMesh {
 impl TriMesh {
     #[new]
     fn new(vertices: F64Like<'_>, triangles: I64Like<'_>) -> PyResult<Self> {
-        let v = rows3(&vertices, "vertices")?;
-        let t = index_rows_u32::<3>(&triangles, "triangles")?;
-        Ok(Self { inner: core::TriMesh::try_new(v, t).py()? })
+        crate::error::guarded("TriMesh()", || {
+            let v = rows3(&vertices, "vertices")?;
+            let t = index_rows_u32::<3>(&triangles, "triangles")?;
+            Ok(Self { inner: core::TriMesh::try_new(v, t).py()? })
+        })
     }
     /// Vertex positions (V, 3) [m].
     #[getter]
@@ -86,7 +88,7 @@ impl TetMesh {
     fn new(vertices: F64Like<'_>, tets: I64Like<'_>) -> PyResult<Self> {
         let v = rows3(&vertices, "vertices")?;
         let t = index_rows_u32::<4>(&tets, "tets")?;
-        Ok(Self { inner: core::TetMesh::try_new(v, t).py()? })
+        Ok(Self { inner: guard("TetMesh()", || core::TetMesh::try_new(v, t))?.py()? })
     }
     /// Vertex positions (V, 3) [m].
     #[getter]
@@ -123,16 +125,18 @@ impl TetMesh {
     /// min_aspect and mean_aspect (3 r_in / r_circ, 1 for a regular tet), poor (a dihedral
     /// angle below 10 or above 170 degrees), inverted.
     fn quality<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let q = self.inner.quality();
-        let d = PyDict::new(py);
-        d.set_item("tets", q.tets)?;
-        d.set_item("min_dihedral", q.min_dihedral)?;
-        d.set_item("max_dihedral", q.max_dihedral)?;
-        d.set_item("min_aspect", q.min_aspect)?;
-        d.set_item("mean_aspect", q.mean_aspect)?;
-        d.set_item("poor", q.poor)?;
-        d.set_item("inverted", q.inverted)?;
-        Ok(d)
+        crate::error::guarded("TetMesh.quality", || {
+            let q = self.inner.quality();
+            let d = PyDict::new(py);
+            d.set_item("tets", q.tets)?;
+            d.set_item("min_dihedral", q.min_dihedral)?;
+            d.set_item("max_dihedral", q.max_dihedral)?;
+            d.set_item("min_aspect", q.min_aspect)?;
+            d.set_item("mean_aspect", q.mean_aspect)?;
+            d.set_item("poor", q.poor)?;
+            d.set_item("inverted", q.inverted)?;
+            Ok(d)
+        })
     }
     fn __repr__(&self) -> String {
         format!("TetMesh(vertices={}, tets={})", self.inner.vertices.len(), self.inner.tets.len())
@@ -170,7 +174,7 @@ impl Embedding {
         tet_positions: F64Like<'py>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let x = rows3(&tet_positions, "tet_positions")?;
-        Ok(to_numpy3(py, &self.inner.apply(&x).py()?))
+        Ok(to_numpy3(py, &guard("Embedding.apply", || self.inner.apply(&x))?.py()?))
     }
     fn __len__(&self) -> usize {
         self.inner.tet_indices.len()
@@ -184,41 +188,51 @@ impl Embedding {
 #[pyfunction]
 #[pyo3(signature = (size = (1.0, 1.0, 1.0)))]
 pub fn mesh_box(size: (f64, f64, f64)) -> PyResult<TriMesh> {
-    Ok(TriMesh { inner: core::shapes::cuboid([size.0, size.1, size.2]).py()? })
+    crate::error::guarded("mesh.box", || {
+        Ok(TriMesh { inner: core::shapes::cuboid([size.0, size.1, size.2]).py()? })
+    })
 }
 
 /// An icosphere of `radius`, `subdivisions` times refined.
 #[pyfunction]
 #[pyo3(signature = (radius = 0.5, subdivisions = 3))]
-pub fn mesh_sphere(radius: f64, subdivisions: i64) -> PyResult<TriMesh> {
-    let subdivisions = crate::error::count("subdivisions", subdivisions)?;
-    Ok(TriMesh { inner: core::shapes::sphere(radius, subdivisions).py()? })
+pub fn mesh_sphere(radius: f64, subdivisions: i128) -> PyResult<TriMesh> {
+    crate::error::guarded("mesh.sphere", || {
+        let subdivisions = crate::error::count("subdivisions", subdivisions)?;
+        Ok(TriMesh { inner: core::shapes::sphere(radius, subdivisions).py()? })
+    })
 }
 
 /// A torus around the y axis.
 #[pyfunction]
 #[pyo3(signature = (major_radius = 0.5, minor_radius = 0.2, segments = 48, sides = 24))]
-pub fn mesh_torus(major_radius: f64, minor_radius: f64, segments: i64, sides: i64) -> PyResult<TriMesh> {
-    let (segments, sides) =
-        (crate::error::count("segments", segments)?, crate::error::count("sides", sides)?);
-    Ok(TriMesh { inner: core::shapes::torus(major_radius, minor_radius, segments, sides).py()? })
+pub fn mesh_torus(major_radius: f64, minor_radius: f64, segments: i128, sides: i128) -> PyResult<TriMesh> {
+    crate::error::guarded("mesh.torus", || {
+        let (segments, sides) =
+            (crate::error::count("segments", segments)?, crate::error::count("sides", sides)?);
+        Ok(TriMesh { inner: core::shapes::torus(major_radius, minor_radius, segments, sides).py()? })
+    })
 }
 
 /// A capsule along the y axis: cylinder `length` between hemispheres of `radius`.
 #[pyfunction]
 #[pyo3(signature = (radius = 0.25, length = 0.5, segments = 32, rings = 8))]
-pub fn mesh_capsule(radius: f64, length: f64, segments: i64, rings: i64) -> PyResult<TriMesh> {
-    let (segments, rings) =
-        (crate::error::count("segments", segments)?, crate::error::count("rings", rings)?);
-    Ok(TriMesh { inner: core::shapes::capsule(radius, length, segments, rings).py()? })
+pub fn mesh_capsule(radius: f64, length: f64, segments: i128, rings: i128) -> PyResult<TriMesh> {
+    crate::error::guarded("mesh.capsule", || {
+        let (segments, rings) =
+            (crate::error::count("segments", segments)?, crate::error::count("rings", rings)?);
+        Ok(TriMesh { inner: core::shapes::capsule(radius, length, segments, rings).py()? })
+    })
 }
 
 /// A box of extents `size` filled with a conforming grid of `divisions` cubes, six tets each.
 #[pyfunction]
 #[pyo3(signature = (size = (1.0, 1.0, 1.0), divisions = (4, 4, 4)))]
 pub fn mesh_tet_box(size: (f64, f64, f64), divisions: (usize, usize, usize)) -> PyResult<TetMesh> {
-    let d = [divisions.0, divisions.1, divisions.2];
-    Ok(TetMesh { inner: core::shapes::tet_box([size.0, size.1, size.2], d).py()? })
+    crate::error::guarded("mesh.tet_box", || {
+        let d = [divisions.0, divisions.1, divisions.2];
+        Ok(TetMesh { inner: core::shapes::tet_box([size.0, size.1, size.2], d).py()? })
+    })
 }
 
 /// Tetrahedralises a closed surface (see `hooke.mesh.tetrahedralize`).
@@ -229,7 +243,7 @@ pub fn mesh_tetrahedralize(
     surface: &TriMesh,
     spacing: f64,
     method: &str,
-    seed: i64,
+    seed: i128,
 ) -> PyResult<TetMesh> {
     let seed = crate::error::count("seed", seed)?;
     let options =
@@ -279,8 +293,10 @@ pub fn mesh_load_cleaned(py: Python<'_>, path: PathBuf) -> PyResult<(TriMesh, St
 /// Writes a surface file (.obj).
 #[pyfunction]
 pub fn mesh_save(py: Python<'_>, mesh: &TriMesh, path: PathBuf) -> PyResult<()> {
-    let m = &mesh.inner;
-    py.detach(|| core::io::save_surface(m, &path)).py()
+    crate::error::guarded("mesh.save", || {
+        let m = &mesh.inner;
+        py.detach(|| core::io::save_surface(m, &path)).py()
+    })
 }
 
 /// Reads a tet mesh file (.msh, .node/.ele, .vtu).
@@ -292,8 +308,10 @@ pub fn mesh_load_tets(py: Python<'_>, path: PathBuf) -> PyResult<TetMesh> {
 /// Writes a tet mesh file (.msh, .node/.ele, .vtu).
 #[pyfunction]
 pub fn mesh_save_tets(py: Python<'_>, mesh: &TetMesh, path: PathBuf) -> PyResult<()> {
-    let m = &mesh.inner;
-    py.detach(|| core::io::save_tets(m, &path)).py()
+    crate::error::guarded("mesh.save_tets", || {
+        let m = &mesh.inner;
+        py.detach(|| core::io::save_tets(m, &path)).py()
+    })
 }
 
 /// Writes frames of an export (see `hooke.Recording.export`): frame `k`'s `points[k]` (N, 3) to
@@ -316,66 +334,68 @@ pub fn mesh_export_frames(
     velocity: Option<Vec<F64Like<'_>>>,
     pvd: Option<(PathBuf, Vec<f64>, Vec<String>)>,
 ) -> PyResult<()> {
-    use hooke_core::mesh::io::{frame, series};
-    let format = frame::Format::from_name(format).py()?;
-    if points.len() != paths.len() {
-        return Err(hooke_core::Error::ShapeMismatch {
-            what: "points",
-            expected: paths.len(),
-            got: points.len(),
-        })
-        .py();
-    }
-    let points = points.iter().map(|p| rows3(p, "points")).collect::<PyResult<Vec<_>>>()?;
-    let velocity = match &velocity {
-        Some(v) if v.len() != paths.len() => {
+    crate::error::guarded("export", || {
+        use hooke_core::mesh::io::{frame, series};
+        let format = frame::Format::from_name(format).py()?;
+        if points.len() != paths.len() {
             return Err(hooke_core::Error::ShapeMismatch {
-                what: "velocity",
+                what: "points",
                 expected: paths.len(),
-                got: v.len(),
+                got: points.len(),
             })
             .py();
         }
-        Some(v) => Some(v.iter().map(|p| rows3(p, "velocity")).collect::<PyResult<Vec<_>>>()?),
-        None => None,
-    };
-    let triangles = index_rows_u32::<3>(&triangles, "triangles")?;
-    let tets = index_rows_u32::<4>(&tets, "tets")?;
-    let fields = [frame::CellField { name: "body", values: &body }];
-    let data: &[frame::CellField] = if body.is_empty() { &[] } else { &fields };
-    let cells = frame::Cells { points: &lone, triangles: &triangles, tets: &tets, data };
-    let frames: Vec<series::FrameFile> = paths
-        .into_iter()
-        .enumerate()
-        .map(|(k, path)| series::FrameFile {
-            path,
-            points: &points[k],
-            point_data: velocity
-                .iter()
-                .map(|v| frame::PointField { name: "velocity", values: &v[k] })
-                .collect(),
-        })
-        .collect();
-    if let Some((_, times, files)) = &pvd
-        && times.len() != files.len()
-    {
-        return Err(hooke_core::Error::ShapeMismatch {
-            what: "pvd times",
-            expected: files.len(),
-            got: times.len(),
-        })
-        .py();
-    }
-    py.detach(|| {
-        series::write_frames(format, &cells, &frames)?;
-        match &pvd {
-            Some((path, times, files)) => {
-                let entries: Vec<(f64, &str)> =
-                    times.iter().copied().zip(files.iter().map(String::as_str)).collect();
-                series::write_pvd(path, &entries)
+        let points = points.iter().map(|p| rows3(p, "points")).collect::<PyResult<Vec<_>>>()?;
+        let velocity = match &velocity {
+            Some(v) if v.len() != paths.len() => {
+                return Err(hooke_core::Error::ShapeMismatch {
+                    what: "velocity",
+                    expected: paths.len(),
+                    got: v.len(),
+                })
+                .py();
             }
-            None => Ok(()),
+            Some(v) => Some(v.iter().map(|p| rows3(p, "velocity")).collect::<PyResult<Vec<_>>>()?),
+            None => None,
+        };
+        let triangles = index_rows_u32::<3>(&triangles, "triangles")?;
+        let tets = index_rows_u32::<4>(&tets, "tets")?;
+        let fields = [frame::CellField { name: "body", values: &body }];
+        let data: &[frame::CellField] = if body.is_empty() { &[] } else { &fields };
+        let cells = frame::Cells { points: &lone, triangles: &triangles, tets: &tets, data };
+        let frames: Vec<series::FrameFile> = paths
+            .into_iter()
+            .enumerate()
+            .map(|(k, path)| series::FrameFile {
+                path,
+                points: &points[k],
+                point_data: velocity
+                    .iter()
+                    .map(|v| frame::PointField { name: "velocity", values: &v[k] })
+                    .collect(),
+            })
+            .collect();
+        if let Some((_, times, files)) = &pvd
+            && times.len() != files.len()
+        {
+            return Err(hooke_core::Error::ShapeMismatch {
+                what: "pvd times",
+                expected: files.len(),
+                got: times.len(),
+            })
+            .py();
         }
+        py.detach(|| {
+            series::write_frames(format, &cells, &frames)?;
+            match &pvd {
+                Some((path, times, files)) => {
+                    let entries: Vec<(f64, &str)> =
+                        times.iter().copied().zip(files.iter().map(String::as_str)).collect();
+                    series::write_pvd(path, &entries)
+                }
+                None => Ok(()),
+            }
+        })
+        .py()
     })
-    .py()
 }

@@ -32,12 +32,14 @@ impl ModelBuilder {
     #[new]
     #[pyo3(signature = (gravity = None, spring_law = "linear"))]
     fn new(gravity: Option<F64Like<'_>>, spring_law: &str) -> PyResult<Self> {
-        let mut inner = core::ModelBuilder::new();
-        inner.set_spring_law(core::SpringLaw::from_name(spring_law).py()?);
-        if let Some(g) = gravity {
-            inner.set_gravity(vec3(&g, "gravity")?).py()?;
-        }
-        Ok(Self { inner })
+        crate::error::guarded("ModelBuilder()", || {
+            let mut inner = core::ModelBuilder::new();
+            inner.set_spring_law(core::SpringLaw::from_name(spring_law).py()?);
+            if let Some(g) = gravity {
+                inner.set_gravity(vec3(&g, "gravity")?).py()?;
+            }
+            Ok(Self { inner })
+        })
     }
 
     /// Number of particles added so far.
@@ -60,12 +62,14 @@ impl ModelBuilder {
         mass: f64,
         velocity: Option<F64Like<'_>>,
     ) -> PyResult<usize> {
-        let x = vec3(&position, "position")?;
-        let v = match velocity {
-            Some(v) => vec3(&v, "velocity")?,
-            None => [0.0; 3],
-        };
-        self.inner.add_particle(x, mass, v).py()
+        crate::error::guarded("ModelBuilder.add_particle", || {
+            let x = vec3(&position, "position")?;
+            let v = match velocity {
+                Some(v) => vec3(&v, "velocity")?,
+                None => [0.0; 3],
+            };
+            self.inner.add_particle(x, mass, v).py()
+        })
     }
 
     /// Adds particles at `positions` (N, 3); `masses` a scalar or (N,); returns their indices.
@@ -77,41 +81,45 @@ impl ModelBuilder {
         masses: Option<F64Like<'py>>,
         velocities: Option<F64Like<'py>>,
     ) -> PyResult<Bound<'py, PyArray1<i64>>> {
-        let x = rows3(&positions, "positions")?;
-        let n = x.len();
-        let m = match masses {
-            Some(m) => scalar_or_n(&m, n, "masses")?,
-            None => vec![1.0; n],
-        };
-        let v = match velocities {
-            Some(v) => {
-                let v = rows3(&v, "velocities")?;
-                if v.len() != n {
-                    return Err(PyValueError::new_err(format!(
-                        "velocities must have shape ({n}, 3), got ({}, 3)",
-                        v.len()
-                    )));
+        crate::error::guarded("ModelBuilder.add_particles", || {
+            let x = rows3(&positions, "positions")?;
+            let n = x.len();
+            let m = match masses {
+                Some(m) => scalar_or_n(&m, n, "masses")?,
+                None => vec![1.0; n],
+            };
+            let v = match velocities {
+                Some(v) => {
+                    let v = rows3(&v, "velocities")?;
+                    if v.len() != n {
+                        return Err(PyValueError::new_err(format!(
+                            "velocities must have shape ({n}, 3), got ({}, 3)",
+                            v.len()
+                        )));
+                    }
+                    v
                 }
-                v
-            }
-            None => vec![nalgebra::Vector3::zeros(); n],
-        };
-        let ids = self.inner.add_particles(&x, &m, &v).py()?;
-        Ok(ids.map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
+                None => vec![nalgebra::Vector3::zeros(); n],
+            };
+            let ids = self.inner.add_particles(&x, &m, &v).py()?;
+            Ok(ids.map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
+        })
     }
 
     /// Adds a spring with damper; `rest_length=None` takes the current distance. Returns its index.
     #[pyo3(signature = (i, j, stiffness = 100.0, damping = 0.1, rest_length = None))]
     fn add_spring(
         &mut self,
-        i: i64,
-        j: i64,
+        i: i128,
+        j: i128,
         stiffness: f64,
         damping: f64,
         rest_length: Option<f64>,
     ) -> PyResult<usize> {
-        let (i, j) = (index(i, "particle")?, index(j, "particle")?);
-        self.inner.add_spring(i, j, stiffness, damping, rest_length).map(|s| s as usize).py()
+        crate::error::guarded("ModelBuilder.add_spring", || {
+            let (i, j) = (index(i, "particle")?, index(j, "particle")?);
+            self.inner.add_spring(i, j, stiffness, damping, rest_length).map(|s| s as usize).py()
+        })
     }
 
     /// Adds springs for `pairs` (S, 2); parameters scalars or (S,). Returns their indices.
@@ -124,60 +132,68 @@ impl ModelBuilder {
         damping: Option<F64Like<'py>>,
         rest_lengths: Option<F64Like<'py>>,
     ) -> PyResult<Bound<'py, PyArray1<i64>>> {
-        let pairs = index_rows::<2>(&pairs, "pairs")?;
-        let s = pairs.len();
-        let k = stiffness.map_or(Ok(vec![100.0; s]), |a| scalar_or_n(&a, s, "stiffness"))?;
-        let c = damping.map_or(Ok(vec![0.1; s]), |a| scalar_or_n(&a, s, "damping"))?;
-        let rest = match rest_lengths {
-            Some(a) => scalar_or_n(&a, s, "rest_lengths")?.into_iter().map(Some).collect(),
-            None => vec![None; s],
-        };
-        let ids = self.inner.add_springs(&pairs, &k, &c, &rest).py()?;
-        Ok(ids.map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
+        crate::error::guarded("ModelBuilder.add_springs", || {
+            let pairs = index_rows::<2>(&pairs, "pairs")?;
+            let s = pairs.len();
+            let k = stiffness.map_or(Ok(vec![100.0; s]), |a| scalar_or_n(&a, s, "stiffness"))?;
+            let c = damping.map_or(Ok(vec![0.1; s]), |a| scalar_or_n(&a, s, "damping"))?;
+            let rest = match rest_lengths {
+                Some(a) => scalar_or_n(&a, s, "rest_lengths")?.into_iter().map(Some).collect(),
+                None => vec![None; s],
+            };
+            let ids = self.inner.add_springs(&pairs, &k, &c, &rest).py()?;
+            Ok(ids.map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
+        })
     }
 
     /// Pins particles (an index or a sequence of indices): they never move.
     fn fix(&mut self, indices: I64Like<'_>) -> PyResult<()> {
-        let view = indices.as_array();
-        let mut ids = Vec::with_capacity(view.len());
-        for &i in view.iter() {
-            match index(i, "particle") {
-                Ok(i) => ids.push(i),
-                Err(e) => {
-                    // an index out of range before the negative one is the first error
-                    self.inner.check_particles(&ids).py()?;
-                    return Err(e);
+        crate::error::guarded("ModelBuilder.fix", || {
+            let view = indices.as_array();
+            let mut ids = Vec::with_capacity(view.len());
+            for &i in view.iter() {
+                match index(i, "particle") {
+                    Ok(i) => ids.push(i),
+                    Err(e) => {
+                        // an index out of range before the negative one is the first error
+                        self.inner.check_particles(&ids).py()?;
+                        return Err(e);
+                    }
                 }
             }
-        }
-        self.inner.fix_all(&ids).py()
+            self.inner.fix_all(&ids).py()
+        })
     }
 
     /// Ties particle `i` to `target` (default: where it is now) by a zero-length spring.
     #[pyo3(signature = (i, target = None, stiffness = 100.0, damping = 0.0))]
     fn add_anchor(
         &mut self,
-        i: i64,
+        i: i128,
         target: Option<F64Like<'_>>,
         stiffness: f64,
         damping: f64,
     ) -> PyResult<usize> {
-        let t = target.map(|t| vec3(&t, "target")).transpose()?;
-        self.inner.add_anchor(index(i, "particle")?, t, stiffness, damping).map(|a| a as usize).py()
+        crate::error::guarded("ModelBuilder.add_anchor", || {
+            let t = target.map(|t| vec3(&t, "target")).transpose()?;
+            self.inner.add_anchor(index(i, "particle")?, t, stiffness, damping).map(|a| a as usize).py()
+        })
     }
 
     /// Adds a distance constraint, `kind` "equal" or "max" (projected by the Verlet integrator).
     #[pyo3(signature = (i, j, length = None, kind = "equal"))]
     fn add_distance_constraint(
         &mut self,
-        i: i64,
-        j: i64,
+        i: i128,
+        j: i128,
         length: Option<f64>,
         kind: &str,
     ) -> PyResult<usize> {
-        let kind = core::DistanceKind::from_name(kind).py()?;
-        let (i, j) = (index(i, "particle")?, index(j, "particle")?);
-        self.inner.add_distance_constraint(i, j, length, kind).map(|c| c as usize).py()
+        crate::error::guarded("ModelBuilder.add_distance_constraint", || {
+            let kind = core::DistanceKind::from_name(kind).py()?;
+            let (i, j) = (index(i, "particle")?, index(j, "particle")?);
+            self.inner.add_distance_constraint(i, j, length, kind).map(|c| c as usize).py()
+        })
     }
 
     /// Adds a half-space obstacle (solid below the plane, `normal` pointing out).
@@ -190,9 +206,11 @@ impl ModelBuilder {
         damping: f64,
         friction: f64,
     ) -> PyResult<usize> {
-        let p = point.map_or(Ok([0.0; 3]), |p| vec3(&p, "point"))?;
-        let n = normal.map_or(Ok([0.0, 1.0, 0.0]), |n| vec3(&n, "normal"))?;
-        self.inner.add_plane(p, n, stiffness, damping, friction).map(|o| o as usize).py()
+        crate::error::guarded("ModelBuilder.add_plane", || {
+            let p = point.map_or(Ok([0.0; 3]), |p| vec3(&p, "point"))?;
+            let n = normal.map_or(Ok([0.0, 1.0, 0.0]), |n| vec3(&n, "normal"))?;
+            self.inner.add_plane(p, n, stiffness, damping, friction).map(|o| o as usize).py()
+        })
     }
 
     /// Adds a solid ball obstacle.
@@ -205,8 +223,10 @@ impl ModelBuilder {
         damping: f64,
         friction: f64,
     ) -> PyResult<usize> {
-        let c = center.map_or(Ok([0.0; 3]), |c| vec3(&c, "center"))?;
-        self.inner.add_sphere(c, radius, stiffness, damping, friction).map(|o| o as usize).py()
+        crate::error::guarded("ModelBuilder.add_sphere", || {
+            let c = center.map_or(Ok([0.0; 3]), |c| vec3(&c, "center"))?;
+            self.inner.add_sphere(c, radius, stiffness, damping, friction).map(|o| o as usize).py()
+        })
     }
 
     /// Adds a static closed triangle mesh obstacle (`vertices` (V, 3), `triangles` (F, 3),
@@ -220,10 +240,12 @@ impl ModelBuilder {
         stiffness: f64,
         damping: f64,
     ) -> PyResult<usize> {
-        let v = rows3(&vertices, "vertices")?;
-        let t = crate::convert::index_rows_u32::<3>(&triangles, "triangles")?;
-        let surface = core::mesh::TriMesh::try_new(v, t).py()?;
-        self.inner.add_obstacle_mesh(surface, stiffness, damping).py()
+        crate::error::guarded("ModelBuilder.add_obstacle_mesh", || {
+            let v = rows3(&vertices, "vertices")?;
+            let t = crate::convert::index_rows_u32::<3>(&triangles, "triangles")?;
+            let surface = core::mesh::TriMesh::try_new(v, t).py()?;
+            self.inner.add_obstacle_mesh(surface, stiffness, damping).py()
+        })
     }
 
     /// Turns on collisions between soft bodies (and, with `self_collisions`, within one):
@@ -242,15 +264,17 @@ impl ModelBuilder {
         cell_size: Option<f64>,
         friction: f64,
     ) -> PyResult<()> {
-        self.inner
-            .enable_collisions(core::CollisionSettings {
-                stiffness,
-                damping,
-                self_collisions,
-                cell_size,
-                friction,
-            })
-            .py()
+        crate::error::guarded("ModelBuilder.enable_collisions", || {
+            self.inner
+                .enable_collisions(core::CollisionSettings {
+                    stiffness,
+                    damping,
+                    self_collisions,
+                    cell_size,
+                    friction,
+                })
+                .py()
+        })
     }
 
     /// Adds a cloth grid in the plane y = origin[1] (rows along z, cols along x, `mass` in
@@ -263,8 +287,8 @@ impl ModelBuilder {
     )]
     fn add_cloth(
         &mut self,
-        rows: i64,
-        cols: i64,
+        rows: i128,
+        cols: i128,
         size: Option<F64Like<'_>>,
         origin: Option<F64Like<'_>>,
         mass: f64,
@@ -275,36 +299,38 @@ impl ModelBuilder {
         bend: bool,
         anchor_stiffness: f64,
     ) -> PyResult<Body> {
-        let size = match size {
-            Some(s) => {
-                let v = s.as_array();
-                if v.shape() != [2] {
-                    return Err(PyValueError::new_err(format!(
-                        "size must have shape (2,), got {:?}",
-                        v.shape()
-                    )));
+        crate::error::guarded("ModelBuilder.add_cloth", || {
+            let size = match size {
+                Some(s) => {
+                    let v = s.as_array();
+                    if v.shape() != [2] {
+                        return Err(PyValueError::new_err(format!(
+                            "size must have shape (2,), got {:?}",
+                            v.shape()
+                        )));
+                    }
+                    [v[[0]], v[[1]]]
                 }
-                [v[[0]], v[[1]]]
-            }
-            None => [1.0, 1.0],
-        };
-        let origin = origin.map_or(Ok([0.0, 1.0, 0.0]), |o| vec3(&o, "origin"))?;
-        let (rows, cols) = (crate::error::count("rows", rows)?, crate::error::count("cols", cols)?);
-        let spec = core::ClothSpec {
-            rows,
-            cols,
-            size,
-            origin,
-            mass,
-            stiffness,
-            damping,
-            structural,
-            shear,
-            bend,
-            anchor_stiffness,
-        };
-        let body = self.inner.all_or_nothing(|b| b.add_cloth(&spec)).py()?;
-        Ok(Body { inner: body })
+                None => [1.0, 1.0],
+            };
+            let origin = origin.map_or(Ok([0.0, 1.0, 0.0]), |o| vec3(&o, "origin"))?;
+            let (rows, cols) = (crate::error::count("rows", rows)?, crate::error::count("cols", cols)?);
+            let spec = core::ClothSpec {
+                rows,
+                cols,
+                size,
+                origin,
+                mass,
+                stiffness,
+                damping,
+                structural,
+                shear,
+                bend,
+                anchor_stiffness,
+            };
+            let body = self.inner.all_or_nothing(|b| b.add_cloth(&spec)).py()?;
+            Ok(Body { inner: body })
+        })
     }
 
     /// Adds a rope of `segments` springs from `start` to `end` (`mass` in total); returns its `Body`.
@@ -313,16 +339,18 @@ impl ModelBuilder {
         &mut self,
         start: F64Like<'_>,
         end: F64Like<'_>,
-        segments: i64,
+        segments: i128,
         mass: f64,
         stiffness: f64,
         damping: f64,
     ) -> PyResult<Body> {
-        let (a, b) = (vec3(&start, "start")?, vec3(&end, "end")?);
-        let segments = crate::error::count("segments", segments)?;
-        let body =
-            self.inner.all_or_nothing(|m| m.add_rope(a, b, segments, mass, stiffness, damping)).py()?;
-        Ok(Body { inner: body })
+        crate::error::guarded("ModelBuilder.add_rope", || {
+            let (a, b) = (vec3(&start, "start")?, vec3(&end, "end")?);
+            let segments = crate::error::count("segments", segments)?;
+            let body =
+                self.inner.all_or_nothing(|m| m.add_rope(a, b, segments, mass, stiffness, damping)).py()?;
+            Ok(Body { inner: body })
+        })
     }
 
     /// Adds a soft body from a `TetMesh`: every vertex a particle, every unique edge a spring
@@ -340,22 +368,24 @@ impl ModelBuilder {
         damping: f64,
         surface: Option<&crate::mesh::TriMesh>,
     ) -> PyResult<Body> {
-        // a warning raised as an error also leaves the builder as it was
-        let body = self.inner.all_or_nothing(|b| {
-            let body = b
-                .add_soft_body(&tetmesh.inner, density, stiffness, damping, surface.map(|s| &s.inner))
-                .py()?;
-            if let Some(e) = &body.embedding {
-                crate::mesh::warn_if_extrapolated(py, e, "add_soft_body's surface", 1)?;
-            }
-            Ok::<_, PyErr>(body)
-        })?;
-        Ok(Body { inner: body })
+        crate::error::guarded("ModelBuilder.add_soft_body", || {
+            // a warning raised as an error also leaves the builder as it was
+            let body = self.inner.all_or_nothing(|b| {
+                let body = b
+                    .add_soft_body(&tetmesh.inner, density, stiffness, damping, surface.map(|s| &s.inner))
+                    .py()?;
+                if let Some(e) = &body.embedding {
+                    crate::mesh::warn_if_extrapolated(py, e, "add_soft_body's surface", 1)?;
+                }
+                Ok::<_, PyErr>(body)
+            })?;
+            Ok(Body { inner: body })
+        })
     }
 
     /// Validates everything and returns the immutable `Model`.
     fn build(&self) -> PyResult<Model> {
-        Ok(Model { inner: self.inner.build().py()? })
+        crate::error::guarded("ModelBuilder.build", || Ok(Model { inner: self.inner.build().py()? }))
     }
 }
 
@@ -497,14 +527,16 @@ impl Body {
         py: Python<'py>,
         positions: F64Like<'py>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let x = rows3(&positions, "positions")?;
-        if let Some(&p) = self.inner.particles.iter().find(|&&p| p as usize >= x.len()) {
-            return Err(crate::error::invalid_index(format!(
-                "positions has {} rows but the body uses particle {p}",
-                x.len()
-            )));
-        }
-        Ok(to_numpy3(py, &self.inner.surface_vertices(&x)))
+        crate::error::guarded("Body.surface_vertices", || {
+            let x = rows3(&positions, "positions")?;
+            if let Some(&p) = self.inner.particles.iter().find(|&&p| p as usize >= x.len()) {
+                return Err(crate::error::invalid_index(format!(
+                    "positions has {} rows but the body uses particle {p}",
+                    x.len()
+                )));
+            }
+            Ok(to_numpy3(py, &self.inner.surface_vertices(&x)))
+        })
     }
     fn __len__(&self) -> usize {
         self.inner.particles.len()

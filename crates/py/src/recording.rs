@@ -31,24 +31,26 @@ impl NativeRecorder {
         compression: Option<&str>,
         draw: Option<Vec<String>>,
     ) -> PyResult<Self> {
-        let compression = Compression::from_name(compression).map_err(to_py)?;
-        let draw = match draw {
-            Some(names) => Draw::from_names(&names).map_err(to_py)?,
-            None => Draw::DEFAULT,
-        };
-        Ok(Self {
-            inner: hooke_record::Recorder::create(&path, &sim.inner, compression, draw).map_err(to_py)?,
+        crate::error::guarded("Recorder()", || {
+            let compression = Compression::from_name(compression).map_err(to_py)?;
+            let draw = match draw {
+                Some(names) => Draw::from_names(&names).map_err(to_py)?,
+                None => Draw::DEFAULT,
+            };
+            Ok(Self {
+                inner: hooke_record::Recorder::create(&path, &sim.inner, compression, draw).map_err(to_py)?,
+            })
         })
     }
     /// Logs the simulation's current state (with a scene update if at most 60 per simulated
     /// second allow, or `force_scene`).
     #[pyo3(signature = (sim, force_scene = false))]
     fn log(&mut self, mut sim: PyRefMut<'_, Simulation>, force_scene: bool) -> PyResult<()> {
-        self.inner.log(&mut sim.inner, force_scene).map_err(to_py)
+        crate::error::guarded("Recorder.log", || self.inner.log(&mut sim.inner, force_scene).map_err(to_py))
     }
     /// Writes only a scene update of the current state.
     fn log_scene(&mut self, sim: PyRef<'_, Simulation>) -> PyResult<()> {
-        self.inner.log_scene(&sim.inner).map_err(to_py)
+        crate::error::guarded("Recorder.log_scene", || self.inner.log_scene(&sim.inner).map_err(to_py))
     }
     /// Whether the last logged frame carried a scene update.
     #[getter]
@@ -57,7 +59,7 @@ impl NativeRecorder {
     }
     /// Writes the summary and closes the file (idempotent).
     fn finish(&mut self) -> PyResult<()> {
-        self.inner.finish().map_err(to_py)
+        crate::error::guarded("Recorder.finish", || self.inner.finish().map_err(to_py))
     }
     /// Frames logged so far.
     #[getter]

@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyRuntimeWarning, PyTypeError};
 use pyo3::prelude::*;
 
 use crate::convert::{rows3, to_numpy_vec, to_numpy3};
-use crate::error::IntoPyResult;
+use crate::error::{IntoPyResult, guard};
 use crate::model::Model;
 
 /// How long [`Simulation::step`] runs without the GIL before it checks for signals (Ctrl-C).
@@ -301,9 +301,10 @@ impl Simulation {
             Some(obj) => integrator_config(&obj)?,
             None => core::IntegratorConfig::Rk4,
         };
-        let mut inner = core::Simulation::new(model.get().inner.clone(), config, dt).py()?;
+        let mut inner =
+            guard("Simulation()", || core::Simulation::new(model.get().inner.clone(), config, dt))?.py()?;
         // contacts between soft bodies and mesh obstacles, if the model asks for them
-        hooke_collide::attach::attach(&mut inner).py()?;
+        guard("Simulation()", || hooke_collide::attach::attach(&mut inner))?.py()?;
         for msg in inner.setup_warnings() {
             let category = py.get_type::<PyRuntimeWarning>();
             PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
@@ -399,23 +400,23 @@ impl Simulation {
     /// Replaces all positions, (N, 3).
     fn set_positions(&mut self, x: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
         let x = rows3(&x, "positions")?;
-        self.inner.set_positions(&x).py()
+        guard("Simulation.set_positions", || self.inner.set_positions(&x))?.py()
     }
     /// Replaces all velocities, (N, 3); pinned particles stay at rest.
     fn set_velocities(&mut self, v: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
         let v = rows3(&v, "velocities")?;
-        self.inner.set_velocities(&v).py()
+        guard("Simulation.set_velocities", || self.inner.set_velocities(&v))?.py()
     }
     /// Total force [N] on every particle at the current state, (N, 3).
     fn forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let f = self.inner.forces().py()?;
+        let f = guard("Simulation.forces", || self.inner.forces())?.py()?;
         Ok(to_numpy3(py, &f))
     }
     /// The true Jacobians `(K, D) = (df/dx, df/dv)` at the current state over all 3N degrees
     /// of freedom, unclamped, as `((rows, cols, values), (rows, cols, values))` triplets whose
     /// duplicates sum (`stiffness_matrix()` and `damping_matrix()` wrap them in scipy).
     fn jacobian_triplets<'py>(&mut self, py: Python<'py>) -> PyResult<(Triplets<'py>, Triplets<'py>)> {
-        let (k, d) = self.inner.jacobians().py()?;
+        let (k, d) = guard("Simulation.jacobian_triplets", || self.inner.jacobians())?.py()?;
         let conv = |t: hooke_core::forces::jacobian::Triplets| {
             let idx = |v: Vec<usize>| v.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py);
             (idx(t.rows), idx(t.cols), t.values.into_pyarray(py))
@@ -424,7 +425,7 @@ impl Simulation {
     }
     /// Kinetic, spring, gravity and contact energy [J] of the current state.
     fn energy(&mut self) -> PyResult<Energy> {
-        let e = self.inner.energy().py()?;
+        let e = guard("Simulation.energy", || self.inner.energy())?.py()?;
         Ok(Energy {
             kinetic: e.kinetic,
             spring: e.spring,
@@ -449,7 +450,7 @@ impl Simulation {
     /// The collision contacts of the current state (empty without collisions): one row per
     /// (penetrating particle, body it penetrates).
     fn contacts(&mut self) -> PyResult<crate::collide::Contacts> {
-        self.inner.refresh_externals().py()?;
+        guard("Simulation.contacts", || self.inner.refresh_externals())?.py()?;
         Ok(match hooke_collide::model::last_contacts(&self.inner) {
             Some(c) => crate::collide::Contacts::from(c),
             None => crate::collide::Contacts::from(&hooke_collide::Contacts::default()),

@@ -52,6 +52,9 @@ pub struct TetMesh {
     pub tets: Vec<[u32; 4]>,
 }
 
+/// The largest vertex coordinate a mesh takes: a volume (the cube of a length) stays finite.
+const MAX_COORDINATE: f64 = 1e100;
+
 fn check_vertices(vertices: &[Vector3<f64>]) -> Result<()> {
     if vertices.len() > u32::MAX as usize {
         return Err(Error::Mesh(format!("{} vertices do not fit u32 indices", vertices.len())));
@@ -62,6 +65,17 @@ fn check_vertices(vertices: &[Vector3<f64>]) -> Result<()> {
                 what: "vertex",
                 index: i,
                 reason: format!("coordinates must be finite, got [{}, {}, {}]", v.x, v.y, v.z),
+            });
+        }
+        if v.iter().any(|c| c.abs() > MAX_COORDINATE) {
+            return Err(Error::InvalidMesh {
+                what: "vertex",
+                index: i,
+                reason: format!(
+                    "coordinates must be at most {MAX_COORDINATE:e} in magnitude (areas and volumes \
+                     overflow beyond), got [{:e}, {:e}, {:e}]",
+                    v.x, v.y, v.z
+                ),
             });
         }
     }
@@ -362,11 +376,17 @@ impl TetMesh {
             let v6 = tet_volume6(&p[0], &p[1], &p[2], &p[3]);
             let scale = (1..4).map(|k| (p[k] - p[0]).norm()).fold(0.0, f64::max);
             if v6.abs().is_nan() || v6.abs() <= 1e-12 * scale * scale * scale {
-                return Err(Error::InvalidMesh {
-                    what: "tet",
-                    index: t,
-                    reason: format!("is degenerate (volume {:.3e})", v6 / 6.0),
-                });
+                let reason = if v6 == 0.0 || v6.is_nan() {
+                    format!("is degenerate (volume {:.3e})", v6 / 6.0)
+                } else {
+                    format!(
+                        "is a sliver or needle (too poor in quality): its volume {:.3e} is below 1e-12 \
+                         of its longest edge cubed ({:.3e})",
+                        v6.abs() / 6.0,
+                        scale * scale * scale
+                    )
+                };
+                return Err(Error::InvalidMesh { what: "tet", index: t, reason });
             }
             if v6 < 0.0 {
                 tet.swap(2, 3);

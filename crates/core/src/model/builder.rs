@@ -57,6 +57,10 @@ pub(super) fn check_new_particle(i: usize, x: &Vector3<f64>, mass: f64, v: &Vect
     if !(mass.is_finite() && mass > 0.0) {
         return Err(bad(format!("mass must be finite and > 0, got {mass}")));
     }
+    // below that (subnormals included) 1/mass and force/mass overflow to infinity
+    if mass < 1e-300 {
+        return Err(bad(format!("mass must be >= 1e-300 (1/mass overflows below), got {mass:e}")));
+    }
     if i >= u32::MAX as usize {
         return Err(bad("too many particles (at most 2^32 - 1)".into()));
     }
@@ -262,6 +266,18 @@ impl ModelBuilder {
         non_negative(stiffness, "stiffness").map_err(bad)?;
         non_negative(damping, "damping").map_err(bad)?;
         let rest = rest_length.unwrap_or_else(|| (self.positions[j] - self.positions[i]).norm());
+        if rest_length.is_none() && rest.is_infinite() {
+            return Err(bad(format!(
+                "the rest length (the particles' current distance) overflows: particles {i} and {j} are \
+                 too far apart (positions [{:e}, {:e}, {:e}] and [{:e}, {:e}, {:e}] m)",
+                self.positions[i].x,
+                self.positions[i].y,
+                self.positions[i].z,
+                self.positions[j].x,
+                self.positions[j].y,
+                self.positions[j].z
+            )));
+        }
         non_negative(rest, "rest length").map_err(bad)?;
         if self.law == SpringLaw::Strain && rest == 0.0 {
             return Err(bad("rest length must be > 0 under the strain law (it divides by l0)".into()));

@@ -263,6 +263,21 @@ impl ImplicitEuler {
     }
 }
 
+/// Beyond this coordinate magnitude [m] the squared lengths of the springs' Jacobians overflow.
+const MAX_POSITION: f64 = 1e100;
+
+/// The error that names the first particle whose position is too large for the implicit solve
+/// (checked before each step: otherwise the solve fails, blaming compressed springs, or the
+/// state turns non-finite); `None` when all are within range.
+fn huge_position(x: &[Vector3<f64>]) -> Option<Error> {
+    let (i, p) = x.iter().enumerate().find(|(_, p)| p.amax() > MAX_POSITION)?;
+    Some(Error::Solver(format!(
+        "particle {i}'s position [{:e}, {:e}, {:e}] m is too large for implicit Euler: positions must \
+         be within {MAX_POSITION:e} m of the origin (squared lengths overflow beyond)",
+        p.x, p.y, p.z
+    )))
+}
+
 impl Integrator for ImplicitEuler {
     fn name(&self) -> &'static str {
         "implicit_euler"
@@ -274,6 +289,9 @@ impl Integrator for ImplicitEuler {
         let w = model.inv_masses();
         let m = model.masses();
         let mut stats = StepStats::default();
+        if let Some(e) = huge_position(&cur.x) {
+            return Err(e);
+        }
         // Newton iteration 1 (Baraff-Witkin): linearised at (x0, v0)
         forces.eval(model, &cur.x, &cur.v, &mut self.f);
         self.assemble(model, forces, &cur.x, &cur.v, h);

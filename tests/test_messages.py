@@ -1,0 +1,117 @@
+"""Issue 20, item 11: each unclear message of the issue, now naming the argument, index or file."""
+
+import threading
+
+import numpy as np
+import pytest
+
+import hooke
+from hooke.scene_file import load_scene
+
+
+def test_negative_counts_name_the_argument() -> None:
+    with pytest.raises(ValueError, match=r"rows must be a non-negative integer in range, got -1"):
+        hooke.ModelBuilder().add_cloth(rows=-1)
+    with pytest.raises(ValueError, match=r"subdivisions must be a non-negative integer in range, got -2"):
+        hooke.mesh.sphere(subdivisions=-2)
+    with pytest.raises(ValueError, match=r"seed must be a non-negative integer in range, got -3"):
+        hooke.mesh.tetrahedralize(hooke.mesh.box(), 0.5, seed=-3)
+
+
+def test_a_huge_segment_count_names_segments() -> None:
+    b = hooke.ModelBuilder()
+    with pytest.raises((MemoryError, ValueError), match=r"segments"):
+        b.add_rope((0, 0, 0), (1, 0, 0), segments=2**64 - 1)
+    with pytest.raises((MemoryError, ValueError), match=r"segments"):
+        b.add_rope((0, 0, 0), (1, 0, 0), segments=2**63 - 1)
+    assert b.particle_count == 0
+
+
+def test_a_subnormal_mass_is_refused_at_the_builder() -> None:
+    b = hooke.ModelBuilder()
+    b.add_particle((0, 0, 0))
+    with pytest.raises(ValueError, match=r"particle 1: mass must be >= 1e-300.*got 1e-320"):
+        b.add_particle((1, 0, 0), mass=1e-320)
+    with pytest.raises(ValueError, match=r"particle 2: mass must be >= 1e-300"):
+        b.add_particles([[0, 1, 0], [0, 2, 0]], masses=[1.0, 1e-310])
+    b.add_particle((1, 0, 0), mass=1e-300)  # the smallest accepted
+    assert b.particle_count == 2
+
+
+def test_numpy_scalars_are_numbers() -> None:
+    b = hooke.ModelBuilder()
+    b.add_particle((0, 0, 0), mass=np.float32(2.0))
+    sim = hooke.Simulation(b.build(), dt=np.float64(1e-3))
+    sim.run(seconds=np.float32(0.01), progress=False)
+    assert sim.steps == 10
+
+
+def test_a_uint64_index_beyond_int64_is_out_of_range_not_negative() -> None:
+    b = hooke.ModelBuilder()
+    b.add_particle((0, 0, 0)); b.add_particle((1, 0, 0))
+    big = np.array([2**63], dtype=np.uint64)
+    with pytest.raises(IndexError, match=r"index 9223372036854775808 is out of range"):
+        b.fix(big)
+    with pytest.raises(IndexError, match=r"index 9223372036854775808 is out of range"):
+        b.add_springs(np.array([[0, 2**63]], dtype=np.uint64))
+    with pytest.raises(IndexError, match=r"index 9223372036854775808 is out of range"):
+        b.add_spring(np.uint64(2**63), 0)
+
+
+def test_huge_coordinates_and_needles_are_named_as_such() -> None:
+    box = hooke.mesh.box()
+    with pytest.raises(ValueError, match=r"vertex 0: coordinates must be at most 1e100 in magnitude"):
+        hooke.TriMesh(box.vertices * 1e200, box.triangles)
+    with pytest.raises(ValueError, match=r"vertex \d+: coordinates must be at most 1e100"):
+        hooke.TetMesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]) * 1e200, [[0, 1, 2, 3]])
+    # a needle: three corners within 1e-3 of each other, the fourth 1e7 away
+    needle = [[0, 0, 0], [1e-3, 0, 0], [0, 1e-3, 0], [0, 0, 1e7]]
+    with pytest.raises(ValueError, match=r"tet 0: is a sliver or needle \(too poor in quality\)"):
+        hooke.TetMesh(needle, [[0, 1, 2, 3]])
+    # exactly flat stays "degenerate"
+    with pytest.raises(ValueError, match=r"tet 0: is degenerate"):
+        hooke.TetMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2, 3]])
+
+
+@pytest.mark.parametrize("solver", ["cholesky", "cg"])
+def test_huge_positions_under_implicit_euler_are_named(solver: str) -> None:
+    b = hooke.ModelBuilder()
+    a = b.add_particle((1e200, 0, 0)); c = b.add_particle((0, 0, 0))
+    with pytest.raises(ValueError, match=r"spring 0: the rest length .* overflows: particles 0 and 1 are too far apart"):
+        b.add_spring(a, c, stiffness=100.0)
+    b.add_spring(a, c, stiffness=100.0, rest_length=1.0)
+    sim = hooke.Simulation(b.build(), integrator=hooke.ImplicitEuler(solver=solver), dt=1e-3)
+    with pytest.raises(hooke.SolverError, match=r"particle 0's position \[1e200, 0e0, 0e0\] m is too large") as info:
+        sim.step()
+    assert "compressed springs" not in str(info.value)
+    np.testing.assert_array_equal(sim.positions[0], [1e200, 0, 0])  # the state is kept
+
+
+def test_scene_type_errors_name_the_file_and_the_key(tmp_path) -> None:
+    path = tmp_path / "scene.toml"
+    path.write_text('[simulation]\ndt = 1e-3\nseconds = 0.1\n[model]\ngravity = [0.0, "down", 0.0]\n')
+    with pytest.raises(ValueError, match=r"scene\.toml.*\[model\].*gravity.*3 numbers.*'down'"):
+        load_scene(path)
+    path.write_text('[simulation]\ndt = "fast"\n')
+    with pytest.raises(ValueError, match=r"scene\.toml.*dt must be a number, got 'fast'"):
+        load_scene(path)
+
+
+def test_two_threads_on_one_simulation_get_a_clear_error() -> None:
+    b = hooke.ModelBuilder()
+    for k in range(200):
+        b.add_particle((k, 0, 0))
+    b.add_springs([[k, k + 1] for k in range(199)])
+    sim = hooke.Simulation(b.build(), integrator="symplectic_euler", dt=1e-4)
+    errors = []
+    worker = threading.Thread(target=lambda: sim.step(200_000))  # long: holds the simulation
+    worker.start()
+    while worker.is_alive() and not errors:
+        try:
+            sim.step(0)  # from this thread, while the worker steps (the GIL is released there)
+        except RuntimeError as e:
+            errors.append(e)
+    worker.join()
+    assert errors, "the worker finished before this thread could try"
+    assert "Simulation is busy in another thread" in str(errors[0])
+    assert sim.steps == 200_000
