@@ -95,6 +95,15 @@ def test_scene_type_errors_name_the_file_and_the_key(tmp_path) -> None:
     path.write_text('[simulation]\ndt = "fast"\n')
     with pytest.raises(ValueError, match=r"scene\.toml.*dt must be a number, got 'fast'"):
         load_scene(path)
+    path.write_text('[simulation]\ndt = 1e-3\n[simulation.integrator]\nname = "implicit_euler"\ntolerance = "tight"\n')
+    with pytest.raises(ValueError, match=r"scene\.toml: \[simulation\]\.integrator: tolerance: .*'tight'"):
+        load_scene(path)
+    path.write_text('[[soft_body]]\nsurface = {shape = "sphere", radius = "big"}\nspacing = 0.2\n')
+    with pytest.raises(ValueError, match=r"scene\.toml: \[\[soft_body\]\] #1: surface \(sphere\): radius must be a number, got 'big'"):
+        load_scene(path)
+    path.write_text('[[soft_body]]\nmesh = "nope.obj"\nspacing = 0.1\n')
+    with pytest.raises(FileNotFoundError, match=r"nope\.obj"):
+        load_scene(path)
 
 
 def test_two_threads_on_one_simulation_get_a_clear_error() -> None:

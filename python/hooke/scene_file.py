@@ -190,13 +190,20 @@ def _integrator(where: str, spec: Any) -> Any:
     if isinstance(spec, Mapping):
         opts = dict(spec)
         name = opts.pop("name", None)
-        try:
-            if name == "implicit_euler":
-                return ImplicitEuler(**opts)
-            if name == "verlet":
-                return Verlet(**opts)
-        except TypeError as e:
-            raise ValueError(f"{where}.integrator: {e}") from None
+        cls = {"implicit_euler": ImplicitEuler, "verlet": Verlet}.get(name)
+        if cls is not None:
+            try:
+                return cls(**opts)
+            except TypeError as e:
+                # name the key: the first option that the class refuses on its own
+                for key, value in opts.items():
+                    try:
+                        cls(**{key: value})
+                    except TypeError as one:
+                        raise ValueError(f"{where}.integrator: {key}: {one} (got {_describe(value)})") from None
+                    except ValueError:
+                        pass
+                raise ValueError(f"{where}.integrator: {e}") from None
         raise ValueError(f"{where}.integrator: name must be \"implicit_euler\" or \"verlet\" in a table, got {name!r}")
     raise ValueError(f"{where}.integrator: expected a name or a table, got {type(spec).__name__}")
 
