@@ -56,6 +56,8 @@ def test_a_uint64_index_beyond_int64_is_out_of_range_not_negative() -> None:
         b.add_springs(np.array([[0, 2**63]], dtype=np.uint64))
     with pytest.raises(IndexError, match=r"index 9223372036854775808 is out of range"):
         b.add_spring(np.uint64(2**63), 0)
+    with pytest.raises(IndexError, match=r"index 18446744073709551616 is out of range \(beyond int64\)"):
+        b.fix([0, 2**64 - 1])  # numpy makes this list float64
 
 
 def test_huge_coordinates_and_needles_are_named_as_such() -> None:

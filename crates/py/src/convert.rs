@@ -50,7 +50,13 @@ impl<'a, 'py> pyo3::FromPyObject<'a, 'py> for Indices<'py> {
     fn extract(ob: pyo3::Borrowed<'a, 'py, pyo3::PyAny>) -> PyResult<Self> {
         if ob.cast::<numpy::PyArrayDyn<i64>>().is_err() {
             let np = ob.py().import("numpy")?;
-            let a = np.call_method1("asarray", (ob,))?;
+            let a = np.call_method1("asarray", (ob,)).map_err(|e| {
+                if e.is_instance_of::<pyo3::exceptions::PyOverflowError>(ob.py()) {
+                    crate::error::invalid_index(format!("an index is out of range (beyond int64): {e}"))
+                } else {
+                    e
+                }
+            })?;
             let kind: String = a.getattr("dtype")?.getattr("kind")?.extract()?;
             match kind.as_str() {
                 "i" => {}
@@ -75,6 +81,16 @@ impl<'a, 'py> pyo3::FromPyObject<'a, 'py> for Indices<'py> {
                         return Err(pyo3::exceptions::PyTypeError::new_err(
                             "indices must be integers, got a number with a fractional part (or not finite)",
                         ));
+                    }
+                    if a.getattr("size")?.extract::<usize>()? > 0 {
+                        // the cast to int64 would overflow (or wrap) beyond 2**63
+                        let max: f64 =
+                            np.call_method1("max", (np.call_method1("abs", (&a,))?,))?.extract()?;
+                        if max >= 9.223_372_036_854_775_808e18 {
+                            return Err(crate::error::invalid_index(format!(
+                                "index {max:.0} is out of range (beyond int64)"
+                            )));
+                        }
                     }
                 }
                 _ => {

@@ -319,7 +319,7 @@ impl Simulation {
     /// run Python's signal handlers, so that Ctrl-C (`KeyboardInterrupt`) stops it after a
     /// whole step.
     #[pyo3(signature = (n = 1))]
-    fn step(&mut self, py: Python<'_>, n: i64) -> PyResult<()> {
+    fn step(&mut self, py: Python<'_>, n: i128) -> PyResult<()> {
         let mut left = crate::error::count("n (steps)", n)?;
         let mut worst: Option<f64> = None;
         while left > 0 {
