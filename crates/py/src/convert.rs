@@ -86,7 +86,7 @@ impl<'a, 'py> pyo3::FromPyObject<'a, 'py> for Indices<'py> {
                         // the cast to int64 would overflow (or wrap) beyond 2**63
                         let max: f64 =
                             np.call_method1("max", (np.call_method1("abs", (&a,))?,))?.extract()?;
-                        if max >= 9.223_372_036_854_775_808e18 {
+                        if max >= 2f64.powi(63) {
                             return Err(crate::error::invalid_index(format!(
                                 "index {max:.0} is out of range (beyond int64)"
                             )));
