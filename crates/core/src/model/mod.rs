@@ -76,6 +76,20 @@ impl Model {
     pub fn fixed(&self) -> &[bool] {
         &self.fixed
     }
+    /// The numbering of the free (unpinned) particles that the implicit solvers' systems use:
+    /// `(free, particle)`, with `free[p]` the free index of particle `p` (`u32::MAX` if pinned)
+    /// and `particle[a]` the particle of free index `a`, ascending.
+    pub fn free_numbering(&self) -> (Vec<u32>, Vec<u32>) {
+        let mut free = vec![u32::MAX; self.fixed.len()];
+        let mut particle = Vec::new();
+        for (p, (slot, &fixed)) in free.iter_mut().zip(&self.fixed).enumerate() {
+            if !fixed {
+                *slot = particle.len() as u32;
+                particle.push(p as u32);
+            }
+        }
+        (free, particle)
+    }
     /// The springs.
     pub fn springs(&self) -> &Springs {
         &self.springs

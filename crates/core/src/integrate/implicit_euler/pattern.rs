@@ -29,15 +29,7 @@ pub(super) struct Pattern {
 
 impl Pattern {
     pub(super) fn new(model: &Model) -> Self {
-        let n = model.particle_count();
-        let mut free = vec![u32::MAX; n];
-        let mut particle = Vec::new();
-        for (p, (slot, &fixed)) in free.iter_mut().zip(model.fixed()).enumerate() {
-            if !fixed {
-                *slot = particle.len() as u32;
-                particle.push(p as u32);
-            }
-        }
+        let (free, particle) = model.free_numbering();
         let nf = particle.len();
         // block rows of each block column: itself and its free spring neighbours, ascending
         let mut rows: Vec<Vec<u32>> = (0..nf as u32).map(|a| vec![a]).collect();

@@ -136,14 +136,7 @@ impl ProjectiveDynamics {
     pub fn new(model: &Model, options: ProjectiveOptions) -> Result<Self> {
         options.validate()?;
         let n = model.particle_count();
-        let mut free = vec![u32::MAX; n];
-        let mut particle = Vec::new();
-        for (p, (slot, &fixed)) in free.iter_mut().zip(model.fixed()).enumerate() {
-            if !fixed {
-                *slot = particle.len() as u32;
-                particle.push(p as u32);
-            }
-        }
+        let (free, particle) = model.free_numbering();
         let sp = model.springs();
         let law = model.spring_law();
         let k: Vec<f64> = sp
