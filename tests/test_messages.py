@@ -108,21 +108,17 @@ def test_scene_type_errors_name_the_file_and_the_key(tmp_path) -> None:
         load_scene(path)
 
 
-def test_two_threads_on_one_simulation_get_a_clear_error() -> None:
+def test_two_threads_stepping_one_simulation_take_turns() -> None:
+    """Two threads stepping one simulation serialise (chunk by chunk); no step is lost and none
+    raises pyo3's "Already borrowed"."""
     b = hooke.ModelBuilder()
     for k in range(200):
         b.add_particle((k, 0, 0))
     b.add_springs([[k, k + 1] for k in range(199)])
     sim = hooke.Simulation(b.build(), integrator="symplectic_euler", dt=1e-4)
-    errors = []
-    worker = threading.Thread(target=lambda: sim.step(200_000))  # long: holds the simulation
-    worker.start()
-    while worker.is_alive() and not errors:
-        try:
-            sim.step(0)  # from this thread, while the worker steps (the GIL is released there)
-        except RuntimeError as e:
-            errors.append(e)
-    worker.join()
-    assert errors, "the worker finished before this thread could try"
-    assert "Simulation is busy in another thread" in str(errors[0])
-    assert sim.steps == 200_000
+    workers = [threading.Thread(target=lambda: sim.step(30_000)) for _ in range(2)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    assert sim.steps == 60_000

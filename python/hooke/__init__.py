@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from . import _native, collide, mesh
 from ._errors import DivergenceError, InternalError, InvalidIndexError, SolverError
-from ._native import Body, Contacts, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, ProjectiveDynamics, StepStats, TetMesh, TriMesh, Verlet
+from ._native import Body, Contacts, Drag, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, ProjectiveDynamics, Snapshot, StepStats, TetMesh, TriMesh, Verlet
 from .recording import Recorder, Recording, read_recording
 from .simulation import Simulation
 from .sweep import grid, sweep  # the function shadows the module: from hooke.sweep import ... still works
@@ -31,6 +31,7 @@ __all__ = [
     "DivergenceError",
     "InternalError",
     "Embedding",
+    "Drag",
     "Energy",
     "ImplicitEuler",
     "ProjectiveDynamics",
@@ -40,6 +41,7 @@ __all__ = [
     "Recorder",
     "Recording",
     "Simulation",
+    "Snapshot",
     "SolverError",
     "StepStats",
     "TetMesh",

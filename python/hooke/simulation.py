@@ -64,22 +64,6 @@ class Simulation(_native.Simulation):
         _, (rows, cols, values) = self.jacobian_triplets()
         return _csr(rows, cols, values, 3 * self.model.particle_count)
 
-    def step(self, n: int = 1) -> None:
-        """Advances ``n`` steps of ``dt`` (the GIL is released meanwhile); ``DivergenceError``
-        when the simulation blows up (the last state that passed the check is kept).
-
-        A simulation steps in one thread at a time: a second thread stepping it meanwhile gets
-        a ``RuntimeError`` saying it is busy.
-        """
-        try:
-            super().step(n)
-        except RuntimeError as e:
-            # pyo3's "Already borrowed": the native step holds the simulation, GIL released
-            if type(e) is RuntimeError and str(e).startswith("Already"):
-                raise RuntimeError("this Simulation is busy in another thread (a step or run is in progress "
-                                   "there); use one Simulation per thread, or a lock") from None
-            raise
-
     def run(self, seconds: float, progress: bool = True, recorder: Optional[Any] = None) -> None:
         """Simulates ``seconds`` more (rounded to whole steps of ``dt``).
 

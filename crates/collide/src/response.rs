@@ -467,6 +467,14 @@ impl ExternalForce for ContactForces {
         self.contacts.iter().map(|c| 0.5 * kc * c.depth(x).max(0.0).powi(2)).sum()
     }
 
+    fn update_contacts(&mut self, update: &hooke_core::ContactUpdate) -> Option<[f64; 3]> {
+        let p = &mut self.params;
+        p.stiffness = update.stiffness.unwrap_or(p.stiffness);
+        p.damping = update.damping.unwrap_or(p.damping);
+        p.friction = update.friction.unwrap_or(p.friction);
+        Some([p.stiffness, p.damping, p.friction])
+    }
+
     fn stats(&self) -> ExternalStats {
         self.stats
     }

@@ -45,7 +45,8 @@ pub use builders::ClothSpec;
 pub use constraints::{Projection, VerletOptions};
 pub use diagnostics::{angular_momentum, critical_dt, momentum};
 pub use error::{Error, Result};
-pub use forces::external::{ExternalForce, ExternalStats};
+pub use forces::drag::Drag;
+pub use forces::external::{ContactUpdate, ExternalForce, ExternalStats};
 pub use forces::{Energy, ForceField, energy};
 pub use integrate::{Acceleration, ProjectiveDynamics, ProjectiveOptions};
 pub use integrate::{
@@ -56,5 +57,5 @@ pub use model::{
     Anchor, Body, CollisionSettings, DistanceConstraint, DistanceKind, Model, ModelBuilder, Obstacle,
     ObstacleMesh, Plane, Shape, Sphere, SpringLaw, Springs,
 };
-pub use simulation::Simulation;
+pub use simulation::{Simulation, SpringSelection};
 pub use state::State;

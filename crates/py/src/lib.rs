@@ -7,6 +7,7 @@ mod convert;
 mod error;
 mod mesh;
 mod model;
+mod options;
 mod recording;
 mod sim;
 
@@ -39,11 +40,13 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(collide::tet_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(collide::penetration, m)?)?;
     m.add_class::<sim::Simulation>()?;
-    m.add_class::<sim::Verlet>()?;
-    m.add_class::<sim::ImplicitEuler>()?;
-    m.add_class::<sim::ProjectiveDynamics>()?;
+    m.add_class::<options::Verlet>()?;
+    m.add_class::<options::ImplicitEuler>()?;
+    m.add_class::<options::ProjectiveDynamics>()?;
     m.add_class::<sim::Energy>()?;
     m.add_class::<sim::StepStats>()?;
+    m.add_class::<sim::Drag>()?;
+    m.add_class::<sim::Snapshot>()?;
     m.add_class::<recording::NativeRecorder>()?;
     m.add_function(wrap_pyfunction!(recording::read_recording_raw, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -467,6 +467,43 @@ impl Model {
     fn obstacle_mesh_count(&self) -> usize {
         self.inner.obstacle_meshes().len()
     }
+    /// The plane and sphere obstacles, as dicts: `{"kind": "plane", "point", "normal", ...}` or
+    /// `{"kind": "sphere", "center", "radius", ...}`, each with its `stiffness`, `damping` and
+    /// `friction`.
+    #[getter]
+    fn obstacles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let out = PyList::empty(py);
+        for o in self.inner.obstacles() {
+            let d = pyo3::types::PyDict::new(py);
+            match o.shape {
+                core::Shape::Plane(p) => {
+                    d.set_item("kind", "plane")?;
+                    d.set_item("point", crate::convert::to_numpy_vec(py, &p.point))?;
+                    d.set_item("normal", crate::convert::to_numpy_vec(py, &p.normal))?;
+                }
+                core::Shape::Sphere(s) => {
+                    d.set_item("kind", "sphere")?;
+                    d.set_item("center", crate::convert::to_numpy_vec(py, &s.center))?;
+                    d.set_item("radius", s.radius)?;
+                }
+            }
+            d.set_item("stiffness", o.stiffness)?;
+            d.set_item("damping", o.damping)?;
+            d.set_item("friction", o.friction)?;
+            out.append(d)?;
+        }
+        Ok(out)
+    }
+    /// The static mesh obstacles' surfaces, as `(vertices (V, 3), triangles (T, 3))` pairs.
+    #[getter]
+    fn obstacle_meshes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let out = PyList::empty(py);
+        for m in self.inner.obstacle_meshes() {
+            let pair = (to_numpy3(py, &m.surface.vertices), indices_to_numpy(py, &m.surface.triangles));
+            out.append(pair)?;
+        }
+        Ok(out)
+    }
     /// Number of distance constraints.
     #[getter]
     fn constraint_count(&self) -> usize {

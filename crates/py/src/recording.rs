@@ -38,19 +38,23 @@ impl NativeRecorder {
                 None => Draw::DEFAULT,
             };
             Ok(Self {
-                inner: hooke_record::Recorder::create(&path, &sim.inner, compression, draw).map_err(to_py)?,
+                inner: hooke_record::Recorder::create(&path, &sim.lock(sim.py()).sim, compression, draw)
+                    .map_err(to_py)?,
             })
         })
     }
     /// Logs the simulation's current state (with a scene update if at most 60 per simulated
     /// second allow, or `force_scene`).
     #[pyo3(signature = (sim, force_scene = false))]
-    fn log(&mut self, mut sim: PyRefMut<'_, Simulation>, force_scene: bool) -> PyResult<()> {
-        crate::error::guarded("Recorder.log", || self.inner.log(&mut sim.inner, force_scene).map_err(to_py))
+    fn log(&mut self, sim: PyRef<'_, Simulation>, force_scene: bool) -> PyResult<()> {
+        let mut g = sim.lock(sim.py());
+        crate::error::guarded("Recorder.log", || self.inner.log(&mut g.sim, force_scene).map_err(to_py))
     }
     /// Writes only a scene update of the current state.
     fn log_scene(&mut self, sim: PyRef<'_, Simulation>) -> PyResult<()> {
-        crate::error::guarded("Recorder.log_scene", || self.inner.log_scene(&sim.inner).map_err(to_py))
+        crate::error::guarded("Recorder.log_scene", || {
+            self.inner.log_scene(&sim.lock(sim.py()).sim).map_err(to_py)
+        })
     }
     /// Whether the last logged frame carried a scene update.
     #[getter]

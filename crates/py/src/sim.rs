@@ -1,225 +1,24 @@
-//! `Simulation`, its integrator options and the small result types.
+//! `Simulation` and the small result types (`Energy`, `StepStats`, `Drag`, `Snapshot`).
+//!
+//! The core simulation sits behind a mutex, so that one Python thread can step it (the GIL
+//! released) while another reads it: a reader waits for the step chunk in progress (at most
+//! [`SIGNAL_CHECK`] of steps) and then sees one consistent state. Two stepping threads take
+//! turns chunk by chunk.
 
 use std::ffi::CString;
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
 use hooke_core as core;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
-use pyo3::exceptions::{PyRuntimeWarning, PyTypeError};
+use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
 
-use crate::convert::{rows3, to_numpy_vec, to_numpy3};
+use crate::convert::{indices1_to_numpy, rows3, to_numpy_vec, to_numpy3, vec3};
 use crate::error::{IntoPyResult, guard};
 use crate::model::Model;
 
 /// How long [`Simulation::step`] runs without the GIL before it checks for signals (Ctrl-C).
 const SIGNAL_CHECK: std::time::Duration = std::time::Duration::from_millis(50);
-
-/// Position Verlet with constraint projection, as an integrator option object.
-///
-/// >>> import hooke
-/// >>> hooke.Verlet(constraint_iterations=10).constraint_iterations
-/// 10
-#[pyclass(module = "hooke._native", frozen)]
-#[derive(Clone)]
-pub struct Verlet {
-    inner: core::VerletOptions,
-}
-
-#[pymethods]
-impl Verlet {
-    #[new]
-    #[pyo3(signature = (constraint_iterations = 20, tolerance = 0.0, project_obstacles = true, projection = "shake"))]
-    fn new(
-        constraint_iterations: i64,
-        tolerance: f64,
-        project_obstacles: bool,
-        projection: &str,
-    ) -> PyResult<Self> {
-        let constraint_iterations = crate::error::count("constraint_iterations", constraint_iterations)?;
-        let projection = core::Projection::from_name(projection).py()?;
-        let inner = core::VerletOptions { constraint_iterations, tolerance, project_obstacles, projection };
-        Ok(Self { inner })
-    }
-    /// Gauss-Seidel sweeps per step.
-    #[getter]
-    fn constraint_iterations(&self) -> u32 {
-        self.inner.constraint_iterations
-    }
-    /// Early-exit violation [m] (0: always all sweeps).
-    #[getter]
-    fn tolerance(&self) -> f64 {
-        self.inner.tolerance
-    }
-    /// Whether obstacles are projected as non-penetration constraints.
-    #[getter]
-    fn project_obstacles(&self) -> bool {
-        self.inner.project_obstacles
-    }
-    /// How distance constraints are corrected: "shake" (along the rod at the start of the
-    /// step; keeps Verlet second order) or "seed" (the lecture's rule, along the predicted
-    /// rod; a first-order drag).
-    #[getter]
-    fn projection(&self) -> &'static str {
-        self.inner.projection.name()
-    }
-    fn __repr__(&self) -> String {
-        let yes_no = |b: bool| if b { "True" } else { "False" };
-        format!(
-            "Verlet(constraint_iterations={}, tolerance={}, project_obstacles={}, projection={:?})",
-            self.inner.constraint_iterations,
-            self.inner.tolerance,
-            yes_no(self.inner.project_obstacles),
-            self.inner.projection.name()
-        )
-    }
-}
-
-/// Implicit (backward) Euler, Baraff-Witkin step with optional Newton iterations, as an
-/// integrator option object.
-///
-/// >>> import hooke
-/// >>> hooke.ImplicitEuler(solver="cholesky").solver
-/// 'cholesky'
-#[pyclass(module = "hooke._native", frozen)]
-#[derive(Clone)]
-pub struct ImplicitEuler {
-    inner: core::ImplicitOptions,
-}
-
-#[pymethods]
-impl ImplicitEuler {
-    #[new]
-    #[pyo3(signature = (solver = "cg", tolerance = 1e-8, max_iterations = 500, newton_iterations = 1,
-                        clamp_compression = true, preconditioner = "multigrid", on_unconverged = "warn"))]
-    fn new(
-        solver: &str,
-        tolerance: f64,
-        max_iterations: i64,
-        newton_iterations: i64,
-        clamp_compression: bool,
-        preconditioner: &str,
-        on_unconverged: &str,
-    ) -> PyResult<Self> {
-        let max_iterations = crate::error::count("max_iterations", max_iterations)?;
-        let newton_iterations = crate::error::count("newton_iterations", newton_iterations)?;
-        let inner = core::ImplicitOptions {
-            solver: core::LinearSolver::from_name(solver).py()?,
-            tolerance,
-            max_iterations,
-            newton_iterations,
-            clamp_compression,
-            preconditioner: core::Preconditioner::from_name(preconditioner).py()?,
-            on_unconverged: core::Unconverged::from_name(on_unconverged).py()?,
-        };
-        inner.validate().py()?;
-        Ok(Self { inner })
-    }
-    /// "cg" (preconditioned conjugate gradients) or "cholesky" (sparse LLT).
-    #[getter]
-    fn solver(&self) -> &'static str {
-        self.inner.solver.name()
-    }
-    /// Relative residual at which conjugate gradients stop.
-    #[getter]
-    fn tolerance(&self) -> f64 {
-        self.inner.tolerance
-    }
-    /// Iteration cap of conjugate gradients per Newton iteration.
-    #[getter]
-    fn max_iterations(&self) -> u32 {
-        self.inner.max_iterations
-    }
-    /// Newton iterations per step (1: the Baraff-Witkin step).
-    #[getter]
-    fn newton_iterations(&self) -> u32 {
-        self.inner.newton_iterations
-    }
-    /// Whether compressed springs' negative transverse stiffness is clamped at zero.
-    #[getter]
-    fn clamp_compression(&self) -> bool {
-        self.inner.clamp_compression
-    }
-    /// "none", "jacobi", "block_jacobi" or "multigrid" (smoothed-aggregation algebraic
-    /// multigrid, the default; coupled contacts fall back to block Jacobi).
-    #[getter]
-    fn preconditioner(&self) -> &'static str {
-        self.inner.preconditioner.name()
-    }
-    /// What a step whose solve ends above the tolerance does: "warn" (a RuntimeWarning, once
-    /// per simulation; the default), "raise" (`hooke.SolverError`, the state kept) or "ignore".
-    #[getter]
-    fn on_unconverged(&self) -> &'static str {
-        self.inner.on_unconverged.name()
-    }
-    fn __repr__(&self) -> String {
-        format!(
-            "ImplicitEuler(solver={:?}, tolerance={:e}, max_iterations={}, newton_iterations={}, \
-             clamp_compression={}, preconditioner={:?}, on_unconverged={:?})",
-            self.inner.solver.name(),
-            self.inner.tolerance,
-            self.inner.max_iterations,
-            self.inner.newton_iterations,
-            if self.inner.clamp_compression { "True" } else { "False" },
-            self.inner.preconditioner.name(),
-            self.inner.on_unconverged.name()
-        )
-    }
-}
-
-/// Projective dynamics (the local/global solver of Liu et al. 2013, with Wang's Chebyshev
-/// acceleration), as an integrator option object.
-///
-/// >>> import hooke
-/// >>> hooke.ProjectiveDynamics(iterations=20).iterations
-/// 20
-#[pyclass(module = "hooke._native", frozen)]
-#[derive(Clone)]
-pub struct ProjectiveDynamics {
-    inner: core::ProjectiveOptions,
-}
-
-#[pymethods]
-impl ProjectiveDynamics {
-    #[new]
-    #[pyo3(signature = (iterations = 10, acceleration = Some("chebyshev"), rho = None),
-           text_signature = "(iterations=10, acceleration='chebyshev', rho=None)")]
-    fn new(iterations: i64, acceleration: Option<&str>, rho: Option<f64>) -> PyResult<Self> {
-        let iterations = crate::error::count("iterations", iterations)?;
-        let acceleration = match acceleration {
-            Some(name) => core::Acceleration::from_name(name).py()?,
-            None => core::Acceleration::None,
-        };
-        let inner = core::ProjectiveOptions { iterations, acceleration, rho };
-        inner.validate().py()?;
-        Ok(Self { inner })
-    }
-    /// Local/global iterations per step.
-    #[getter]
-    fn iterations(&self) -> u32 {
-        self.inner.iterations
-    }
-    /// "chebyshev", or None for plain iterations.
-    #[getter]
-    fn acceleration(&self) -> Option<&'static str> {
-        match self.inner.acceleration {
-            core::Acceleration::None => None,
-            a => Some(a.name()),
-        }
-    }
-    /// The spectral radius Chebyshev's weights use, or None (estimated every step).
-    #[getter]
-    fn rho(&self) -> Option<f64> {
-        self.inner.rho
-    }
-    fn __repr__(&self) -> String {
-        let acc = match self.acceleration() {
-            Some(a) => format!("{a:?}"),
-            None => "None".into(),
-        };
-        let rho = self.inner.rho.map_or("None".into(), |r| format!("{r}"));
-        format!("ProjectiveDynamics(iterations={}, acceleration={acc}, rho={rho})", self.inner.iterations)
-    }
-}
 
 /// Energies of a state [J].
 #[pyclass(module = "hooke._native", frozen, get_all)]
@@ -307,24 +106,80 @@ impl Energy {
     }
 }
 
-fn integrator_config(obj: &Bound<'_, PyAny>) -> PyResult<core::IntegratorConfig> {
-    if let Ok(name) = obj.extract::<String>() {
-        return core::IntegratorConfig::from_name(&name).py();
+impl From<core::Energy> for Energy {
+    fn from(e: core::Energy) -> Self {
+        Self {
+            kinetic: e.kinetic,
+            spring: e.spring,
+            gravity: e.gravity,
+            contact: e.contact,
+            total: e.total(),
+        }
     }
-    if let Ok(v) = obj.cast::<Verlet>() {
-        return Ok(core::IntegratorConfig::Verlet(v.get().inner));
+}
+
+/// The mouse spring of a simulation (`Simulation.drag`): `F = stiffness (target - point) -
+/// damping (velocity of point)`, at most `max_force`, shared by `particles` by `weights`.
+#[pyclass(module = "hooke._native", frozen, get_all)]
+pub struct Drag {
+    /// The grabbed point's particles.
+    particles: Py<PyArray1<i64>>,
+    /// Their weights (summing to 1).
+    weights: Py<PyArray1<f64>>,
+    /// Where the spring pulls [m], (3,).
+    target: Py<PyArray1<f64>>,
+    /// The grabbed point now [m], (3,).
+    point: Py<PyArray1<f64>>,
+    /// Stiffness [N/m].
+    stiffness: f64,
+    /// Damping [N s/m].
+    damping: f64,
+    /// Largest force [N].
+    max_force: f64,
+}
+
+#[pymethods]
+impl Drag {
+    fn __repr__(&self) -> String {
+        format!(
+            "Drag(stiffness={:e}, damping={:e}, max_force={:e})",
+            self.stiffness, self.damping, self.max_force
+        )
     }
-    if let Ok(v) = obj.cast::<ImplicitEuler>() {
-        return Ok(core::IntegratorConfig::ImplicitEuler(v.get().inner));
+}
+
+/// One consistent state of a simulation (`Simulation.snapshot()`), read in one go while
+/// another thread may be stepping it.
+#[pyclass(module = "hooke._native", frozen, get_all)]
+pub struct Snapshot {
+    /// Simulated time [s].
+    time: f64,
+    /// Steps taken.
+    steps: u64,
+    /// Positions [m], (N, 3).
+    positions: Py<PyArray2<f64>>,
+    /// Velocities [m/s], (N, 3).
+    velocities: Py<PyArray2<f64>>,
+    /// Energies of the state.
+    energy: Py<Energy>,
+}
+
+#[pymethods]
+impl Snapshot {
+    fn __repr__(&self) -> String {
+        format!("Snapshot(time={}, steps={})", self.time, self.steps)
     }
-    if let Ok(v) = obj.cast::<ProjectiveDynamics>() {
-        return Ok(core::IntegratorConfig::ProjectiveDynamics(v.get().inner));
-    }
-    Err(PyTypeError::new_err(format!(
-        "integrator must be a name ({}), a hooke.Verlet, a hooke.ImplicitEuler or a hooke.ProjectiveDynamics, got {}",
-        core::INTEGRATOR_NAMES,
-        obj.get_type().name()?
-    )))
+}
+
+/// What the mutex guards: the core simulation and what the binding keeps beside it.
+pub(crate) struct Inner {
+    pub(crate) sim: core::Simulation,
+    /// The model as last handed out; `None` after a change to the simulation's model (pins,
+    /// springs, gravity), made afresh when asked for.
+    model: Option<Py<Model>>,
+    /// Steps whose linear solve ended above its tolerance, and whether that was warned of.
+    unconverged_steps: u64,
+    warned_unconverged: bool,
 }
 
 /// Steps a `Model` forward in time with one integrator.
@@ -336,13 +191,78 @@ fn integrator_config(obj: &Bound<'_, PyAny>) -> PyResult<core::IntegratorConfig>
 /// >>> sim.step(1000)
 /// >>> round(float(sim.positions[0, 1]), 6)  # 1 - g t^2 / 2
 /// -3.905
-#[pyclass(module = "hooke._native", subclass)]
+#[pyclass(module = "hooke._native", subclass, frozen)]
 pub struct Simulation {
-    pub(crate) inner: core::Simulation,
-    model: Py<Model>,
-    /// Steps whose linear solve ended above its tolerance, and whether that was warned of.
-    unconverged_steps: u64,
-    warned_unconverged: bool,
+    inner: Mutex<Inner>,
+}
+
+/// Locks `m` (without the GIL: the holder may be stepping it with the GIL released).
+fn lock_blocking(m: &Mutex<Inner>) -> MutexGuard<'_, Inner> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+impl Simulation {
+    /// The simulation, once no other thread holds it. A contended lock is waited for with the
+    /// GIL released, so that the holder, which may need the GIL to finish, is not blocked.
+    pub(crate) fn lock(&self, py: Python<'_>) -> MutexGuard<'_, Inner> {
+        loop {
+            match self.inner.try_lock() {
+                Ok(g) => return g,
+                Err(TryLockError::Poisoned(p)) => return p.into_inner(),
+                Err(TryLockError::WouldBlock) => py.detach(|| drop(lock_blocking(&self.inner))),
+            }
+        }
+    }
+
+    /// Runs `f` on the locked core simulation under the panic guard, as `what`, and converts
+    /// its error.
+    fn with<T>(
+        &self,
+        py: Python<'_>,
+        what: &str,
+        f: impl FnOnce(&mut core::Simulation) -> core::Result<T>,
+    ) -> PyResult<T> {
+        let mut g = self.lock(py);
+        guard(what, || f(&mut g.sim))?.py()
+    }
+
+    /// [`Self::with`] for a change of the simulation's model: `sim.model` is made afresh.
+    fn change<T>(
+        &self,
+        py: Python<'_>,
+        what: &str,
+        f: impl FnOnce(&mut core::Simulation) -> core::Result<T>,
+    ) -> PyResult<T> {
+        let mut g = self.lock(py);
+        let out = guard(what, || f(&mut g.sim))?.py()?;
+        g.model = None;
+        Ok(out)
+    }
+
+    /// Warns once per simulation (a `RuntimeWarning`) that steps ended above the solver's
+    /// tolerance, when the integrator's options say to.
+    fn warn_unconverged(&self, py: Python<'_>, worst: Option<f64>) -> PyResult<()> {
+        let Some(worst) = worst else { return Ok(()) };
+        let msg = {
+            let mut g = self.lock(py);
+            if g.warned_unconverged {
+                return Ok(());
+            }
+            let Some(msg) = g.sim.unconverged_warning(g.unconverged_steps, worst) else { return Ok(()) };
+            g.warned_unconverged = true;
+            msg
+        };
+        warn(py, msg)
+    }
+}
+
+fn warn(py: Python<'_>, msg: String) -> PyResult<()> {
+    let category = py.get_type::<PyRuntimeWarning>();
+    PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)
+}
+
+fn energy_of(sim: &mut core::Simulation) -> core::Result<Energy> {
+    sim.energy().map(Energy::from)
 }
 
 #[pymethods]
@@ -356,7 +276,7 @@ impl Simulation {
         dt: f64,
     ) -> PyResult<Self> {
         let config = match integrator {
-            Some(obj) => integrator_config(&obj)?,
+            Some(obj) => crate::options::integrator_config(&obj)?,
             None => core::IntegratorConfig::Rk4,
         };
         let mut inner =
@@ -364,43 +284,44 @@ impl Simulation {
         // contacts between soft bodies and mesh obstacles, if the model asks for them
         guard("Simulation()", || hooke_collide::attach::attach(&mut inner))?.py()?;
         for msg in inner.setup_warnings() {
-            let category = py.get_type::<PyRuntimeWarning>();
-            PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)?;
+            warn(py, msg)?;
         }
-        Ok(Self { inner, model, unconverged_steps: 0, warned_unconverged: false })
+        let inner = Inner { sim: inner, model: Some(model), unconverged_steps: 0, warned_unconverged: false };
+        Ok(Self { inner: Mutex::new(inner) })
     }
 
     /// Advances `n` steps of `dt` (the GIL is released meanwhile). Raises `DivergenceError`
     /// when the simulation blows up: a state that is not finite, or whose kinetic energy is far
     /// more than the energy at the start and gravity's work can supply; the last state that
-    /// passed the check is kept. Every [`SIGNAL_CHECK`] of wall time it takes the GIL back to
-    /// run Python's signal handlers, so that Ctrl-C (`KeyboardInterrupt`) stops it after a
-    /// whole step.
+    /// passed the check is kept. Every [`SIGNAL_CHECK`] of wall time it lets go of the
+    /// simulation (another thread may read it then) and takes the GIL back to run Python's
+    /// signal handlers, so that Ctrl-C (`KeyboardInterrupt`) stops it after a whole step.
     #[pyo3(signature = (n = 1))]
-    fn step(&mut self, py: Python<'_>, n: i128) -> PyResult<()> {
+    fn step(&self, py: Python<'_>, n: i128) -> PyResult<()> {
         let mut left = crate::error::count("n (steps)", n)?;
-        let mut worst: Option<f64> = None;
         while left > 0 {
-            let sim = &mut self.inner;
-            let unconverged = &mut self.unconverged_steps;
-            let worst_so_far = &mut worst;
-            let done = crate::error::guard("step", || {
-                py.detach(move || -> core::Result<u64> {
+            let mutex = &self.inner;
+            let (done, worst) = guard("step", || {
+                py.detach(move || -> (core::Result<u64>, Option<f64>) {
+                    let mut g = lock_blocking(mutex);
                     let start = std::time::Instant::now();
-                    let mut done = 0;
+                    let (mut done, mut worst) = (0, None::<f64>);
                     while done < left {
-                        let stats = sim.step()?;
-                        if stats.unconverged {
-                            *unconverged += 1;
-                            *worst_so_far =
-                                Some(worst_so_far.map_or(stats.residual, |w: f64| w.max(stats.residual)));
+                        match g.sim.step() {
+                            Ok(stats) => {
+                                if stats.unconverged {
+                                    g.unconverged_steps += 1;
+                                    worst = Some(worst.map_or(stats.residual, |w| w.max(stats.residual)));
+                                }
+                            }
+                            Err(e) => return (Err(e), worst),
                         }
                         done += 1;
                         if start.elapsed() >= SIGNAL_CHECK {
                             break;
                         }
                     }
-                    Ok(done)
+                    (Ok(done), worst)
                 })
             })?;
             self.warn_unconverged(py, worst)?;
@@ -412,104 +333,118 @@ impl Simulation {
 
     /// Steps so far whose linear solve (implicit Euler) ended above its tolerance.
     #[getter]
-    fn unconverged_steps(&self) -> u64 {
-        self.unconverged_steps
+    fn unconverged_steps(&self, py: Python<'_>) -> u64 {
+        self.lock(py).unconverged_steps
     }
 
-    /// The model being simulated.
+    /// The model being simulated (with the changes made since: pins, springs, gravity).
     #[getter]
-    fn model(&self, py: Python<'_>) -> Py<Model> {
-        self.model.clone_ref(py)
+    fn model(&self, py: Python<'_>) -> PyResult<Py<Model>> {
+        let mut g = self.lock(py);
+        if let Some(m) = &g.model {
+            return Ok(m.clone_ref(py));
+        }
+        let m = Py::new(py, Model { inner: g.sim.model().clone() })?;
+        g.model = Some(m.clone_ref(py));
+        Ok(m)
     }
     /// The integrator's name.
     #[getter]
-    fn integrator(&self) -> &'static str {
-        self.inner.integrator().name()
+    fn integrator(&self, py: Python<'_>) -> &'static str {
+        self.lock(py).sim.integrator().name()
     }
     /// Time step [s].
     #[getter]
-    fn get_dt(&self) -> f64 {
-        self.inner.dt()
+    fn get_dt(&self, py: Python<'_>) -> f64 {
+        self.lock(py).sim.dt()
     }
     #[setter]
-    fn set_dt(&mut self, dt: f64) -> PyResult<()> {
-        self.inner.set_dt(dt).py()
+    fn set_dt(&self, py: Python<'_>, dt: f64) -> PyResult<()> {
+        self.with(py, "Simulation.dt", |s| s.set_dt(dt))
     }
     /// Simulated time [s].
     #[getter]
-    fn time(&self) -> f64 {
-        self.inner.state().t
+    fn time(&self, py: Python<'_>) -> f64 {
+        self.lock(py).sim.state().t
     }
     /// Steps taken.
     #[getter]
-    fn steps(&self) -> u64 {
-        self.inner.steps()
+    fn steps(&self, py: Python<'_>) -> u64 {
+        self.lock(py).sim.steps()
     }
     /// Positions [m], a fresh (N, 3) array.
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        to_numpy3(py, &self.inner.state().x)
+        to_numpy3(py, &self.lock(py).sim.state().x)
     }
     /// Velocities [m/s], a fresh (N, 3) array (Verlet: the backward difference of positions).
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        to_numpy3(py, &self.inner.state().v)
+        to_numpy3(py, &self.lock(py).sim.state().v)
+    }
+    /// Time, steps, positions, velocities and energies of one state, read together.
+    fn snapshot(&self, py: Python<'_>) -> PyResult<Snapshot> {
+        let mut g = self.lock(py);
+        let energy = guard("Simulation.snapshot", || energy_of(&mut g.sim))?.py()?;
+        let st = g.sim.state();
+        Ok(Snapshot {
+            time: st.t,
+            steps: g.sim.steps(),
+            positions: to_numpy3(py, &st.x).unbind(),
+            velocities: to_numpy3(py, &st.v).unbind(),
+            energy: Py::new(py, energy)?,
+        })
     }
     /// Replaces all positions, (N, 3).
-    fn set_positions(&mut self, x: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
+    fn set_positions(&self, py: Python<'_>, x: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
         let x = rows3(&x, "positions")?;
-        guard("Simulation.set_positions", || self.inner.set_positions(&x))?.py()
+        self.with(py, "Simulation.set_positions", |s| s.set_positions(&x))
     }
     /// Replaces all velocities, (N, 3); pinned particles stay at rest.
-    fn set_velocities(&mut self, v: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
+    fn set_velocities(&self, py: Python<'_>, v: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
         let v = rows3(&v, "velocities")?;
-        guard("Simulation.set_velocities", || self.inner.set_velocities(&v))?.py()
+        self.with(py, "Simulation.set_velocities", |s| s.set_velocities(&v))
     }
     /// Total force [N] on every particle at the current state, (N, 3).
-    fn forces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let f = guard("Simulation.forces", || self.inner.forces())?.py()?;
+    fn forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let f = self.with(py, "Simulation.forces", |s| s.forces())?;
         Ok(to_numpy3(py, &f))
     }
     /// The true Jacobians `(K, D) = (df/dx, df/dv)` at the current state over all 3N degrees
     /// of freedom, unclamped, as `((rows, cols, values), (rows, cols, values))` triplets whose
     /// duplicates sum (`stiffness_matrix()` and `damping_matrix()` wrap them in scipy).
-    fn jacobian_triplets<'py>(&mut self, py: Python<'py>) -> PyResult<(Triplets<'py>, Triplets<'py>)> {
-        let (k, d) = guard("Simulation.jacobian_triplets", || self.inner.jacobians())?.py()?;
+    fn jacobian_triplets<'py>(&self, py: Python<'py>) -> PyResult<(Triplets<'py>, Triplets<'py>)> {
+        let (k, d) = self.with(py, "Simulation.jacobian_triplets", |s| s.jacobians())?;
         let conv = |t: hooke_core::forces::jacobian::Triplets| {
             let idx = |v: Vec<usize>| v.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py);
             (idx(t.rows), idx(t.cols), t.values.into_pyarray(py))
         };
         Ok((conv(k), conv(d)))
     }
-    /// Kinetic, spring, gravity and contact energy [J] of the current state.
-    fn energy(&mut self) -> PyResult<Energy> {
-        let e = guard("Simulation.energy", || self.inner.energy())?.py()?;
-        Ok(Energy {
-            kinetic: e.kinetic,
-            spring: e.spring,
-            gravity: e.gravity,
-            contact: e.contact,
-            total: e.total(),
-        })
+    /// Kinetic, spring, gravity and contact energy [J] of the current state (the mouse
+    /// spring's energy counts as contact energy).
+    fn energy(&self, py: Python<'_>) -> PyResult<Energy> {
+        self.with(py, "Simulation.energy", energy_of)
     }
     /// Total linear momentum [kg m/s] of the free particles, (3,).
     fn momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_numpy_vec(py, &self.inner.momentum())
+        to_numpy_vec(py, &self.lock(py).sim.momentum())
     }
     /// Total angular momentum [kg m^2/s] about the origin, (3,).
     fn angular_momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_numpy_vec(py, &self.inner.angular_momentum())
+        to_numpy_vec(py, &self.lock(py).sim.angular_momentum())
     }
     /// Estimated largest stable dt [s] of symplectic Euler / Verlet on this model
     /// (RK4: about sqrt(2) times more). Infinite when nothing limits it.
-    fn critical_dt(&self) -> f64 {
-        self.inner.critical_dt()
+    fn critical_dt(&self, py: Python<'_>) -> f64 {
+        self.lock(py).sim.critical_dt()
     }
     /// The collision contacts of the current state (empty without collisions): one row per
     /// (penetrating particle, body it penetrates).
-    fn contacts(&mut self) -> PyResult<crate::collide::Contacts> {
-        guard("Simulation.contacts", || self.inner.refresh_externals())?.py()?;
-        Ok(match hooke_collide::model::last_contacts(&self.inner) {
+    fn contacts(&self, py: Python<'_>) -> PyResult<crate::collide::Contacts> {
+        let mut g = self.lock(py);
+        guard("Simulation.contacts", || g.sim.refresh_externals())?.py()?;
+        Ok(match hooke_collide::model::last_contacts(&g.sim) {
             Some(c) => crate::collide::Contacts::from(c),
             None => crate::collide::Contacts::from(&hooke_collide::Contacts::default()),
         })
@@ -517,8 +452,9 @@ impl Simulation {
 
     /// Statistics of the last step.
     #[getter]
-    fn last_step(&self) -> StepStats {
-        let s = self.inner.last_step();
+    fn last_step(&self, py: Python<'_>) -> StepStats {
+        let g = self.lock(py);
+        let s = g.sim.last_step();
         StepStats {
             iterations: s.iterations,
             residual: s.residual,
@@ -527,26 +463,165 @@ impl Simulation {
             collision_seconds: s.collision_seconds,
         }
     }
-    fn __repr__(&self) -> String {
+
+    /// Grabs the point `sum_a weights[a] * x[particles[a]]` with a mouse spring toward `target`
+    /// (3,), replacing any earlier one. Gains left None get defaults: the grabbed body follows
+    /// like a critically damped 2 Hz oscillator, the force is clamped at 20 g times its mass,
+    /// and under every integrator but implicit Euler the gains are capped by `dt`.
+    #[pyo3(signature = (particles, weights, target, stiffness = None, damping = None, max_force = None))]
+    fn set_drag(
+        &self,
+        py: Python<'_>,
+        particles: Vec<i64>,
+        weights: Vec<f64>,
+        target: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+        stiffness: Option<f64>,
+        damping: Option<f64>,
+        max_force: Option<f64>,
+    ) -> PyResult<()> {
+        let ps = particles
+            .iter()
+            .map(|&p| {
+                let i = crate::convert::index(p, "drag particle")?;
+                u32::try_from(i).map_err(|_| {
+                    crate::error::invalid_index(format!("drag particle index {p} is out of range"))
+                })
+            })
+            .collect::<PyResult<Vec<u32>>>()?;
+        let t = vec3(&target, "target")?;
+        self.with(py, "Simulation.set_drag", |s| {
+            s.set_drag(&ps, &weights, t.into(), stiffness, damping, max_force)
+        })
+    }
+    /// Moves the current drag's target (3,): the pointer moved.
+    fn set_drag_target(
+        &self,
+        py: Python<'_>,
+        target: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+    ) -> PyResult<()> {
+        let t = vec3(&target, "target")?;
+        self.with(py, "Simulation.set_drag_target", |s| s.set_drag_target(t.into()))
+    }
+    /// Lets go of the drag (nothing happens without one).
+    fn clear_drag(&self, py: Python<'_>) {
+        self.lock(py).sim.clear_drag();
+    }
+    /// The current mouse spring, or None.
+    #[getter]
+    fn drag(&self, py: Python<'_>) -> PyResult<Option<Drag>> {
+        let g = self.lock(py);
+        let Some(d) = g.sim.drag() else { return Ok(None) };
+        Ok(Some(Drag {
+            particles: indices1_to_numpy(py, &d.particles).unbind(),
+            weights: d.weights.clone().into_pyarray(py).unbind(),
+            target: to_numpy_vec(py, &d.target).unbind(),
+            point: to_numpy_vec(py, &d.point(&g.sim.state().x)).unbind(),
+            stiffness: d.stiffness,
+            damping: d.damping,
+            max_force: d.max_force,
+        }))
+    }
+    /// Back to the model's initial state (time 0, no steps), the drag let go; parameter
+    /// changes (gravity, springs, contacts, pins) stay.
+    fn reset(&self, py: Python<'_>) {
+        self.lock(py).sim.reset();
+    }
+    /// Steps on from the current state with another integrator (a name or an option object).
+    fn set_integrator(&self, py: Python<'_>, integrator: Bound<'_, PyAny>) -> PyResult<()> {
+        let config = crate::options::integrator_config(&integrator)?;
+        let warnings = self.with(py, "Simulation.set_integrator", |s| {
+            s.set_integrator(config)?;
+            Ok(s.setup_warnings())
+        })?;
+        for msg in warnings {
+            warn(py, msg)?;
+        }
+        Ok(())
+    }
+    /// Gravity [m/s^2], (3,); settable.
+    #[getter]
+    fn get_gravity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_numpy_vec(py, &self.lock(py).sim.model().gravity())
+    }
+    #[setter]
+    fn set_gravity(&self, py: Python<'_>, g: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
+        let g = vec3(&g, "gravity")?;
+        self.change(py, "Simulation.gravity", |s| s.set_gravity(g.into()))
+    }
+    /// Sets the stiffness and/or damping of every spring, or of the springs of body `body`
+    /// (both ends in it); None keeps a value. Returns how many springs changed. The implicit
+    /// solvers' cached factorisations are refreshed.
+    #[pyo3(signature = (stiffness = None, damping = None, body = None))]
+    fn set_spring_params(
+        &self,
+        py: Python<'_>,
+        stiffness: Option<f64>,
+        damping: Option<f64>,
+        body: Option<i64>,
+    ) -> PyResult<usize> {
+        let which = match body {
+            None => core::SpringSelection::All,
+            Some(b) => core::SpringSelection::Body(crate::convert::index(b, "body")?),
+        };
+        self.change(py, "Simulation.set_spring_params", |s| s.set_spring_params(which, stiffness, damping))
+    }
+    /// The springs' stiffness now, (S,).
+    #[getter]
+    fn spring_stiffness<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.lock(py).sim.model().springs().stiffness.clone().into_pyarray(py)
+    }
+    /// The springs' damping now, (S,).
+    #[getter]
+    fn spring_damping<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.lock(py).sim.model().springs().damping.clone().into_pyarray(py)
+    }
+    /// Changes the contacts between soft bodies; None keeps a value. Returns the
+    /// `{"stiffness", "damping", "friction"}` in force. `ValueError` without body collisions.
+    #[pyo3(signature = (stiffness = None, damping = None, friction = None))]
+    fn set_contact_params(
+        &self,
+        py: Python<'_>,
+        stiffness: Option<f64>,
+        damping: Option<f64>,
+        friction: Option<f64>,
+    ) -> PyResult<std::collections::BTreeMap<&'static str, f64>> {
+        let update = core::ContactUpdate { stiffness, damping, friction };
+        let [k, c, mu] =
+            self.change(py, "Simulation.set_contact_params", |s| s.set_contact_params(update))?;
+        Ok([("stiffness", k), ("damping", c), ("friction", mu)].into_iter().collect())
+    }
+    /// Pins `particle` at `position` (3,) or where it is, at rest.
+    #[pyo3(signature = (particle, position = None))]
+    fn pin(
+        &self,
+        py: Python<'_>,
+        particle: i64,
+        position: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+    ) -> PyResult<()> {
+        let p = crate::convert::index(particle, "particle")?;
+        let at = position.map(|a| vec3(&a, "position")).transpose()?;
+        self.change(py, "Simulation.pin", |s| s.pin(p, at.map(Into::into)))
+    }
+    /// Frees `particle`.
+    fn unpin(&self, py: Python<'_>, particle: i64) -> PyResult<()> {
+        let p = crate::convert::index(particle, "particle")?;
+        self.change(py, "Simulation.unpin", |s| s.unpin(p))
+    }
+    /// Restores the pins as the model was built; returns how many particles changed.
+    fn unpin_all(&self, py: Python<'_>) -> PyResult<usize> {
+        self.change(py, "Simulation.unpin_all", |s| s.unpin_all())
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let g = self.lock(py);
+        let s = &g.sim;
         format!(
             "Simulation(integrator={:?}, dt={:e}, t={}, steps={}, particles={})",
-            self.inner.integrator().name(),
-            self.inner.dt(),
-            self.inner.state().t,
-            self.inner.steps(),
-            self.inner.model().particle_count()
+            s.integrator().name(),
+            s.dt(),
+            s.state().t,
+            s.steps(),
+            s.model().particle_count()
         )
-    }
-}
-
-impl Simulation {
-    /// Warns once per simulation (a `RuntimeWarning`) that steps ended above the solver's
-    /// tolerance, when the integrator's options say to.
-    fn warn_unconverged(&mut self, py: Python<'_>, worst: Option<f64>) -> PyResult<()> {
-        let (Some(worst), false) = (worst, self.warned_unconverged) else { return Ok(()) };
-        let Some(msg) = self.inner.unconverged_warning(self.unconverged_steps, worst) else { return Ok(()) };
-        self.warned_unconverged = true;
-        let category = py.get_type::<PyRuntimeWarning>();
-        PyErr::warn(py, &category, &CString::new(msg).expect("no NUL in message"), 1)
     }
 }

@@ -15,6 +15,18 @@ pub struct ExternalStats {
     pub seconds: f64,
 }
 
+/// A change of a contact force's parameters ([`ExternalForce::update_contacts`]); `None`
+/// keeps a value.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactUpdate {
+    /// Contact stiffness [N/m].
+    pub stiffness: Option<f64>,
+    /// Contact damping [N s/m].
+    pub damping: Option<f64>,
+    /// Coulomb friction coefficient.
+    pub friction: Option<f64>,
+}
+
 /// What [`ExternalForce::coupling_blocks`] calls with each block: `(i, j, df/dx block,
 /// df/dv block)`.
 pub type BlockSink<'a> = dyn FnMut(u32, u32, &Matrix3<f64>, &Matrix3<f64>) + 'a;
@@ -89,6 +101,13 @@ pub trait ExternalForce: Send + Sync + std::fmt::Debug {
     /// apply [`ExternalForce::add_coupling_product`] on top of its pattern. Default: no.
     fn couples(&self) -> bool {
         false
+    }
+    /// Applies `update` if this is a force between soft bodies with contact parameters, and
+    /// returns the `[stiffness, damping, friction]` in force afterwards; `None` (the default)
+    /// for any other force. The values are checked by the caller.
+    fn update_contacts(&mut self, update: &ContactUpdate) -> Option<[f64; 3]> {
+        let _ = update;
+        None
     }
     /// Potential energy of the force at `x` [J] (0 if it has none).
     fn energy(&self, x: &[Vector3<f64>]) -> f64;

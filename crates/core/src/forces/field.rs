@@ -196,6 +196,25 @@ impl ForceField {
         &self.external
     }
 
+    /// The external forces, to change their parameters.
+    pub fn externals_mut(&mut self) -> &mut [Box<dyn ExternalForce>] {
+        &mut self.external
+    }
+
+    /// Removes the external forces for which `remove` is true, keeping the others' order.
+    pub fn remove_externals(&mut self, remove: impl Fn(&dyn ExternalForce) -> bool) {
+        self.external.retain(|e| !remove(e.as_ref()));
+    }
+
+    /// Lays the model's springs out afresh (after their stiffnesses or dampings changed),
+    /// keeping the external forces and the choice of [`ForceField::set_parallel`].
+    pub fn relayout(&mut self, model: &Model) {
+        let (external, parallel) = (std::mem::take(&mut self.external), self.parallel);
+        *self = Self::new(model);
+        self.external = external;
+        self.parallel = parallel && self.parallel;
+    }
+
     /// Lets every external force see the state at the start of a step (collision detection);
     /// `lookahead`: the step `h` of an integrator that linearises the forces at its start, for
     /// which each gets where the step heads ([`ExternalForce::begin_step_ahead`]).

@@ -5,9 +5,11 @@
 //! - [`field`]: [`ForceField`], the loop over elements, parallel and bit-for-bit deterministic,
 //!   with the [`external`] forces ([`ExternalForce`](external::ExternalForce): contacts from
 //!   outside core) added after the internal ones.
+//! - [`drag`]: the mouse spring of the interactive viewer, an external force.
 //! - [`energy`](mod@energy): [`Energy`] and [`energy()`], the energies of a state.
 //! - [`jacobian`]: `K = df/dx` and `D = df/dv` as 3x3 blocks, exact or as implicit Euler's system.
 
+pub mod drag;
 pub mod energy;
 pub mod external;
 pub mod field;

@@ -72,6 +72,14 @@ pub trait Integrator: Send + Sync + std::fmt::Debug {
     fn step(&mut self, s: &mut Step<'_>) -> Result<StepStats>;
     /// Forgets anything derived from earlier steps (the state was set from outside).
     fn reset(&mut self) {}
+    /// The model's spring stiffnesses or dampings, gravity or the external forces changed (its
+    /// particles, pins and springs' ends did not): refresh whatever was derived from them.
+    /// The default forgets the earlier steps ([`Integrator::reset`]).
+    fn parameters_changed(&mut self, model: &Model) -> Result<()> {
+        let _ = model;
+        self.reset();
+        Ok(())
+    }
     /// Whether the last `step` already checked that `next` is all finite (fused into its
     /// update loop), so the simulation need not scan it again.
     fn checked_finite(&self) -> bool {

@@ -283,6 +283,13 @@ impl Integrator for ImplicitEuler {
         "implicit_euler"
     }
 
+    /// Forgets the warm start of conjugate gradients (the previous step's `dv`), so that a
+    /// state set from outside steps to the same bits as a fresh simulation from it.
+    fn reset(&mut self) {
+        self.dv.fill(0.0);
+        self.dv3.fill(Vector3::zeros());
+    }
+
     fn step(&mut self, s: &mut Step<'_>) -> Result<StepStats> {
         let Step { model, forces, cur, next, h } = s;
         let (model, cur, h): (&Model, &State, f64) = (model, cur, *h);

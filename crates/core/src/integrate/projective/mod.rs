@@ -392,6 +392,22 @@ impl Integrator for ProjectiveDynamics {
         "projective_dynamics"
     }
 
+    /// New stiffnesses or dampings: the matrix changes, so the next step factorises it again
+    /// (numerically; the symbolic analysis of its unchanged sparsity is kept).
+    fn parameters_changed(&mut self, model: &Model) -> Result<()> {
+        let (sp, law) = (model.springs(), model.spring_law());
+        self.k = sp
+            .stiffness
+            .iter()
+            .zip(&sp.rest_length)
+            .map(|(&ks, &r)| law.effective_stiffness(ks, r))
+            .collect();
+        self.c.clone_from(&sp.damping);
+        self.factored_h = None;
+        self.reset();
+        Ok(())
+    }
+
     fn step(&mut self, s: &mut Step<'_>) -> Result<StepStats> {
         let Step { model, forces, cur, next, h } = s;
         let (model, cur, h): (&Model, &State, f64) = (model, cur, *h);

@@ -14,6 +14,10 @@ use crate::integrate::{Integrator, IntegratorConfig, Step, StepStats};
 use crate::model::Model;
 use crate::state::State;
 
+mod edit;
+
+pub use edit::SpringSelection;
+
 /// Steps a [`Model`] forward in time.
 ///
 /// ```
@@ -42,35 +46,17 @@ pub struct Simulation {
     /// What the divergence guard compares new states with; `None` until the first step after
     /// the state was set (taken then, from the state the step starts from).
     budget: Option<Budget>,
+    /// The pins as the model was built ([`Simulation::unpin_all`] restores them).
+    built_fixed: Vec<bool>,
 }
 
 impl Simulation {
     /// A simulation of `model` from its initial state with time step `dt` [s].
     pub fn new(model: Model, config: IntegratorConfig, dt: f64) -> Result<Self> {
         check_dt(dt)?;
-        if !model.constraints().is_empty() && !config.projects_constraints() {
-            return Err(Error::Unsupported(format!(
-                "the model has {} distance constraint(s), which only the \"verlet\" integrator projects; \
-                 got integrator \"{}\"",
-                model.constraints().len(),
-                config.name()
-            )));
-        }
-        if let IntegratorConfig::Verlet(o) = &config {
-            if o.constraint_iterations == 0 {
-                return Err(Error::InvalidParameter {
-                    name: "constraint_iterations",
-                    reason: "must be >= 1, got 0".into(),
-                });
-            }
-            if o.tolerance.is_nan() || o.tolerance < 0.0 {
-                return Err(Error::InvalidParameter {
-                    name: "tolerance",
-                    reason: format!("must be >= 0, got {}", o.tolerance),
-                });
-            }
-        }
+        check_config(&model, &config)?;
         let state = model.initial_state();
+        let model_fixed = model.fixed().to_vec();
         Ok(Self {
             integrator: config.build(&model)?,
             forces: ForceField::new(&model),
@@ -84,6 +70,7 @@ impl Simulation {
             last: StepStats::default(),
             externals_fresh: false,
             budget: None,
+            built_fixed: model_fixed,
         })
     }
 
@@ -407,6 +394,34 @@ impl Simulation {
     pub fn angular_momentum(&self) -> Vector3<f64> {
         diagnostics::angular_momentum(&self.model, &self.state)
     }
+}
+
+/// Refuses an integrator that cannot step `model` (distance constraints without Verlet) or
+/// whose options are out of range.
+fn check_config(model: &Model, config: &IntegratorConfig) -> Result<()> {
+    if !model.constraints().is_empty() && !config.projects_constraints() {
+        return Err(Error::Unsupported(format!(
+            "the model has {} distance constraint(s), which only the \"verlet\" integrator projects; \
+             got integrator \"{}\"",
+            model.constraints().len(),
+            config.name()
+        )));
+    }
+    if let IntegratorConfig::Verlet(o) = &config {
+        if o.constraint_iterations == 0 {
+            return Err(Error::InvalidParameter {
+                name: "constraint_iterations",
+                reason: "must be >= 1, got 0".into(),
+            });
+        }
+        if o.tolerance.is_nan() || o.tolerance < 0.0 {
+            return Err(Error::InvalidParameter {
+                name: "tolerance",
+                reason: format!("must be >= 0, got {}", o.tolerance),
+            });
+        }
+    }
+    Ok(())
 }
 
 fn check_dt(dt: f64) -> Result<()> {
