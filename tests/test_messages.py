@@ -122,3 +122,15 @@ def test_two_threads_stepping_one_simulation_take_turns() -> None:
     for w in workers:
         w.join()
     assert sim.steps == 60_000
+
+
+def test_out_of_range_counts_are_value_errors_naming_the_argument() -> None:
+    with pytest.raises(ValueError, match=r"divisions must be a non-negative integer in range, got -1"):
+        hooke.mesh.tet_box((1, 1, 1), divisions=(-1, 1, 1))
+    with pytest.raises(ValueError, match=r"divisions must be a non-negative integer in range, got 1180591620717411303424"):
+        hooke.mesh.tet_box((1, 1, 1), divisions=(2**70, 1, 1))
+    b = hooke.ModelBuilder()
+    b.add_particle((0, 0, 0))
+    sim = hooke.Simulation(b.build())
+    with pytest.raises(ValueError, match=r"seconds=1180591620717411303424 is 1\.181e\+24 steps"):
+        sim.run(seconds=2**70, progress=False)

@@ -75,6 +75,9 @@ class Simulation(_native.Simulation):
                 and seconds >= 0):
             raise ValueError(f"seconds must be finite and >= 0, got {seconds!r}")
         total = int(round(seconds / self.dt))
+        if total >= 2**63:
+            raise ValueError(f"seconds={seconds!r} is {total:.3e} steps of dt={self.dt:g}, beyond the 2**63 - 1 "
+                             "steps a simulation can count")
         every = int(getattr(recorder, "every", 0) or 0) if recorder is not None else 0
         # big batches amortise the call overhead; small ones keep the bar and the recorder live
         batch = every if every > 0 else max(1, min(total, max(1, total // 100)))

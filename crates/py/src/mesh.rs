@@ -228,9 +228,10 @@ pub fn mesh_capsule(radius: f64, length: f64, segments: i128, rings: i128) -> Py
 /// A box of extents `size` filled with a conforming grid of `divisions` cubes, six tets each.
 #[pyfunction]
 #[pyo3(signature = (size = (1.0, 1.0, 1.0), divisions = (4, 4, 4)))]
-pub fn mesh_tet_box(size: (f64, f64, f64), divisions: (usize, usize, usize)) -> PyResult<TetMesh> {
+pub fn mesh_tet_box(size: (f64, f64, f64), divisions: (i128, i128, i128)) -> PyResult<TetMesh> {
     crate::error::guarded("mesh.tet_box", || {
-        let d = [divisions.0, divisions.1, divisions.2];
+        let count = |v: i128| crate::error::count::<usize, i128>("divisions", v);
+        let d = [count(divisions.0)?, count(divisions.1)?, count(divisions.2)?];
         Ok(TetMesh { inner: core::shapes::tet_box([size.0, size.1, size.2], d).py()? })
     })
 }
