@@ -66,3 +66,38 @@ def test_a_stiff_cloth_at_30_hz_stays_bounded():
         e = sim.energy().total
         # bounded, not monotone: the stretch 10 iterations leave holds energy (see the Rust test)
         assert np.isfinite(e) and e < 20 * e0
+
+
+def test_a_cloth_draped_on_a_sphere_rests_on_it() -> None:
+    """Projective dynamics takes obstacles as explicit forces at the start of the step: a cloth
+    dropped on a sphere comes to rest on it, no particle deeper than a few mm, none through."""
+    b = hooke.ModelBuilder()
+    b.add_cloth(rows=12, cols=12, size=(1.2, 1.2), origin=(-0.6, 0.6, -0.6), mass=0.3, stiffness=500.0, damping=0.2)
+    b.add_sphere(center=(0, 0, 0), radius=0.5, stiffness=3e3, damping=5.0, friction=0.3)
+    sim = hooke.Simulation(b.build(), integrator=hooke.ProjectiveDynamics(iterations=10), dt=1 / 240)
+    sim.run(2.0, progress=False)
+    r = np.linalg.norm(sim.positions, axis=1)
+    above = sim.positions[:, 1] > 0.3  # the part of the cloth lying on the cap
+    assert above.sum() > 10
+    assert r[above].min() > 0.5 - 0.01, r[above].min()
+    assert np.abs(sim.velocities[above]).max() < 0.05
+
+
+def test_soft_bodies_collide_under_projective_dynamics() -> None:
+    """A soft box dropped on another under projective dynamics stops on it (the contacts act as
+    explicit forces), instead of falling through to the floor."""
+    b = hooke.ModelBuilder()
+    tets = hooke.mesh.tet_box((0.2, 0.2, 0.2), divisions=(2, 2, 2))
+    lower = b.add_soft_body(hooke.TetMesh(tets.vertices + (0, 0.1, 0), tets.tets), density=300.0, stiffness=2e3,
+                            damping=2.0)
+    upper = b.add_soft_body(hooke.TetMesh(tets.vertices + (0.02, 0.35, 0), tets.tets), density=300.0, stiffness=2e3,
+                            damping=2.0)
+    b.add_plane(stiffness=1e4, damping=20.0, friction=0.5)
+    b.enable_collisions(stiffness=1e4, damping=10.0, friction=0.5)
+    sim = hooke.Simulation(b.build(), integrator=hooke.ProjectiveDynamics(iterations=10), dt=1 / 480)
+    sim.run(1.5, progress=False)
+    x = sim.positions
+    low_top = x[lower.particles, 1].max()
+    up_bottom = x[upper.particles, 1].min()
+    assert up_bottom > 0.12, up_bottom  # on the lower box (its top near 0.2), not on the floor
+    assert up_bottom > low_top - 0.03, (up_bottom, low_top)

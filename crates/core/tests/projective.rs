@@ -1,5 +1,5 @@
 //! Projective dynamics (Liu et al. 2013): convergence to implicit Euler, the descent of `g`,
-//! Chebyshev's gain, stability, statics, momentum, pins, anchors, the strain law and a plane.
+//! Chebyshev's gain, stability, statics, momentum, pins, anchors, the strain law, obstacles as hard constraints and friction.
 
 use hooke_core::forces::ForceField;
 use hooke_core::{
@@ -208,22 +208,53 @@ fn momentum_is_conserved_without_external_forces_or_pins() {
 }
 
 #[test]
-fn a_plane_catches_a_falling_particle_at_its_penalty_depth() {
-    let mut b = ModelBuilder::new();
-    b.add_particle([0.0, 0.3, 0.0], 1.0, [0.0; 3]).unwrap();
-    b.add_plane([0.0; 3], [0.0, 1.0, 0.0], 1e4, 50.0, 0.0).unwrap();
-    let model = b.build().unwrap();
-    let g = model.gravity().norm();
-    let mut s = Simulation::new(model, pd(5, Acceleration::Chebyshev), 1.0 / 240.0).unwrap();
-    let mut lowest = f64::INFINITY;
-    for _ in 0..2400 {
-        s.step().unwrap();
-        lowest = lowest.min(s.state().x[0].y);
+fn obstacles_are_hard_constraints_a_particle_never_ends_a_step_inside() {
+    for (shape, stiff) in [("plane", 1e4), ("plane", 1e9), ("sphere", 1e4), ("sphere", 1e9)] {
+        let mut b = ModelBuilder::new();
+        b.add_particle([0.1, 0.8, 0.0], 1.0, [0.0, -3.0, 0.0]).unwrap();
+        if shape == "plane" {
+            b.add_plane([0.0; 3], [0.0, 1.0, 0.0], stiff, 50.0, 0.0).unwrap();
+        } else {
+            b.add_sphere([0.0; 3], 0.5, stiff, 50.0, 0.0).unwrap();
+        }
+        let model = b.build().unwrap();
+        let mut s = Simulation::new(model, pd(5, Acceleration::Chebyshev), 1.0 / 30.0).unwrap();
+        for _ in 0..300 {
+            s.step().unwrap();
+            let x = s.state().x[0];
+            let inside = if shape == "plane" { -x.y } else { 0.5 - x.norm() };
+            assert!(inside <= 1e-12, "{shape} k={stiff}: {inside} inside after step {}", s.steps());
+        }
+        // on the plane it rests; on the frictionless sphere it slides off and falls past it
+        let x = s.state().x[0];
+        if shape == "plane" {
+            assert!(x.y.abs() < 1e-12 && s.state().v[0].norm() < 1e-9, "{x:?}");
+        } else {
+            assert!(x.y < -1.0, "slid off the sphere: {x:?}");
+        }
     }
-    let depth = -s.state().x[0].y;
-    let want = g / 1e4;
-    assert!((depth - want).abs() < 1e-6 * want.max(1.0) + 1e-9, "rests at depth {depth} vs {want}");
-    assert!(lowest > -0.05, "fell through to {lowest}");
+}
+
+#[test]
+fn friction_holds_a_particle_on_a_slope_and_lets_it_slide_on_a_steep_one() {
+    // a plane tilted by 20 degrees: tan 20 = 0.36; mu = 0.5 holds, mu = 0.2 lets it slide
+    let a = 20f64.to_radians();
+    let normal = [-a.sin(), a.cos(), 0.0];
+    for (mu, slides) in [(0.5, false), (0.2, true)] {
+        let mut b = ModelBuilder::new();
+        b.add_particle([0.0, 0.0, 0.0], 1.0, [0.0; 3]).unwrap();
+        b.add_plane([0.0; 3], normal, 1e4, 10.0, mu).unwrap();
+        let mut s = Simulation::new(b.build().unwrap(), pd(5, Acceleration::None), 1.0 / 60.0).unwrap();
+        s.step_n(120).unwrap();
+        let moved = s.state().x[0].norm();
+        if slides {
+            // g (sin a - mu cos a) t^2 / 2 = 0.83 m after 2 s, to first order in h
+            let want = 0.5 * 9.81 * (a.sin() - mu * a.cos()) * 4.0;
+            assert!((moved - want).abs() < 0.1 * want, "mu={mu}: slid {moved} m, want {want}");
+        } else {
+            assert!(moved < 1e-9, "mu={mu}: crept {moved} m");
+        }
+    }
 }
 
 #[test]

@@ -30,11 +30,21 @@
 //! damps transverse motion that the others leave. It keeps the matrix constant and the step
 //! unconditionally stable.
 //!
-//! Everything else (gravity, obstacles' penalty and friction, external forces such as
-//! hooke-collide's contacts) is explicit: evaluated once at the start of the step and put in
-//! `y`. That is free in the constant factor, but an obstacle of stiffness `k_o` is only stable
-//! while `h sqrt(k_o / m) < 2` (explicit Euler's limit on the penalty alone), and a contact
-//! that starts within a step acts from the next one.
+//! Plane and sphere obstacles are hard constraints here (Liu et al.'s direct collision
+//! handling): after every global solve (and every accelerated iterate), each free particle
+//! inside an obstacle is projected onto its surface, so a particle never ends a step inside
+//! one, at any stiffness and step, and the matrix stays constant. The obstacles' penalty
+//! stiffness and damping are not used (the contact is inelastic); their friction is Coulomb's
+//! in positions (as position-based dynamics does it): at the end of the step, the tangential
+//! part of a projected particle's displacement `x - x_n` is cancelled while it is at most `mu`
+//! times the depth the last projection removed (sticking), and shortened by that much
+//! otherwise (sliding). Free in the constant factor; one pass over particles and obstacles an
+//! iteration.
+//!
+//! Everything else (gravity, external forces such as hooke-collide's contacts and the mouse
+//! spring) is explicit: evaluated once at the start of the step and put in `y`. A contact
+//! between bodies of stiffness `k_c` is thus only stable while `h sqrt(k_c / m) < 2` (explicit
+//! Euler's limit on the penalty alone), and one that starts within a step acts from the next.
 //!
 //! Chebyshev acceleration (Wang 2015): after `S` plain iterations (`S = 3`, fewer when there
 //! are fewer iterations), `x_{k+1} = omega_{k+1} (x^_{k+1} - x_{k-1}) + x_{k-1}` with
@@ -58,7 +68,7 @@ use rayon::prelude::*;
 
 use super::{Integrator, Step, StepStats, zeros};
 use crate::error::{Error, Result};
-use crate::forces::obstacle::obstacle_force;
+use crate::forces::obstacle::penetration;
 use crate::model::Model;
 use crate::state::State;
 
@@ -99,6 +109,9 @@ pub struct ProjectiveDynamics {
     /// The right-hand side and solution, `nf x 3` column-major.
     rhs: Vec<f64>,
     f_ext: Vec<Vector3<f64>>,
+    /// Per particle: the depth and normal the last obstacle projection removed (depth 0:
+    /// none) and that obstacle's friction coefficient.
+    pushed: Vec<(f64, Vector3<f64>, f64)>,
     history: Vec<f64>,
     /// Whether plain iterations record `g` (otherwise only the first and the last two).
     record: bool,
@@ -175,6 +188,7 @@ impl ProjectiveDynamics {
             rhs0: zeros(particle.len()),
             rhs: vec![0.0; 3 * particle.len()],
             f_ext: zeros(n),
+            pushed: vec![(0.0, Vector3::zeros(), 0.0); n],
             history: Vec::new(),
             record: false,
             particle,
@@ -382,6 +396,64 @@ impl ProjectiveDynamics {
     }
 }
 
+/// Which iterate [`ProjectiveDynamics::project_obstacles`] projects.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Iterate {
+    /// `x_hat`, the global solve's.
+    Plain,
+    /// `x_prev`, where the accelerated iterate is formed.
+    Accelerated,
+}
+
+impl ProjectiveDynamics {
+    /// Projects the free particles of an iterate that lie inside a plane or sphere obstacle
+    /// onto its surface, recording the depth and normal removed.
+    fn project_obstacles(&mut self, model: &Model, which: Iterate) {
+        let obstacles = model.obstacles();
+        if obstacles.is_empty() {
+            return;
+        }
+        let x = match which {
+            Iterate::Plain => &mut self.x_hat,
+            Iterate::Accelerated => &mut self.x_prev,
+        };
+        for &p in &self.particle {
+            let (xi, pushed) = (&mut x[p as usize], &mut self.pushed[p as usize]);
+            *pushed = (0.0, Vector3::zeros(), 0.0);
+            for o in obstacles {
+                if let Some((d, n)) = penetration(&o.shape, *xi) {
+                    *xi += n * d;
+                    if d > pushed.0 {
+                        *pushed = (d, n, o.friction);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Coulomb friction in positions on the particles the last projection pushed out of an
+    /// obstacle (with that obstacle's friction coefficient).
+    fn friction(&mut self, model: &Model, xn: &[Vector3<f64>]) {
+        if model.obstacles().iter().all(|o| o.friction <= 0.0) {
+            return;
+        }
+        for &p in &self.particle {
+            let (depth, n, mu) = self.pushed[p as usize];
+            if depth <= 0.0 || mu <= 0.0 {
+                continue;
+            }
+            let dx = self.x[p as usize] - xn[p as usize];
+            let tangential = dx - n * dx.dot(&n);
+            let (len, limit) = (tangential.norm(), mu * depth);
+            if len <= limit {
+                self.x[p as usize] -= tangential;
+            } else if len > 0.0 {
+                self.x[p as usize] -= tangential * (limit / len);
+            }
+        }
+    }
+}
+
 /// `|a - b|` over all particles.
 fn distance(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     a.iter().zip(b).map(|(a, b)| (a - b).norm_squared()).sum::<f64>().sqrt()
@@ -416,11 +488,8 @@ impl Integrator for ProjectiveDynamics {
         }
         // the explicit forces at the start of the step: gravity, obstacles, external forces
         let (m, w, g) = (model.masses(), model.inv_masses(), model.gravity());
-        for (i, f) in self.f_ext.iter_mut().enumerate() {
-            *f = g * m[i];
-            for o in model.obstacles() {
-                *f += obstacle_force(o, cur.x[i], cur.v[i]);
-            }
+        for (f, &mi) in self.f_ext.iter_mut().zip(m) {
+            *f = g * mi;
         }
         for e in forces.externals() {
             e.add_forces(&cur.x, &cur.v, &mut self.f_ext);
@@ -440,6 +509,7 @@ impl Integrator for ProjectiveDynamics {
         let (mut rho, mut omega, mut last_step_len) = (self.options.rho.unwrap_or(0.0), 1.0, 0.0);
         for it in 0..iterations {
             self.iterate(model, h);
+            self.project_obstacles(model, Iterate::Plain);
             let step_len = distance(&self.x_hat, &self.x);
             if accelerate && it + 1 < warm_up && self.options.rho.is_none() && last_step_len > 0.0 {
                 rho = (step_len / last_step_len).min(0.999);
@@ -460,6 +530,7 @@ impl Integrator for ProjectiveDynamics {
             for (xp, xh) in self.x_prev.iter_mut().zip(&self.x_hat) {
                 *xp += (xh - *xp) * omega;
             }
+            self.project_obstacles(model, Iterate::Accelerated);
             let g_acc = self.objective(model, &cur.x, &self.x_prev, h);
             if g_acc.is_finite() && g_acc <= g_k {
                 std::mem::swap(&mut self.x_prev, &mut self.x);
@@ -473,6 +544,7 @@ impl Integrator for ProjectiveDynamics {
             }
             self.history.push(g_k);
         }
+        self.friction(model, &cur.x);
         for (i, ((x, v), &wi)) in next.x.iter_mut().zip(next.v.iter_mut()).zip(w).enumerate() {
             if self.free[i] == u32::MAX || wi == 0.0 {
                 (*x, *v) = (cur.x[i], Vector3::zeros());
