@@ -18,6 +18,7 @@ from ._native import Body, Contacts, Embedding, Energy, ImplicitEuler, Model, Mo
 from .recording import Recorder, Recording, read_recording
 from .simulation import Simulation
 from .sweep import grid, sweep  # the function shadows the module: from hooke.sweep import ... still works
+from .view import view  # the function shadows the package: from hooke.view import Viewer still works
 
 __version__: str = _native.__version__
 
@@ -51,4 +52,5 @@ __all__ = [
     "mesh",
     "read_recording",
     "sweep",
+    "view",
 ]

@@ -1,4 +1,4 @@
-"""The ``hooke`` command line: ``demo``, ``run``, ``sweep``, ``info``, ``render``, ``export``.
+"""The ``hooke`` command line: ``demo``, ``run``, ``sweep``, ``info``, ``render``, ``export``, ``view``.
 
 The side-by-side benchmarks are scripts in the repository's ``benches/``, not commands.
 """
@@ -164,6 +164,37 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _view(args: argparse.Namespace) -> int:
+    from .simulation import Simulation
+    from .view import INSTALL_HINT
+
+    try:
+        import viser  # noqa: F401
+    except ImportError:
+        print(f"hooke view: error: {INSTALL_HINT}", file=sys.stderr)
+        return 1
+    from .view import view
+
+    if args.scene is not None and args.demo:
+        raise ValueError("give a SCENE.toml or --demo, not both")
+    if args.scene is None:
+        from .scenes import demo_scene
+
+        model, opts = demo_scene()
+        what = "the demo scene"
+    else:
+        from .scene_file import load_scene
+
+        model, opts = load_scene(args.scene)
+        what = args.scene
+    sim = Simulation(model, integrator=opts["integrator"], dt=opts["dt"])
+    print(f"hooke view: {what}: {model.particle_count} particles, {model.spring_count} springs, "
+          f"{sim.integrator}, dt = {sim.dt:g} s")
+    with view(sim, port=args.port, host=args.host, open_browser=not args.no_browser, paused=args.paused):
+        while True:
+            time.sleep(3600)
+
+
 def _report(command: str, e: BaseException) -> int:
     """Prints one line for an error of ``command`` and returns the exit status."""
     message = str(e) or type(e).__name__
@@ -244,6 +275,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     exp.add_argument("--format", default="vtu", help="obj, ply or vtu (default vtu)")
     exp.add_argument("--tets", action="store_true", help="also the tet meshes, with velocity (vtu only)")
     exp.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    vw = sub.add_parser("view", help="run a scene live in the browser and pull it with the mouse (needs "
+                        'pip install "hooke[view]"); Ctrl-C stops it')
+    vw.add_argument("scene", nargs="?", default=None, help="a TOML scene file (default: the demo scene)")
+    vw.add_argument("--demo", action="store_true", help="the built-in demo scene (the default)")
+    vw.add_argument("--port", type=_positive_int, default=8080, help="port to serve on (default 8080; the next "
+                    "free one if taken)")
+    vw.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1; 0.0.0.0 for "
+                    "other machines)")
+    vw.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    vw.add_argument("--paused", action="store_true", help="start paused")
     args = parser.parse_args(argv)
     if args.version:
         from . import __version__
@@ -251,7 +292,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"hooke {__version__}")
         return 0
     commands = {"demo": _demo, "run": _run, "sweep": _sweep, "info": _info, "render": _render,
-                "export": _export}
+                "export": _export, "view": _view}
     if args.command in commands:
         try:
             return commands[args.command](args)
