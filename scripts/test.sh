@@ -20,7 +20,10 @@ py="$(cd "$venv/bin" && pwd)/python"
 echo "== installing the test tools into $venv (pinned: scripts/test-constraints.txt)"
 "$py" -m pip install --quiet --disable-pip-version-check -c scripts/test-constraints.txt \
   "maturin>=1.9,<2" "pytest>=7" "mypy>=1.10" "numpy>=1.21" "scipy>=1.8" "matplotlib>=3.5" \
-  "mcap>=1.1" "mcap-protobuf-support>=0.5" "foxglove-schemas-protobuf>=0.3" "dask[distributed]>=2024.1" "pandas" "meshio>=5.3"
+  "mcap>=1.1" "mcap-protobuf-support>=0.5" "foxglove-schemas-protobuf>=0.3" "dask[distributed]>=2024.1" "pandas" "meshio>=5.3" \
+  "viser>=1.1.1,<1.2" "playwright>=1.40"
+# tests/test_browser.py drives the system's Chromium (.ci/run installs Debian's package); it
+# skips, saying so, where there is none
 
 # pyo3's build script configures itself for this interpreter, the one maturin builds for,
 # so that cargo and maturin agree and do not rebuild pyo3 for each other.

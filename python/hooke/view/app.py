@@ -68,6 +68,7 @@ class Viewer:
         with self._lock:
             x = np.asarray(sim.positions)
             self.drawing = SceneDrawing(self.server.scene, sim.model, x)
+            self.drawing.frame_camera(self.server.initial_camera, x)
         for k, body, handle, _ in self.drawing.bodies:
             self._bind_drag(k, body, handle)
         from .controls import Controls

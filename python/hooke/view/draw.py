@@ -122,6 +122,26 @@ class SceneDrawing:
                                                        point_size=0.2 * scale, point_shape="circle",
                                                        precision="float32", visible=False)
 
+    def frame_camera(self, camera: Any, positions: _F) -> None:
+        """Points ``camera`` (viser's ``initial_camera`` or a client's camera) at the particles'
+        bounding box, from a raised three-quarter view."""
+        x = np.asarray(positions, dtype=np.float64)
+        if len(x) == 0:
+            return
+        lo, hi = x.min(axis=0), x.max(axis=0)
+        center = (lo + hi) / 2
+        size = max(float(np.linalg.norm(hi - lo)), 0.2)
+        up = up_direction(self.model.gravity, self.model.obstacles) or "+z"
+        axis = "xyz".index(up[1])
+        sign = 1.0 if up[0] == "+" else -1.0
+        side = [(axis + 1) % 3, (axis + 2) % 3]
+        offset = np.zeros(3)
+        offset[axis] = 0.6 * sign
+        offset[side[0]] = 0.5
+        offset[side[1]] = 1.0
+        camera.look_at = center
+        camera.position = center + 1.2 * size * offset / np.linalg.norm(offset)
+
     @staticmethod
     def _segments(x: _F, ends: npt.NDArray[np.int64]) -> npt.NDArray[np.float32]:
         return np.stack([x[ends[:, 0]], x[ends[:, 1]]], axis=1).astype(np.float32)
