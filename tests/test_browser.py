@@ -97,8 +97,6 @@ def test_drag_the_cloth_in_chromium():
                 assert wait_for(lambda: sim.drag is None, 10), "the drag did not end"
             finally:
                 browser.close()
-    assert moved > 0.1, f"the grabbed point moved {moved:.3f} m"
-    assert changed_pixels(before, during) > 2000
     if os.environ.get("HOOKE_SCREENSHOT"):
         from PIL import Image
 
@@ -107,3 +105,5 @@ def test_drag_the_cloth_in_chromium():
         README_SHOT.parent.mkdir(parents=True, exist_ok=True)
         img.save(README_SHOT, optimize=True)
         assert README_SHOT.stat().st_size < 300_000
+    assert moved > 0.1, f"the grabbed point moved {moved:.3f} m"
+    assert changed_pixels(before, during) > 2000

@@ -89,7 +89,7 @@ def test_closest_point_on_triangles_matches_a_dense_sampling():
         assert np.linalg.norm(q - p) >= best - 0.01  # the sampling's resolution
 
 
-def cloth_sim(n=8, integrator="symplectic_euler", dt=5e-4):
+def cloth_sim(n=8, integrator="symplectic_euler", dt=2.5e-4):
     b = hooke.ModelBuilder(gravity=(0.0, -9.81, 0.0))
     cloth = b.add_cloth(rows=n, cols=n, size=(1.0, 1.0), origin=(-0.5, 1.0, -0.5), mass=0.2, stiffness=500.0,
                         damping=0.05)
@@ -202,8 +202,8 @@ def test_viewer_sliders_integrator_gravity_and_layers(cloth_viewer):
     assert np.array_equal(sim.gravity, np.zeros(3))
     v.controls.gravity.value = True
     assert np.allclose(sim.gravity, (0.0, -9.81, 0.0))
-    v.controls.dt.value = 2.5e-4
-    assert sim.dt == 2.5e-4 and v.pacer.steps_per_frame == 133
+    v.controls.dt.value = 2e-4
+    assert sim.dt == 2e-4 and v.pacer.steps_per_frame == 167
     v.controls.springs.value = True
     v.controls.particles.value = True
     assert v.drawing.springs and v.drawing.particles
