@@ -25,7 +25,7 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="needs Chromium on PATH (Debian: apt-get install chromium)")
 
 ARGS = ["--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
-WIDTH, HEIGHT = 1280, 800
+WIDTH, HEIGHT = 1280, 860
 README_SHOT = Path(__file__).resolve().parents[1] / "docs" / "img" / "viewer.png"
 
 
@@ -53,7 +53,7 @@ def wait_for(condition, timeout: float) -> bool:
 
 
 def test_drag_the_cloth_in_chromium():
-    # a cloth hanging from its top edge in the x-y plane, the camera in front of it on +z
+    # a cloth hanging from its top edge in the x-y plane
     b = hooke.ModelBuilder(gravity=(0.0, -9.81, 0.0))
     n = 12
     cloth = b.add_cloth(rows=n, cols=n, size=(1.0, 1.0), origin=(-0.5, 1.2, 0.0), mass=0.3, stiffness=800.0,
@@ -65,14 +65,16 @@ def test_drag_the_cloth_in_chromium():
     x0 = sim.positions
     center = (x0.min(axis=0) + x0.max(axis=0)) / 2
     with hooke.view(sim, port=free_port(), open_browser=False, verbose=False) as v:
-        v.server.initial_camera.look_at = center
-        v.server.initial_camera.position = center + (0.0, 0.0, 1.6)
+        # the viewer's camera looks at the middle of the scene's bounding box: the cloth's centre
+        assert np.allclose(v.server.initial_camera.look_at, center)
         with playwright_api.sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
             try:
                 page = browser.new_page(viewport={"width": WIDTH, "height": HEIGHT})
                 page.goto(v.url)
                 page.wait_for_selector("canvas", timeout=60_000)
+                # the "software WebGL" notice would cover a corner of the screenshots
+                page.add_style_tag(content=".mantine-Notifications-root { display: none !important; }")
                 assert wait_for(lambda: len(v.server.get_clients()) > 0, 30), "the page did not connect"
                 time.sleep(4.0)  # the scene's first frames through software WebGL
                 before = page.screenshot()

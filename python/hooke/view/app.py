@@ -134,9 +134,11 @@ class Viewer:
         self._wake.set()
 
     def reset(self) -> None:
-        """Back to the model's initial state (t = 0, no drag, no pins of the viewer's), history cleared."""
+        """Back to the model's initial state (t = 0, no drag, the pins as built), the history
+        cleared; the parameters set since (sliders, gravity, integrator, dt) stay."""
         with self._lock:
             self.sim.reset()
+            self.sim.unpin_all()
             self._pinned.clear()
             self._pin = None
             for v in self.history.values():
@@ -244,8 +246,7 @@ class Viewer:
                 i = int(particles[int(np.argmax(weights))]) if len(particles) else \
                     nearest_particle(x, np.asarray(body.particles), point)
                 self._pin = i
-                if not bool(self.sim.model.fixed[i]):
-                    self._pinned.add(i)
+                self._pinned.add(i)
             if self._pin is not None:
                 self.sim.pin(self._pin, position=target)
             if event.phase == "end":
@@ -254,10 +255,9 @@ class Viewer:
         self._wake.set()
 
     def unpin_all(self) -> None:
-        """Frees every particle a shift-drag pinned (the model's fixed particles stay fixed)."""
+        """Frees every particle a shift-drag pinned: the pins as the model was built."""
         with self._lock:
-            for i in sorted(self._pinned):
-                self.sim.unpin(i)
+            self.sim.unpin_all()
             self._pinned.clear()
             self._dirty = True
         self._wake.set()

@@ -119,14 +119,12 @@ class Controls:
 
     def _contact_stiffness(self) -> Optional[float]:
         """The body-collision stiffness, None without body collisions."""
-        getter = getattr(self.viewer.sim, "contact_params", None)
-        if getter is None:
+        try:
+            params = self.viewer.sim.set_contact_params()  # changes nothing: returns the values in force
+        except ValueError:
             return None
-        params = getter() if callable(getter) else getter
-        if params is None:
-            return None
-        value = params.get("stiffness") if isinstance(params, dict) else getattr(params, "stiffness", None)
-        return float(value) if value else None
+        value = float(params.get("stiffness", 0.0))
+        return value if value > 0 else None
 
     # -- handlers (what each widget does) ----------------------------------------------------
 
