@@ -166,14 +166,15 @@ def test_viewer_drag_pulls_the_grabbed_point_to_the_target(cloth_viewer):
     body = sim.model.bodies[0]
     x = sim.positions
     press = x[27] + (0.01, 0.0, 0.02)  # near a free particle of the cloth
-    target = press + np.array([0.0, 0.4, 0.3])
+    target = press + np.array([0.0, 0.2, 0.0])  # lift it against gravity
     ev = SimpleNamespace(phase="start", start_position=tuple(press), end_position=tuple(press), modifier=None)
     v.on_drag(body, ev)
     assert sim.drag is not None
     parts, w = np.asarray(sim.drag.particles), np.asarray(sim.drag.weights)
-    assert w.sum() == pytest.approx(1.0)
+    assert w.sum() == pytest.approx(1.0) and 27 in parts
     v.on_drag(body, SimpleNamespace(phase="update", start_position=tuple(press), end_position=tuple(target),
                                     modifier=None))
+    assert np.array_equal(sim.drag.target, target)
     start = float(np.linalg.norm(w @ sim.positions[parts] - target))
     v.resume()
     deadline = time.monotonic() + 20
@@ -181,7 +182,10 @@ def test_viewer_drag_pulls_the_grabbed_point_to_the_target(cloth_viewer):
         time.sleep(0.05)
     v.pause()
     end = float(np.linalg.norm(w @ sim.positions[parts] - target))
-    assert end < 0.3 * start, (start, end)
+    free = cloth_sim()  # the same steps without the drag: the cloth falls away from the target
+    free.step(sim.steps)
+    away = float(np.linalg.norm(w @ free.positions[parts] - target))
+    assert end < 0.5 * start < away, (start, end, away)
     v.on_drag(body, SimpleNamespace(phase="end", start_position=tuple(target), end_position=tuple(target),
                                     modifier=None))
     assert sim.drag is None

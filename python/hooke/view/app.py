@@ -58,6 +58,7 @@ class Viewer:
         self._pin: Optional[int] = None
         self._step_seconds = 0.0  # wall time per step, measured
         self.recorder: Optional[Any] = None
+        self._recorded_step = -1
         self.frames_published = 0
         self.history: Dict[str, List[float]] = {k: [] for k in ("t", "kinetic", "spring", "gravity", "contact",
                                                                   "total")}
@@ -193,6 +194,7 @@ class Viewer:
                 path = os.path.join(self.record_dir, time.strftime("hooke-view-%Y%m%d-%H%M%S.mcap"))
             self.recorder = Recorder(path, self.sim, every=self.pacer.steps_per_frame)
             self.recorder.log()
+            self._recorded_step = self.sim.steps
         self.controls.sync()
         return path
 
@@ -329,8 +331,9 @@ class Viewer:
                 if len(h["t"]) > 600:
                     for v in h.values():
                         del v[:100]
-            if self.recorder is not None:
+            if self.recorder is not None and self._recorded_step != self.sim.steps:
                 self.recorder.log()
+                self._recorded_step = self.sim.steps
         with self.server.atomic():
             self.drawing.update(x)
             self.controls.show(t, e)
