@@ -80,9 +80,8 @@ def test_drag_the_cloth_in_chromium():
                 before = page.screenshot()
                 box = page.locator("canvas").first.bounding_box()
                 assert box is not None
-                # the cloth's centre is at the canvas centre; press a little below it and pull
-                # down-right
-                cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2 + 20
+                # the cloth's centre is at the canvas centre: press there and pull down-right
+                cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
                 page.mouse.move(cx, cy)
                 page.mouse.down()
                 for k in range(1, 31):

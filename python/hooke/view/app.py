@@ -9,6 +9,8 @@ state between two step chunks.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import sys
 import threading
 import time
@@ -63,7 +65,8 @@ class Viewer:
         self.history: Dict[str, List[float]] = {k: [] for k in ("t", "kinetic", "spring", "gravity", "contact",
                                                                   "total")}
         self._gravity = np.asarray(sim.gravity, dtype=np.float64).copy()
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: the URL line below says it
+            self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.port = int(self.server.get_port())
         self.url = f"http://{host}:{self.port}"
         with self._lock:
@@ -167,7 +170,8 @@ class Viewer:
         self._wake.set()
         self._thread.join(timeout=10.0)
         self.stop_recording()
-        self.server.stop()
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server.stop()
 
     def __enter__(self) -> "Viewer":
         return self

@@ -134,11 +134,12 @@ class SceneDrawing:
         up = up_direction(self.model.gravity, self.model.obstacles) or "+z"
         axis = "xyz".index(up[1])
         sign = 1.0 if up[0] == "+" else -1.0
-        side = [(axis + 1) % 3, (axis + 2) % 3]
+        # y up: in front (+z), a little to the right (+x); z up: in front (-y), to the right
+        front, right = {0: (2, 1), 1: (2, 0), 2: (1, 0)}[axis]
         offset = np.zeros(3)
-        offset[axis] = 0.6 * sign
-        offset[side[0]] = 0.5
-        offset[side[1]] = 1.0
+        offset[axis] = 0.5 * sign
+        offset[front] = 1.0 if axis != 2 else -1.0
+        offset[right] = 0.4
         camera.look_at = center
         camera.position = center + 1.2 * size * offset / np.linalg.norm(offset)
 
