@@ -16,6 +16,7 @@ from . import _native, collide, mesh
 from ._errors import DivergenceError, InternalError, InvalidIndexError, SolverError
 from ._native import Body, Contacts, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, ProjectiveDynamics, StepStats, TetMesh, TriMesh, Verlet
 from .recording import Recorder, Recording, read_recording
+from .live import LiveStream
 from .simulation import Simulation
 from .sweep import grid, sweep  # the function shadows the module: from hooke.sweep import ... still works
 
@@ -35,6 +36,7 @@ __all__ = [
     "ImplicitEuler",
     "ProjectiveDynamics",
     "InvalidIndexError",
+    "LiveStream",
     "Model",
     "ModelBuilder",
     "Recorder",

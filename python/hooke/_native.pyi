@@ -9,7 +9,7 @@ from typing_extensions import disjoint_base
 import numpy.typing as npt
 
 
-__all__ = ["_panic_for_tests", "Body", "Contacts", "colliding_points", "penetration", "tet_pairs", "mesh_tet_box", "Embedding", "Energy", "INTEGRATORS", "ImplicitEuler", "Model", "ModelBuilder", "NativeRecorder", "ProjectiveDynamics", "Simulation", "StepStats", "TetMesh", "TriMesh", "Verlet", "__version__", "mesh_box", "mesh_capsule", "mesh_embed", "mesh_load", "mesh_load_cleaned", "mesh_load_tets", "mesh_save", "mesh_save_tets", "mesh_export_frames", "mesh_sphere", "mesh_tetrahedralize", "mesh_torus", "read_recording_raw"]
+__all__ = ["_panic_for_tests", "Body", "Contacts", "colliding_points", "penetration", "tet_pairs", "mesh_tet_box", "Embedding", "Energy", "INTEGRATORS", "ImplicitEuler", "Model", "ModelBuilder", "NativeLiveStream", "NativeRecorder", "ProjectiveDynamics", "Simulation", "StepStats", "TetMesh", "TriMesh", "Verlet", "__version__", "mesh_box", "mesh_capsule", "mesh_embed", "mesh_load", "mesh_load_cleaned", "mesh_load_tets", "mesh_save", "mesh_save_tets", "mesh_export_frames", "mesh_sphere", "mesh_tetrahedralize", "mesh_torus", "read_recording_raw"]
 __version__: str
 INTEGRATORS: str
 
@@ -379,6 +379,35 @@ class NativeRecorder:
     def closed(self) -> bool: ...
     @property
     def path(self) -> str: ...
+
+@final
+class NativeLiveStream:
+    def __new__(
+        cls,
+        sim: Simulation,
+        port: int = 8765,
+        host: str = "127.0.0.1",
+        path: Optional[str] = None,
+        compression: Optional[str] = ...,
+        draw: Optional[List[str]] = None,
+    ) -> "NativeLiveStream":
+        """Starts the server on ``host``:``port`` (0: a free port); ``path``, ``compression`` and ``draw`` as for ``Recorder``."""
+        ...
+    def log(self, sim: Simulation, force_scene: bool = False) -> None: ...
+    def log_scene(self, sim: Simulation) -> None: ...
+    @property
+    def last_frame_has_scene(self) -> bool: ...
+    def finish(self) -> None: ...
+    @property
+    def frames(self) -> int: ...
+    @property
+    def last_logged_step(self) -> Optional[int]: ...
+    @property
+    def closed(self) -> bool: ...
+    @property
+    def port(self) -> int: ...
+    @property
+    def url(self) -> str: ...
 
 def read_recording_raw(
     path: str,

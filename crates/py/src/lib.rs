@@ -5,6 +5,7 @@
 mod collide;
 mod convert;
 mod error;
+mod live;
 mod mesh;
 mod model;
 mod recording;
@@ -46,6 +47,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::StepStats>()?;
     m.add_class::<recording::NativeRecorder>()?;
     m.add_function(wrap_pyfunction!(recording::read_recording_raw, m)?)?;
+    m.add_class::<live::NativeLiveStream>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("INTEGRATORS", hooke_core::INTEGRATOR_NAMES)?;
     Ok(())

@@ -24,6 +24,8 @@
 //! - [`recorder`]: [`Recorder`], the simulation's side.
 //! - `checked`: the checked MCAP reader (CRCs, bounds, truncation).
 //! - [`read`](mod@read): [`read()`] and [`Recording`].
+//! - `live` (cargo feature `live`): [`LiveSink`], the Foxglove WebSocket server, and
+//!   `Recorder::live`.
 
 pub mod draw;
 pub mod error;
@@ -39,8 +41,13 @@ mod writer;
 pub mod read;
 pub mod recorder;
 
+#[cfg(feature = "live")]
+pub mod live;
+
 pub use draw::Draw;
 pub use error::{Error, Result};
+#[cfg(feature = "live")]
+pub use live::LiveSink;
 pub use read::{Recording, read};
 pub use recorder::{Recorder, SCENE_RATE};
-pub use sink::{Channel, Compression, McapSink, Metadata, Schema, Sink};
+pub use sink::{Channel, Compression, McapSink, Metadata, Schema, Sink, Tee};

@@ -59,7 +59,7 @@ fn open_key(path: &Path) -> PathBuf {
 }
 
 /// Claims `path` for a recorder, or says which recorder holds it.
-fn claim(path: &Path) -> Result<PathBuf> {
+pub(crate) fn claim(path: &Path) -> Result<PathBuf> {
     let key = open_key(path);
     let mut open = OPEN.lock().unwrap_or_else(|e| e.into_inner());
     if open.contains(&key) {
@@ -73,7 +73,7 @@ fn claim(path: &Path) -> Result<PathBuf> {
     Ok(key)
 }
 
-fn release(key: &Path) {
+pub(crate) fn release(key: &Path) {
     let mut open = OPEN.lock().unwrap_or_else(|e| e.into_inner());
     open.retain(|k| k != key);
 }
@@ -90,7 +90,9 @@ impl Recorder {
     }
 
     /// A recorder writing to the sink `make` creates on the writer thread (`target` names
-    /// what it writes to, in errors).
+    /// what it writes to, in errors). It claims no file: a sink that writes one claims it
+    /// itself, or is built by a constructor that does ([`Recorder::create`], and with the
+    /// feature `live` `Recorder::live`).
     pub fn with_sink<S, F>(target: &Path, sim: &Simulation, draw: Draw, make: F) -> Result<Self>
     where
         S: Sink + 'static,
@@ -99,7 +101,13 @@ impl Recorder {
         Self::start(target, sim, draw, None, make)
     }
 
-    fn start<S, F>(path: &Path, sim: &Simulation, draw: Draw, key: Option<PathBuf>, make: F) -> Result<Self>
+    pub(crate) fn start<S, F>(
+        path: &Path,
+        sim: &Simulation,
+        draw: Draw,
+        key: Option<PathBuf>,
+        make: F,
+    ) -> Result<Self>
     where
         S: Sink + 'static,
         F: FnOnce() -> Result<S> + Send + 'static,

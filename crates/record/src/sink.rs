@@ -175,3 +175,26 @@ impl Sink for McapSink {
         self.writer.finish().map(|_| ()).map_err(|e| Error::from_mcap(&self.path, e))
     }
 }
+
+/// Two sinks fed the same bytes: every call goes to `.0`, then to `.1` (a live server and
+/// an MCAP file: each message is encoded once for both). `finish` finishes both even when the
+/// first fails, and reports the first error.
+pub struct Tee<A, B>(pub A, pub B);
+
+impl<A: Sink, B: Sink> Sink for Tee<A, B> {
+    fn open(&mut self, metadata: &[Metadata], schemas: &[Schema], channels: &[Channel]) -> Result<()> {
+        self.0.open(metadata, schemas, channels)?;
+        self.1.open(metadata, schemas, channels)
+    }
+
+    fn write(&mut self, channel: usize, sequence: u32, log_time: u64, data: &[u8]) -> Result<()> {
+        self.0.write(channel, sequence, log_time, data)?;
+        self.1.write(channel, sequence, log_time, data)
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        let first = self.0.finish();
+        let second = self.1.finish();
+        first.and(second)
+    }
+}
