@@ -8,13 +8,14 @@ import pytest
 import hooke
 import hooke._native
 import hooke._progress
+import hooke.live
 import hooke.recording
 import hooke.scene_file
 import hooke.scenes
 import hooke.simulation
 
 
-@pytest.mark.parametrize("module", [hooke, hooke._native, hooke.simulation, hooke.scenes, hooke._progress, hooke.recording, hooke.scene_file])
+@pytest.mark.parametrize("module", [hooke, hooke._native, hooke.simulation, hooke.scenes, hooke._progress, hooke.recording, hooke.scene_file, hooke.live])
 def test_docstring_examples(module):
     finder = doctest.DocTestFinder(exclude_empty=True)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)

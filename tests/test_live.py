@@ -165,3 +165,18 @@ def test_the_node_foxglove_client_decodes_the_scene():
     np.testing.assert_array_equal(np.array(s["points"][0]), seen[int(s["log_time"])])
     e = found["energy"]
     assert set(e) >= {"t", "kinetic", "spring", "gravity", "contact", "total"} and np.isfinite(e["total"])
+
+
+def test_hooke_run_foxglove_streams_and_writes_the_file(tmp_path, capsys):
+    from hooke.cli import main
+
+    scene = os.path.join(os.path.dirname(__file__), "..", "scenes", "pendulum.toml")
+    out = tmp_path / "p.mcap"
+    start = time.perf_counter()
+    assert main(["run", scene, "-o", str(out), "--seconds", "0.3", "-q", "--foxglove", "0"]) == 0
+    assert time.perf_counter() - start >= 0.3  # paced to real time
+    assert "ws://127.0.0.1:" in capsys.readouterr().out
+    r = hooke.read_recording(out)
+    assert r.times[-1] == pytest.approx(0.3)
+    with pytest.raises(SystemExit):
+        main(["run", scene, "-o", str(out), "--foxglove", "70000"])

@@ -9,7 +9,7 @@ import argparse
 import os
 import sys
 import time
-from typing import List, Optional
+from typing import Any, List, Optional
 
 __all__ = ["main"]
 
@@ -67,8 +67,15 @@ def _run(args: argparse.Namespace) -> int:
     sim = Simulation(model, integrator=opts["integrator"], dt=opts["dt"])
     every = opts["record_every"] or max(1, int(round(1 / 30 / sim.dt)))
     start = time.perf_counter()
-    with Recorder(args.output, sim, every=int(every)) as rec:
-        sim.run(seconds=seconds, progress=not args.quiet, recorder=rec)
+    if args.foxglove is not None:
+        from .live import LiveStream
+
+        with LiveStream(sim, port=args.foxglove, path=args.output, every=int(every)) as rec:
+            print(f"streaming live to Foxglove: connect to {rec.url} (paced to real time)", flush=True)
+            sim.run(seconds=seconds, progress=not args.quiet, recorder=_Paced(rec))
+    else:
+        with Recorder(args.output, sim, every=int(every)) as rec:
+            sim.run(seconds=seconds, progress=not args.quiet, recorder=rec)
     wall = time.perf_counter() - start
     print(f"{args.scene}: {model.particle_count} particles, {model.spring_count} springs, {sim.integrator}, "
           f"dt = {sim.dt:g} s; {sim.steps} steps to t = {sim.time:.3f} s in {wall:.2f} s wall")
@@ -189,6 +196,32 @@ def _positive_int(text: str) -> int:
     return value
 
 
+class _Paced:
+    """A recorder for ``Simulation.run`` that logs to ``live`` and then waits until the wall
+    clock catches up with the simulated time (``hooke run --foxglove``: watchable live)."""
+
+    def __init__(self, live: Any) -> None:
+        self.live, self.every = live, live.every
+        self.start = time.perf_counter() - live.sim.time
+
+    def log(self) -> None:
+        self.live.log()
+        ahead = self.live.sim.time - (time.perf_counter() - self.start)
+        if ahead > 0:
+            time.sleep(ahead)
+
+
+def _port(text: str) -> int:
+    """An argparse type: a TCP port, 0 (a free one) to 65535."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number (0 to 65535), got {text!r}") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port number (0 to 65535), got {value}")
+    return value
+
+
 def _positive_float(text: str) -> float:
     """An argparse type: a finite number > 0."""
     try:
@@ -221,6 +254,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     run.add_argument("-o", "--output", required=True, help="recording to write (.mcap)")
     run.add_argument("--seconds", type=_positive_float, default=None, help="override the scene's simulated time")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--foxglove", nargs="?", type=_port, const=8765, default=None, metavar="PORT",
+                     help="also stream live to Foxglove on ws://127.0.0.1:PORT (default 8765; 0: a free port), "
+                          "paced to real time")
     sw = sub.add_parser("sweep", help="a parameter sweep of a scene on Dask: one run (recording + .json "
                         "summary) per parameter set of a sweep file (format: hooke.sweep.load_sweep)")
     sw.add_argument("file", help="the sweep file (TOML): base scene, [grid] axes and/or [[runs]]")
