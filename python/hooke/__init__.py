@@ -16,6 +16,7 @@ from . import _native, collide, mesh
 from ._errors import DivergenceError, InternalError, InvalidIndexError, SolverError
 from ._native import Body, Contacts, Drag, Embedding, Energy, ImplicitEuler, Model, ModelBuilder, ProjectiveDynamics, Snapshot, StepStats, TetMesh, TriMesh, Verlet
 from .recording import Recorder, Recording, read_recording
+from .live import LiveStream
 from .simulation import Simulation
 from .sweep import grid, sweep  # the function shadows the module: from hooke.sweep import ... still works
 from .view import view  # the function shadows the package: from hooke.view import Viewer still works
@@ -37,6 +38,7 @@ __all__ = [
     "ImplicitEuler",
     "ProjectiveDynamics",
     "InvalidIndexError",
+    "LiveStream",
     "Model",
     "ModelBuilder",
     "Recorder",
