@@ -601,3 +601,28 @@ def test_draw_springs_writes_every_spring_as_a_line_list(tmp_path):
         hooke.Recorder(tmp_path / "x.mcap", sim, draw=("surfaces", "edges"))
     with pytest.raises(TypeError):
         hooke.Recorder(tmp_path / "x.mcap", sim, draw="springs")
+
+
+def test_recorder_at_a_frame_rate_logs_the_steps_nearest_the_frame_times(tmp_path):
+    # the default is 60 frames per simulated second; at dt = 1e-3 a frame is 16.67 steps
+    sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=1e-3)
+    with hooke.Recorder(tmp_path / "f.mcap", sim) as rec:
+        assert (rec.every, rec.fps) == (None, 60.0)
+        sim.run(seconds=0.1, recorder=rec, progress=False)  # frames 1..6 at 1/60 .. 6/60 s
+        sim.run(seconds=0.01, recorder=rec, progress=False)  # 0.11 s: no frame is due (7/60 s)
+    r = hooke.read_recording(tmp_path / "f.mcap")
+    expect = [0.0] + [round(k / 60 / 1e-3) * 1e-3 for k in range(1, 7)] + [0.11]  # entry, frames, exit
+    np.testing.assert_allclose(r.times, expect, atol=1e-12)
+    assert all(abs(t - k / 60) <= 0.5e-3 for k, t in enumerate(r.times[:7]))
+    # faster than the steps: one frame a step, never two
+    sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=1e-3)
+    with hooke.Recorder(tmp_path / "g.mcap", sim, fps=2500) as rec:
+        sim.run(seconds=0.005, recorder=rec, progress=False)
+    assert rec.frames == 1 + 5
+    # every= keeps its meaning, and the two do not mix
+    assert hooke.Recorder._schedule(1e-4, 60.0, 499) == 500
+    with pytest.raises(ValueError, match="not both"):
+        hooke.Recorder(tmp_path / "x.mcap", sim, every=10, fps=60)
+    for bad in (0, -1.0, float("nan"), True, "60"):
+        with pytest.raises(ValueError, match="fps must be a finite number > 0"):
+            hooke.Recorder(tmp_path / "x.mcap", sim, fps=bad)

@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -36,11 +37,14 @@ class Recorder:
 
     A context manager: it logs the state on entry, and on exit unless that state was just
     logged; the file is finished on normal exit, on exceptions and on KeyboardInterrupt (and,
-    failing all that, when the recorder is garbage collected). ``every`` is how many steps
-    ``Simulation.run(recorder=...)`` takes between logs; ``log()`` logs now. ``compression``:
-    ``"zstd"`` (the default, at zstd's fast level -1), ``"lz4"`` or ``None``. Positions, energy
-    and ``/tf`` are logged at every frame; the heavier scene update at most 60 times per
-    simulated second (and on the first and the final frame).
+    failing all that, when the recorder is garbage collected). How often
+    ``Simulation.run(recorder=...)`` logs: ``fps`` frames per simulated second (the default,
+    60: frame ``k`` at the step nearest to the simulated time ``k / fps``, so the frames keep
+    to the clock whatever ``dt``; at most one a step), or ``every`` steps between logs (giving
+    both is a ``ValueError``); ``log()`` logs now. ``compression``: ``"zstd"`` (the default,
+    at zstd's fast level -1), ``"lz4"`` or ``None``. Positions, energy and ``/tf`` are logged
+    at every frame; the heavier scene update at most 60 times per simulated second (and on the
+    first and the final frame).
 
     ``log()`` computes the energies (a pass over all springs, about two thirds of a force
     evaluation) and copies the positions on the calling thread; a writer thread encodes,
@@ -60,18 +64,57 @@ class Recorder:
         self,
         path: PathLike,
         sim: Any,
-        every: int = 10,
+        every: Optional[int] = None,
         compression: Optional[str] = "zstd",
         draw: Sequence[str] = ("surfaces", "loose_springs"),
+        *,
+        fps: Optional[float] = None,
     ) -> None:
-        if not isinstance(every, int) or isinstance(every, bool) or every < 1:
+        if every is not None and fps is not None:
+            raise ValueError(f"give every (steps) or fps (frames per simulated second), not both: "
+                             f"every={every!r}, fps={fps!r}")
+        if every is not None and (not isinstance(every, int) or isinstance(every, bool) or every < 1):
             raise ValueError(f"every must be an int >= 1, got {every!r}")
+        if every is None:
+            if fps is None:
+                fps = 60.0
+            if (isinstance(fps, bool) or not isinstance(fps, (int, float)) or not math.isfinite(fps)
+                    or fps <= 0):
+                raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
+            fps = float(fps)
         if isinstance(draw, str):
             raise TypeError(f"draw must be a sequence of names, not the str {draw!r}")
         self._sim = sim
-        self.every = every
+        self.every: Optional[int] = every
+        self.fps: Optional[float] = fps
         self.path = os.fspath(path)
         self._native = _native.NativeRecorder(self.path, sim, compression, list(draw))
+
+    def next_log_step(self, step: int) -> int:
+        """The step count after ``step`` at which ``Simulation.run`` logs next: the next
+        multiple of ``every``-step intervals counted from ``step``, or the step nearest to the
+        next frame's simulated time ``k / fps`` (steps of ``sim.dt`` from time 0).
+
+        At dt = 1e-4 s a frame of 60 fps is 166.7 steps: frames at steps 167, 333, 500, ...
+
+        >>> [Recorder._schedule(1e-4, 60.0, s) for s in (0, 167, 333)]
+        [167, 333, 500]
+        """
+        if self.every is not None:
+            return step + self.every
+        assert self.fps is not None
+        return self._schedule(float(self.sim.dt), self.fps, step)
+
+    @staticmethod
+    def _schedule(dt: float, fps: float, step: int) -> int:
+        # frame k is due at step round(k / (fps dt)); the first such step after `step`
+        per = 1.0 / (fps * dt)  # steps per frame
+        k = max(1, math.floor((step + 0.5) / per))
+        while round(k * per) <= step:
+            k += 1
+        while k > 1 and round((k - 1) * per) > step:
+            k -= 1
+        return max(step + 1, int(round(k * per)))
 
     @property
     def sim(self) -> Any:
@@ -112,7 +155,8 @@ class Recorder:
         self.close()
 
     def __repr__(self) -> str:
-        return f"Recorder({self.path!r}, every={self.every}, frames={self.frames}, closed={self.closed})"
+        rate = f"every={self.every}" if self.every is not None else f"fps={self.fps:g}"
+        return f"Recorder({self.path!r}, {rate}, frames={self.frames}, closed={self.closed})"
 
 
 @dataclass

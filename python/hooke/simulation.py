@@ -85,13 +85,16 @@ class Simulation(_native.Simulation):
 
         A progress bar is drawn on a terminal when ``progress`` is true. With a
         ``recorder`` (an object with ``log()`` and an ``every`` attribute), the state is
-        logged every ``recorder.every`` steps.
+        logged every ``recorder.every`` steps (and after the last step); a recorder whose
+        ``every`` is None logs at the steps its ``next_log_step(steps)`` names (a
+        ``hooke.Recorder`` at a frame rate: the steps nearest its frames' times).
         """
         if not (isinstance(seconds, numbers.Real) and not isinstance(seconds, bool) and math.isfinite(seconds)
                 and seconds >= 0):
             raise ValueError(f"seconds must be finite and >= 0, got {seconds!r}")
         total = int(round(seconds / self.dt))
         every = int(getattr(recorder, "every", 0) or 0) if recorder is not None else 0
+        schedule = getattr(recorder, "next_log_step", None) if recorder is not None and every == 0 else None
         # big batches amortise the call overhead; small ones keep the bar and the recorder live
         batch = every if every > 0 else max(1, min(total, max(1, total // 100)))
         bar = Progress(total * self.dt, f"{self.integrator} dt={self.dt:g}", enabled=progress)
@@ -99,9 +102,15 @@ class Simulation(_native.Simulation):
         try:
             while done < total:
                 n = min(batch, total - done)
+                due = int(schedule(self.steps)) if schedule is not None else 0
+                if schedule is not None:
+                    n = max(1, min(n, due - self.steps))
                 self.step(n)
                 done += n
-                if recorder is not None and every > 0:
+                if schedule is not None:
+                    if self.steps == due:
+                        recorder.log()
+                elif recorder is not None and every > 0:
                     recorder.log()
                 bar.update(done * self.dt)
         finally:
