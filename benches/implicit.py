@@ -1,6 +1,6 @@
 """Implicit Euler side by side: hooke's CG (multigrid, block Jacobi) and Cholesky against scipy.sparse.
 
-    python benches/implicit.py [--sizes 81] [--steps 20] [--stiffness 1e4]
+    python benches/implicit.py [--sizes 81] [--steps 20] [--stiffness 1e4] [--tolerances 1e-3 ... 1e-10]
 
 The scene: an N x N cloth of 1 kg over 1 m^2 (structural, shear and bend springs), two
 corners pinned, gravity, dt = 1/60 s (81 x 81 is the curtain of Liu et al. 2013). The
@@ -9,6 +9,12 @@ numpy (clamped K, free degrees of freedom only) and solves it with
 `scipy.sparse.linalg.cg` (Jacobi preconditioner, the same tolerance) and with `spsolve`.
 Times are medians over the steps (means too, and the iterations' median and range, since the
 cloth's motion makes later steps harder); the ratios are measured in the same run.
+
+The second table is what CG's relative tolerance buys: for each tolerance, the multigrid CG
+run steps side by side with a converged one (Cholesky: the same linearised system solved
+directly) from the same state for ``--table-steps`` steps (1 s), and prints ms a step, CG's
+iterations and the largest position difference [m] after the steps (the error of a step
+carries into the next), also relative to the largest distance a particle travelled.
 """
 
 from __future__ import annotations
@@ -129,6 +135,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--sizes", type=int, nargs="+", default=[81])
     ap.add_argument("--steps", type=int, default=20, help="timed steps per solver")
     ap.add_argument("--stiffness", type=float, default=1e4, help="spring stiffness [N/m]")
+    ap.add_argument("--tolerances", type=float, nargs="*", default=[10.0 ** -e for e in range(3, 11)],
+                    help="CG tolerances of the accuracy table (none: no table)")
+    ap.add_argument("--table-steps", type=int, default=60, help="steps of the accuracy table")
     args = ap.parse_args(argv)
     if any(n < 2 for n in args.sizes) or args.steps < 1 or args.stiffness <= 0:
         ap.error("sizes must be >= 2, steps >= 1 and stiffness > 0")
@@ -162,7 +171,34 @@ def main(argv: Optional[List[str]] = None) -> int:
             its = f"{int(statistics.median(iters))} ({min(iters)}-{max(iters)})"
             print(f"{n:>4} {label:>22} {setup * 1e3:>9.2f} {t * 1e3:>9.2f} {statistics.mean(times) * 1e3:>8.2f} "
                   f"{its:>11} {results['cg'] / t:>11.1f}x {results['spsolve'] / t:>10.1f}x")
+        if args.tolerances:
+            tolerance_table(model, n, max(1, args.table_steps), args.tolerances)
     return 0
+
+
+def tolerance_table(model: hooke.Model, n: int, steps: int, tolerances: List[float]) -> None:
+    """Prints ms a step and the position error against Cholesky for each CG tolerance."""
+    print(f"{'N':>4} {'CG tolerance':>12} {'ms/step':>9} {'iters':>11} {f'error {steps // 2} steps m':>17} "
+          f"{f'error {steps} steps m':>17} {'rel. to travel':>14}")
+    ref = hooke.Simulation(model, integrator=hooke.ImplicitEuler(solver="cholesky"), dt=DT)
+    ref_x: List[np.ndarray] = []
+    for _ in range(steps):
+        ref.step()
+        ref_x.append(ref.positions)
+    travel = float(np.max(np.linalg.norm(ref_x[-1] - model.positions, axis=1)))
+    for tol in tolerances:
+        sim = hooke.Simulation(model, integrator=hooke.ImplicitEuler(
+            solver="cg", tolerance=tol, preconditioner="multigrid"), dt=DT)
+        times, iters, errors = [], [], []
+        for k in range(steps):
+            t0 = time.perf_counter()
+            sim.step()
+            times.append(time.perf_counter() - t0)
+            iters.append(sim.last_step.iterations)
+            errors.append(float(np.max(np.linalg.norm(sim.positions - ref_x[k], axis=1))))
+        its = f"{int(statistics.median(iters))} ({min(iters)}-{max(iters)})"
+        print(f"{n:>4} {tol:>12.0e} {statistics.median(times) * 1e3:>9.2f} {its:>11} {errors[(steps - 1) // 2]:>17.2e} "
+              f"{errors[-1]:>17.2e} {errors[-1] / travel:>14.1e}")
 
 
 if __name__ == "__main__":  # pragma: no cover

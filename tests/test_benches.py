@@ -38,9 +38,10 @@ def test_implicit_prints_both_solvers_and_ratios(benches, capsys):
 
 
 def test_recording_prints_overheads(benches, capsys):
-    assert benches["recording"].main(["--sizes", "8", "--steps", "40"]) == 0
+    assert benches["recording"].main(["--sizes", "8", "--steps", "40", "--fps", "1000", "--every", "10", "1"]) == 0
     out = capsys.readouterr().out
     assert "no recording" in out and "zstd, every 10 steps" in out and "none, every 1 steps" in out
+    assert "zstd, 1000 fps" in out and "lz4, 1000 fps" in out
 
 
 @pytest.mark.parametrize("name", ["cloth", "implicit"])

@@ -605,7 +605,7 @@ def test_draw_springs_writes_every_spring_as_a_line_list(tmp_path):
 
 def test_recorder_at_a_frame_rate_logs_the_steps_nearest_the_frame_times(tmp_path):
     # the default is 60 frames per simulated second; at dt = 1e-3 a frame is 16.67 steps
-    sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=1e-3)
+    sim = hooke.Simulation(scene(), integrator="implicit_euler", dt=1e-3)
     with hooke.Recorder(tmp_path / "f.mcap", sim) as rec:
         assert (rec.every, rec.fps) == (None, 60.0)
         sim.run(seconds=0.1, recorder=rec, progress=False)  # frames 1..6 at 1/60 .. 6/60 s
@@ -615,7 +615,7 @@ def test_recorder_at_a_frame_rate_logs_the_steps_nearest_the_frame_times(tmp_pat
     np.testing.assert_allclose(r.times, expect, atol=1e-12)
     assert all(abs(t - k / 60) <= 0.5e-3 for k, t in enumerate(r.times[:7]))
     # faster than the steps: one frame a step, never two
-    sim = hooke.Simulation(scene(), integrator="symplectic_euler", dt=1e-3)
+    sim = hooke.Simulation(scene(), integrator="implicit_euler", dt=1e-3)
     with hooke.Recorder(tmp_path / "g.mcap", sim, fps=2500) as rec:
         sim.run(seconds=0.005, recorder=rec, progress=False)
     assert rec.frames == 1 + 5
