@@ -32,8 +32,15 @@ fn median_step(n: usize) -> f64 {
 fn print_limit() {
     // 3 x 16 Mi f64 = 384 MiB: far beyond any cache
     let triad = triad_bandwidth(1 << 24, 10);
-    println!("memory limit: STREAM-like triad {:.1} GB/s on {} threads", triad * 1e-9, rayon::current_num_threads());
-    println!("{:>5} {:>9} {:>10} {:>9} {:>9} {:>12} {:>10}", "N", "springs", "MB/step", "ms/step", "GB/s", "of triad", "limit ms");
+    println!(
+        "memory limit: STREAM-like triad {:.1} GB/s on {} threads",
+        triad * 1e-9,
+        rayon::current_num_threads()
+    );
+    println!(
+        "{:>5} {:>9} {:>10} {:>9} {:>9} {:>12} {:>10}",
+        "N", "springs", "MB/step", "ms/step", "GB/s", "of triad", "limit ms"
+    );
     for n in SIZES {
         let sim = cloth(n);
         let bytes = step_bytes(sim.model().particle_count(), sim.model().spring_count());
