@@ -173,7 +173,7 @@ def _stiff_cloth():
 def test_solves_that_end_above_the_tolerance_warn_raise_or_are_counted():
     import warnings
 
-    starved = dict(max_iterations=1, preconditioner="none")
+    starved = dict(max_iterations=1, preconditioner="none", tolerance=1e-8)
     sim = hooke.Simulation(_stiff_cloth(), integrator=hooke.ImplicitEuler(**starved), dt=1 / 60)
     with pytest.warns(RuntimeWarning, match=r"10 step\(s\) ended above the cg solver's tolerance 1e-8"):
         sim.step(10)

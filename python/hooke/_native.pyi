@@ -252,7 +252,7 @@ class ImplicitEuler:
     def __new__(
         cls,
         solver: str = "cg",
-        tolerance: float = 1e-8,
+        tolerance: float = 1e-5,
         max_iterations: int = 500,
         newton_iterations: int = 1,
         clamp_compression: bool = True,

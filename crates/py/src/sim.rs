@@ -89,7 +89,7 @@ pub struct ImplicitEuler {
 #[pymethods]
 impl ImplicitEuler {
     #[new]
-    #[pyo3(signature = (solver = "cg", tolerance = 1e-8, max_iterations = 500, newton_iterations = 1,
+    #[pyo3(signature = (solver = "cg", tolerance = 1e-5, max_iterations = 500, newton_iterations = 1,
                         clamp_compression = true, preconditioner = "multigrid", on_unconverged = "warn"))]
     fn new(
         solver: &str,

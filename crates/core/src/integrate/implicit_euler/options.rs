@@ -80,7 +80,9 @@ impl Preconditioner {
 pub struct ImplicitOptions {
     /// Linear solver.
     pub solver: LinearSolver,
-    /// Relative residual at which conjugate gradients stop.
+    /// Relative residual at which conjugate gradients stop (default 1e-5: on cloth-81 at
+    /// 60 Hz, 0.6 mm from a converged solve after 1 s with 14 iterations a step where 1e-8
+    /// takes 24; `benches/implicit.py`, docs/benchmarks.md).
     pub tolerance: f64,
     /// Iteration cap of conjugate gradients (per Newton iteration).
     pub max_iterations: u32,
@@ -137,7 +139,7 @@ impl Default for ImplicitOptions {
     fn default() -> Self {
         Self {
             solver: LinearSolver::Cg,
-            tolerance: 1e-8,
+            tolerance: 1e-5,
             max_iterations: 500,
             newton_iterations: 1,
             clamp_compression: true,
