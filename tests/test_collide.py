@@ -123,7 +123,7 @@ def test_a_free_collision_conserves_momentum() -> None:
     right = b.add_soft_body(hooke.TetMesh(box.vertices + (0.2, 0.05, 0), box.tets), density=500.0, stiffness=5e3)
     b.enable_collisions(stiffness=2e4, damping=5.0)
     # explicit: exact to rounding; implicit: to its linear solver's tolerance (1e-8 relative)
-    for integrator, dt, tol in (("velocity_verlet", 2e-4, 1e-12), ("implicit_euler", 1 / 480, 1e-7)):
+    for integrator, dt, tol in (("velocity_verlet", 2e-4, 1e-12), (hooke.ImplicitEuler(tolerance=1e-8), 1 / 480, 1e-7)):
         sim = hooke.Simulation(b.build(), integrator=integrator, dt=dt)
         v = np.zeros((sim.model.particle_count, 3))
         v[left.particles] = (1.0, 0, 0)
@@ -297,7 +297,8 @@ def test_contact_friction_is_validated_and_read_from_scene_files() -> None:
             "collisions": {"stiffness": 2e4, "damping": 10.0, "self_collisions": False, "friction": friction},
         }
         model, opts = load_scene(scene)
-        sim = hooke.Simulation(model, integrator=opts["integrator"], dt=opts["dt"])
+        # momentum holds to the linear solver's tolerance
+        sim = hooke.Simulation(model, integrator=hooke.ImplicitEuler(tolerance=1e-8), dt=opts["dt"])
         v = np.zeros((model.particle_count, 3))
         top = model.bodies[1].particles
         v[top] = (0.5, 0, 0)
