@@ -58,7 +58,10 @@ fn print_limit() {
 }
 
 fn bench_cloth(c: &mut Criterion) {
-    print_limit();
+    // `cargo bench` passes --bench; `cargo test --all-targets` runs each bench once without it
+    if std::env::args().any(|a| a == "--bench") {
+        print_limit();
+    }
     let mut group = c.benchmark_group("cloth");
     group.sample_size(20);
     for n in SIZES {
