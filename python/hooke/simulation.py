@@ -69,7 +69,9 @@ class Simulation(_native.Simulation):
 
         A progress bar is drawn on a terminal when ``progress`` is true. With a
         ``recorder`` (an object with ``log()`` and an ``every`` attribute), the state is
-        logged every ``recorder.every`` steps.
+        logged every ``recorder.every`` steps (and after the last step); a recorder whose
+        ``every`` is None logs at the steps its ``next_log_step(steps)`` names (a
+        ``hooke.Recorder`` at a frame rate: the steps nearest its frames' times).
         """
         if not (isinstance(seconds, numbers.Real) and not isinstance(seconds, bool) and math.isfinite(seconds)
                 and seconds >= 0):
@@ -79,6 +81,7 @@ class Simulation(_native.Simulation):
             raise ValueError(f"seconds={seconds!r} is {total:.3e} steps of dt={self.dt:g}, beyond the 2**63 - 1 "
                              "steps a simulation can count")
         every = int(getattr(recorder, "every", 0) or 0) if recorder is not None else 0
+        schedule = getattr(recorder, "next_log_step", None) if recorder is not None and every == 0 else None
         # big batches amortise the call overhead; small ones keep the bar and the recorder live
         batch = every if every > 0 else max(1, min(total, max(1, total // 100)))
         bar = Progress(total * self.dt, f"{self.integrator} dt={self.dt:g}", enabled=progress)
@@ -86,9 +89,15 @@ class Simulation(_native.Simulation):
         try:
             while done < total:
                 n = min(batch, total - done)
+                due = int(schedule(self.steps)) if schedule is not None else 0
+                if schedule is not None:
+                    n = max(1, min(n, due - self.steps))
                 self.step(n)
                 done += n
-                if recorder is not None and every > 0:
+                if schedule is not None:
+                    if self.steps == due:
+                        recorder.log()
+                elif recorder is not None and every > 0:
                     recorder.log()
                 bar.update(done * self.dt)
         finally:
