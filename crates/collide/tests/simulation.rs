@@ -210,7 +210,8 @@ fn cholesky_factorises_the_coupled_contact_system_exactly() {
         assert!(solved > 20, "{solved} steps with contacts");
         sim
     };
-    let default = run(ImplicitOptions::default());
+    // the default solver at a tolerance of 1e-8 (the default, 1e-5, would loosen the bound below)
+    let default = run(ImplicitOptions { tolerance: 1e-8, ..Default::default() });
     let mut a = run(direct);
     // the steps before the cubes touch are solved by CG to its tolerance (1e-8 of each step's
     // change of velocity, which gravity bounds over the run by g t)

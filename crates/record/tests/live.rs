@@ -43,13 +43,15 @@ struct Seen {
     times: usize,
 }
 
-/// Connects to `url` with `protocol`, subscribes to `/hooke/scene` and waits for a message.
+/// Connects to `url` with `protocol`, subscribes to `/hooke/scene` and waits for a message of it
+/// and a time broadcast.
 async fn client(url: &str, protocol: &str) -> Result<Seen, String> {
     let mut request = url.into_client_request().map_err(|e| e.to_string())?;
     request.headers_mut().insert("Sec-WebSocket-Protocol", protocol.parse().unwrap());
     let (mut ws, response) = tokio_tungstenite::connect_async(request).await.map_err(|e| e.to_string())?;
     let protocol = response.headers()["Sec-WebSocket-Protocol"].to_str().unwrap().to_string();
     let (mut info, mut channels, mut times) = (Value::Null, Vec::new(), 0);
+    let mut scene: Option<(u64, Vec<u8>)> = None;
     while let Some(m) = ws.next().await {
         match m.map_err(|e| e.to_string())? {
             Message::Text(text) => {
@@ -73,12 +75,17 @@ async fn client(url: &str, protocol: &str) -> Result<Seen, String> {
                 1 => {
                     assert_eq!(u32::from_le_bytes(b[1..5].try_into().unwrap()), 7);
                     let log_time = u64::from_le_bytes(b[5..13].try_into().unwrap());
-                    return Ok(Seen { info, channels, protocol, scene: (log_time, b[13..].to_vec()), times });
+                    scene.get_or_insert((log_time, b[13..].to_vec()));
                 }
                 2 => times += 1, // time
                 op => return Err(format!("unexpected binary opcode {op}")),
             },
             _ => {}
+        }
+        // a client that joins between a frame's time broadcast and its scene message sees the
+        // scene first: wait for the next frame's time too
+        if let (Some(scene), true) = (&scene, times >= 1) {
+            return Ok(Seen { info, channels, protocol, scene: scene.clone(), times });
         }
     }
     Err("the server closed the connection".into())
