@@ -24,7 +24,7 @@ def test_a_dragged_particle_follows_the_analytic_critically_damped_path() -> Non
     target = np.array([0.2, 0.1, -0.3])
     sim.set_drag([0], [1.0], target, max_force=math.inf)
     d = sim.drag
-    w = 2 * math.pi * 2.0
+    w = 2 * math.pi * 4.0
     assert d is not None and d.stiffness == pytest.approx(0.3 * w * w) and d.damping == pytest.approx(0.6 * w)
     sim.step(300)
     t = sim.time
@@ -36,8 +36,8 @@ def test_a_dragged_particle_follows_the_analytic_critically_damped_path() -> Non
 def test_the_pull_is_the_only_net_force_and_momentum_grows_by_it() -> None:
     b = hooke.ModelBuilder(gravity=(0, 0, 0))
     b.add_cloth(rows=5, cols=5, stiffness=200.0, damping=1.0)
-    sim = hooke.Simulation(b.build(), integrator="rk4", dt=1e-4)
-    sim.set_drag([6, 7, 12], [0.2, 0.3, 0.5], (0.5, 2.0, 0.5))
+    sim = hooke.Simulation(b.build(), integrator="rk4", dt=1e-5)
+    sim.set_drag([6, 7, 12], [0.2, 0.3, 0.5], (0.5, 2.0, 0.5), max_force=math.inf)  # unclamped
     pull = sim.forces().sum(axis=0)
     x = sim.positions
     point = 0.2 * x[6] + 0.3 * x[7] + 0.5 * x[12]
@@ -46,7 +46,7 @@ def test_the_pull_is_the_only_net_force_and_momentum_grows_by_it() -> None:
     p0 = sim.momentum()
     sim.step(1)
     # the pull is the only net force: over a short step, dp = its impulse (trapezoid rule)
-    impulse = 0.5 * (pull + sim.forces().sum(axis=0)) * 1e-4
+    impulse = 0.5 * (pull + sim.forces().sum(axis=0)) * 1e-5
     assert np.linalg.norm(sim.momentum() - p0 - impulse) < 1e-4 * np.linalg.norm(impulse)
 
 

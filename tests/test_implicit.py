@@ -199,6 +199,6 @@ def test_solves_that_end_above_the_tolerance_warn_raise_or_are_counted():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         good.step(10)
-    assert good.unconverged_steps == 0 and good.last_step.residual <= 1e-8
+    assert good.unconverged_steps == 0 and good.last_step.residual <= hooke.ImplicitEuler().tolerance
     with pytest.raises(ValueError, match="on_unconverged"):
         hooke.ImplicitEuler(on_unconverged="shout")

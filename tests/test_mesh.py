@@ -84,7 +84,8 @@ def test_soft_body_has_edge_springs_and_lumped_masses_and_a_following_surface() 
     np.testing.assert_array_equal(body.surface_triangles, surf.triangles)
     np.testing.assert_array_equal(body.tets, tets.tets)
     np.testing.assert_allclose(body.surface_vertices(model.positions), surf.vertices, atol=1e-10)
-    sim = hooke.Simulation(model, integrator="implicit_euler", dt=1 / 60)
+    # CG to 1e-12: at the default tolerance (1e-5) the fall is uniform only to about 1e-8 m
+    sim = hooke.Simulation(model, integrator=hooke.ImplicitEuler(tolerance=1e-12), dt=1 / 60)
     sim.step(5)
     moved = body.surface_vertices(sim.positions)
     # free fall: every surface vertex moved down by the same amount as the particles' centre

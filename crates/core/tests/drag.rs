@@ -46,7 +46,7 @@ fn a_dragged_particle_settles_on_the_target_like_a_critically_damped_oscillator(
         let mut sim = Simulation::new(lone_particle(0.2), config(name), 1e-3).unwrap();
         sim.set_drag(&[0], &[1.0], target, None, None, Some(f64::INFINITY)).unwrap();
         let d = sim.drag().unwrap().clone();
-        // k = m w^2, c = 2 m w with w = 2 pi 2 Hz: x(t) = target - d0 (1 + w t) e^{-w t}
+        // k = m w^2, c = 2 m w with w = 2 pi 4 Hz: x(t) = target - d0 (1 + w t) e^{-w t}
         let w = 2.0 * std::f64::consts::PI * hooke_core::forces::drag::DRAG_FREQUENCY;
         assert!((d.stiffness - 0.2 * w * w).abs() < 1e-9 * d.stiffness, "{name}: k = {}", d.stiffness);
         assert!((d.damping - 0.4 * w).abs() < 1e-9 * d.damping, "{name}: c = {}", d.damping);
@@ -54,8 +54,10 @@ fn a_dragged_particle_settles_on_the_target_like_a_critically_damped_oscillator(
         let t = sim.state().t;
         let expected = target * (1.0 - (1.0 + w * t) * (-w * t).exp());
         let err = (sim.state().x[0] - expected).norm();
-        // first order schemes are O(h): w h = 0.0126, so a few percent of the 0.37 m path
-        let tol = if matches!(name, "euler" | "symplectic_euler" | "implicit_euler" | "projective_dynamics") {
+        // first order schemes are O(h): w h = 0.025, so a few percent of the 0.37 m path; Verlet
+        // too, as its damping sees the backward difference (x_n - x_{n-1}) / h as the velocity
+        let first_order = ["euler", "symplectic_euler", "implicit_euler", "projective_dynamics", "verlet"];
+        let tol = if first_order.contains(&name) {
             0.02
         } else {
             2e-4

@@ -466,7 +466,7 @@ impl Simulation {
 
     /// Grabs the point `sum_a weights[a] * x[particles[a]]` with a mouse spring toward `target`
     /// (3,), replacing any earlier one. Gains left None get defaults: the grabbed body follows
-    /// like a critically damped 2 Hz oscillator, the force is clamped at 20 g times its mass,
+    /// like a critically damped 4 Hz oscillator, the force is clamped at 20 g times its mass,
     /// and under every integrator but implicit Euler the gains are capped by `dt`.
     #[pyo3(signature = (particles, weights, target, stiffness = None, damping = None, max_force = None))]
     fn set_drag(

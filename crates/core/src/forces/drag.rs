@@ -29,8 +29,8 @@ use crate::error::{Error, Result};
 use crate::model::Model;
 
 /// Frequency [Hz] of the grabbed body's oscillation about the pointer under the default
-/// stiffness (critically damped: it settles in about `1 / (2 pi f)` = 80 ms, without overshoot).
-pub const DRAG_FREQUENCY: f64 = 2.0;
+/// stiffness (critically damped: it settles in about `1 / (2 pi f)` = 40 ms, without overshoot).
+pub const DRAG_FREQUENCY: f64 = 4.0;
 /// Default clamp of the pull, as an acceleration of the grabbed body [m/s^2] (20 g).
 pub const DRAG_MAX_ACCELERATION: f64 = 20.0 * 9.81;
 /// Explicit integrators: the largest `w_a h` (and damping `c w_a^2 h / m_a`) a grabbed
