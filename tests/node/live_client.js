@@ -1,8 +1,8 @@
 // The Node test client of hooke's live Foxglove stream: connects with @foxglove/ws-protocol's
 // FoxgloveClient over a `ws` WebSocket that asks for the subprotocol `foxglove.sdk.v1` (the
 // Rust server refuses the client's default, `foxglove.websocket.v1`), subscribes to
-// `/hooke/scene` and `/hooke/energy`, decodes one message of each and prints what it found as
-// one JSON line. Usage: node live_client.js URL [TIMEOUT_S]. Exit 0: found; 1: error; 2: timed out.
+// `/hooke/scene` and `/hooke/energy`, decodes one message of each, waits for a time broadcast
+// and prints what it found as one JSON line. Usage: node live_client.js URL [TIMEOUT_S]. Exit 0: found; 1: error; 2: timed out.
 "use strict";
 const { FoxgloveClient } = require("@foxglove/ws-protocol");
 const WebSocket = require("ws");
@@ -63,7 +63,17 @@ const timer = setTimeout(() => { console.error("timed out", JSON.stringify(found
 client.on("open", () => { found.protocol = ws.protocol; });
 client.on("error", (e) => { console.error(String(e && e.message ? e.message : e)); clearTimeout(timer); process.exit(1); });
 client.on("serverInfo", (info) => { found.server = info.name; found.capabilities = info.capabilities; });
-client.on("time", () => { found.times += 1; });
+/** Prints what was found and exits, once a scene, an energy message and a time broadcast came
+ * (a client that joins between a frame's time broadcast and its messages sees those first). */
+function finishIfDone() {
+  if (found.scene && found.energy && found.times >= 1) {
+    clearTimeout(timer);
+    console.log(JSON.stringify(found));
+    client.close();
+    process.exit(0);
+  }
+}
+client.on("time", () => { found.times += 1; finishIfDone(); });
 client.on("advertise", (channels) => {
   for (const c of channels) {
     found.channels.push({ topic: c.topic, encoding: c.encoding, schemaName: c.schemaName });
@@ -75,10 +85,5 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
   const bytes = new Uint8Array(data.buffer, data.byteOffset, data.byteLength);
   if (topic === "/hooke/scene" && !found.scene) found.scene = { log_time: String(timestamp), ...decodeScene(bytes) };
   if (topic === "/hooke/energy" && !found.energy) found.energy = JSON.parse(new TextDecoder().decode(bytes));
-  if (found.scene && found.energy) {
-    clearTimeout(timer);
-    console.log(JSON.stringify(found));
-    client.close();
-    process.exit(0);
-  }
+  finishIfDone();
 });
