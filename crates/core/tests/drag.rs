@@ -57,11 +57,7 @@ fn a_dragged_particle_settles_on_the_target_like_a_critically_damped_oscillator(
         // first order schemes are O(h): w h = 0.025, so a few percent of the 0.37 m path; Verlet
         // too, as its damping sees the backward difference (x_n - x_{n-1}) / h as the velocity
         let first_order = ["euler", "symplectic_euler", "implicit_euler", "projective_dynamics", "verlet"];
-        let tol = if first_order.contains(&name) {
-            0.02
-        } else {
-            2e-4
-        };
+        let tol = if first_order.contains(&name) { 0.02 } else { 2e-4 };
         assert!(err < tol * target.norm(), "{name}: {err:e} from the analytic path at t = {t}");
         sim.step_n(1250).unwrap();
         let left = (sim.state().x[0] - target).norm();

@@ -56,7 +56,9 @@ impl NativeLiveStream {
     }
     /// Writes only a scene update of the current state.
     fn log_scene(&mut self, sim: PyRef<'_, Simulation>) -> PyResult<()> {
-        crate::error::guarded("LiveStream.log_scene", || self.inner.log_scene(&sim.lock(sim.py()).sim).map_err(to_py))
+        crate::error::guarded("LiveStream.log_scene", || {
+            self.inner.log_scene(&sim.lock(sim.py()).sim).map_err(to_py)
+        })
     }
     /// Whether the last logged frame carried a scene update.
     #[getter]

@@ -469,6 +469,10 @@ impl Simulation {
     /// like a critically damped 4 Hz oscillator, the force is clamped at 20 g times its mass,
     /// and under every integrator but implicit Euler the gains are capped by `dt`.
     #[pyo3(signature = (particles, weights, target, stiffness = None, damping = None, max_force = None))]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the Python signature: each argument is a keyword of set_drag"
+    )]
     fn set_drag(
         &self,
         py: Python<'_>,

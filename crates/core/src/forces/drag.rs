@@ -93,7 +93,7 @@ impl Drag {
             return Err(bad("drag weights", format!("must be finite and >= 0, got {w}")));
         }
         let sum: f64 = weights.iter().sum();
-        if !(sum > 0.0) || !sum.is_finite() {
+        if !(sum.is_finite() && sum > 0.0) {
             return Err(bad("drag weights", format!("must have a positive, finite sum, got {sum}")));
         }
         if !target.iter().all(|c| c.is_finite()) {
