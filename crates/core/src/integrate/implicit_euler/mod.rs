@@ -131,6 +131,8 @@ pub struct ImplicitEuler {
     precond: BlockDiagonal,
     cholesky: Option<(SymbolicCholesky<usize>, Vec<f64>)>,
     buffer: MemBuffer,
+    /// The last coupled system's analysis (contacts), reused while its pattern repeats.
+    coupled: Option<solve::CoupledFactor>,
 }
 
 impl std::fmt::Debug for ImplicitEuler {
@@ -231,6 +233,7 @@ impl ImplicitEuler {
             precond,
             cholesky,
             buffer,
+            coupled: None,
         })
     }
 

@@ -100,9 +100,11 @@ impl ImplicitEuler {
     }
 
     /// The Cholesky solver with coupling external forces (contacts) that list their blocks:
-    /// the pattern's lower triangle plus the coupling blocks, analysed (AMD) and factorised
-    /// afresh, since the contacts change the sparsity every step. `None` when a coupling force
-    /// does not list its blocks. (Iterating on the coupled system with the pattern's factor as
+    /// the pattern's lower triangle plus the coupling blocks, factorised afresh each step and
+    /// analysed (AMD, symbolic factorisation) only when the sparsity differs from the last
+    /// coupled step's (a resting contact keeps it for many steps; the same pattern gives the
+    /// same analysis, so reusing it changes no bit). `None` when a coupling force does not
+    /// list its blocks. (Iterating on the coupled system with the pattern's factor as
     /// the preconditioner took 28 iterations a step on the demo scene with contact friction,
     /// 4 without.)
     pub(super) fn solve_coupled_directly(
@@ -144,21 +146,12 @@ impl ImplicitEuler {
         }
         let lower = SparseColMat::<usize, f64>::try_new_from_triplets(ndof, ndof, &triplets)
             .map_err(|e| Error::Solver(format!("assembling the coupled system failed: {e:?}")))?;
-        let sym = factorize_symbolic_cholesky(
-            lower.symbolic(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            Default::default(),
-        )
-        .map_err(|e| {
-            Error::Solver(format!("symbolic Cholesky analysis of the coupled system failed: {e:?}"))
-        })?;
-        let mut buffer = MemBuffer::new(StackReq::any_of(&[
-            sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-            sym.solve_in_place_scratch::<f64>(1, Par::Seq),
-        ]));
-        let mut l = vec![0.0; sym.len_val()];
-        factorize_and_solve(&sym, &mut l, lower.as_ref(), &self.rhs, &mut self.dv, &mut buffer)?;
+        let reuse = self.coupled.as_ref().is_some_and(|c| c.fits(&lower));
+        if !reuse {
+            self.coupled = Some(CoupledFactor::analyse(&lower)?);
+        }
+        let c = self.coupled.as_mut().expect("analysed above");
+        factorize_and_solve(&c.sym, &mut c.l, lower.as_ref(), &self.rhs, &mut self.dv, &mut c.buffer)?;
         // the residual on the whole system, applied as conjugate gradients would
         let a = SparseColMatRef::new(self.pattern.symbolic.as_ref(), &self.values);
         let op = FullSystem { a, forces, x, v, particle: &self.pattern.particle, h };
@@ -172,6 +165,44 @@ impl ImplicitEuler {
         let b_norm = self.rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
         let r = ax.iter().zip(&self.rhs).map(|(a, b)| (b - a) * (b - a)).sum::<f64>().sqrt();
         Ok(Some((1, r / b_norm)))
+    }
+}
+
+/// The symbolic Cholesky factorisation of one coupled system's lower triangle, with the
+/// pattern it was made for and the numeric factor's storage and scratch.
+pub(super) struct CoupledFactor {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    sym: SymbolicCholesky<usize>,
+    l: Vec<f64>,
+    buffer: MemBuffer,
+}
+
+impl CoupledFactor {
+    /// AMD ordering and symbolic factorisation of `lower`'s pattern.
+    fn analyse(lower: &SparseColMat<usize, f64>) -> Result<Self> {
+        let sym = factorize_symbolic_cholesky(
+            lower.symbolic(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            Default::default(),
+        )
+        .map_err(|e| {
+            Error::Solver(format!("symbolic Cholesky analysis of the coupled system failed: {e:?}"))
+        })?;
+        let buffer = MemBuffer::new(StackReq::any_of(&[
+            sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            sym.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]));
+        let l = vec![0.0; sym.len_val()];
+        let (col_ptr, row_idx) = (lower.symbolic().col_ptr().to_vec(), lower.symbolic().row_idx().to_vec());
+        Ok(Self { col_ptr, row_idx, sym, l, buffer })
+    }
+
+    /// Whether `lower` has exactly the pattern this analysis was made for.
+    fn fits(&self, lower: &SparseColMat<usize, f64>) -> bool {
+        lower.symbolic().col_ptr() == self.col_ptr.as_slice()
+            && lower.symbolic().row_idx() == self.row_idx.as_slice()
     }
 }
 
