@@ -11,12 +11,15 @@ turn, the others at a valid value. An outcome is one of:
 - ``refused``: it raised ``ValueError``, ``TypeError``, ``MemoryError`` or ``OSError`` (what a
   user should get);
 - ``bare``: it raised ``OverflowError`` (a conversion error that does not name the argument);
+- ``error``: it raised one of hooke's own documented errors (``hooke.SolverError``,
+  ``hooke.DivergenceError``), listed with its message so that each can be read;
 - ``panic``: a Rust panic reached Python (``hooke.InternalError``) or an unexpected exception;
-- ``hang``: the call was still running after 10 s (a SIGALRM then interrupts it: a call that
-  cannot be interrupted shows up as a crash, its child killed after 600 s);
+- ``long``: the call was still running after 10 s, and a SIGALRM then interrupted it (work as
+  long as asked for, such as ``step(2**31)``; what matters is that Ctrl-C stops it); a call
+  that cannot be interrupted shows up as a crash, its child killed after 600 s;
 - ``crash``: the process died (each target runs in its own child process, so the run goes on).
 
-Exit status 1 when any case panics, hangs or crashes.
+Exit status 1 when any case panics, raises a bare ``OverflowError`` or crashes.
 """
 
 from __future__ import annotations
@@ -90,7 +93,9 @@ def _classify(exc: BaseException) -> str:
     import hooke
 
     if isinstance(exc, _Hang):
-        return "hang"
+        return "long"
+    if isinstance(exc, (hooke.SolverError, hooke.DivergenceError)):
+        return "error"
     if isinstance(exc, hooke.InternalError):
         return "panic"
     if isinstance(exc, OverflowError):
@@ -105,7 +110,7 @@ def run_target(name: str) -> Dict[str, Any]:
     import warnings
 
     fn, valid = _targets()[name]
-    counts = {"ok": 0, "refused": 0, "bare": 0, "panic": 0, "hang": 0}
+    counts = {"ok": 0, "refused": 0, "error": 0, "bare": 0, "panic": 0, "long": 0}
     signal.signal(signal.SIGALRM, _alarm)
     bad: List[str] = []
     for slot in range(len(valid)):
@@ -124,7 +129,7 @@ def run_target(name: str) -> Dict[str, Any]:
                 except BaseException as exc:  # noqa: B902 - classifying everything is the point
                     kind = _classify(exc)
                     counts[kind] += 1
-                    if kind in ("panic", "bare", "hang"):
+                    if kind in ("error", "panic", "bare", "long"):
                         bad.append(f"{name}{tuple(args)!r}: {type(exc).__name__}: {exc}")
     return {"counts": counts, "bad": bad}
 
@@ -138,8 +143,9 @@ def main(argv: List[str] | None = None) -> int:
         print(json.dumps(run_target(args.child)))
         return 0
     names = args.target or list(_targets())
-    total = {"cases": 0, "ok": 0, "refused": 0, "bare": 0, "panic": 0, "hang": 0, "crash": 0}
-    print(f"{'target':<20} {'cases':>6} {'ok':>5} {'refused':>8} {'bare':>5} {'panic':>6} {'hang':>5} {'crash':>6}")
+    total = {"cases": 0, "ok": 0, "refused": 0, "error": 0, "bare": 0, "panic": 0, "long": 0, "crash": 0}
+    cols = ("ok", "refused", "error", "bare", "panic", "long")
+    print(f"{'target':<20} {'cases':>6} " + " ".join(f"{c:>7}" for c in cols) + f" {'crash':>6}")
     for name in names:
         try:
             p = subprocess.run([sys.executable, __file__, "--child", name], capture_output=True, text=True,
@@ -158,13 +164,11 @@ def main(argv: List[str] | None = None) -> int:
         total["cases"] += cases
         for k in c:
             total[k] += c[k]
-        print(f"{name:<20} {cases:>6} {c['ok']:>5} {c['refused']:>8} {c['bare']:>5} {c['panic']:>6} {c['hang']:>5} "
-              f"{0:>6}")
+        print(f"{name:<20} {cases:>6} " + " ".join(f"{c[k]:>7}" for k in cols) + f" {0:>6}")
         for line in out["bad"]:
             print(f"    {line}")
-    print(f"{'total':<20} {total['cases']:>6} {total['ok']:>5} {total['refused']:>8} {total['bare']:>5} "
-          f"{total['panic']:>6} {total['hang']:>5} {total['crash']:>6}")
-    return 1 if total["panic"] or total["hang"] or total["crash"] else 0
+    print(f"{'total':<20} {total['cases']:>6} " + " ".join(f"{total[k]:>7}" for k in cols) + f" {total['crash']:>6}")
+    return 1 if total["panic"] or total["bare"] or total["crash"] else 0
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """Issue 20, item 11: each unclear message of the issue, now naming the argument, index or file."""
 
+import math
 import threading
 
 import numpy as np
@@ -129,8 +130,43 @@ def test_out_of_range_counts_are_value_errors_naming_the_argument() -> None:
         hooke.mesh.tet_box((1, 1, 1), divisions=(-1, 1, 1))
     with pytest.raises(ValueError, match=r"divisions must be a non-negative integer in range, got 1180591620717411303424"):
         hooke.mesh.tet_box((1, 1, 1), divisions=(2**70, 1, 1))
+    # floats are not counts (benches/fuzz_args.py: 1e300 and inf were bare OverflowErrors, 2.5 became 2)
+    for bad in (2.5, 1e300, math.inf):
+        with pytest.raises(TypeError, match=r"tet_box: divisions must be three integers"):
+            hooke.mesh.tet_box((1, 1, 1), divisions=(bad, 1, 1))
     b = hooke.ModelBuilder()
     b.add_particle((0, 0, 0))
     sim = hooke.Simulation(b.build())
     with pytest.raises(ValueError, match=r"seconds=1180591620717411303424 is 1\.181e\+24 steps"):
         sim.run(seconds=2**70, progress=False)
+
+
+def test_indices_and_counts_beyond_int64_name_the_argument() -> None:
+    # benches/fuzz_args.py found these as bare OverflowErrors
+    b = hooke.ModelBuilder()
+    b.add_cloth(rows=3, cols=3)
+    sim = hooke.Simulation(b.build(), integrator="implicit_euler", dt=1 / 60)
+    for big in (2**63, 2**70, -(2**70)):
+        with pytest.raises(ValueError, match=r"particle (index )?-?\d+ (is )?(negative|out of range)"):
+            sim.pin(big)
+        with pytest.raises(ValueError, match=r"particle (index )?-?\d+ (is )?(negative|out of range)"):
+            sim.unpin(big)
+        with pytest.raises(ValueError, match=r"drag particle (index )?-?\d+ (is )?(negative|out of range)"):
+            sim.set_drag([big], [1.0], (0, 0, 0))
+        with pytest.raises(ValueError, match=r"body (index )?-?\d+ (is )?(negative|out of range)"):
+            sim.set_spring_params(stiffness=10.0, body=big)
+        with pytest.raises(ValueError, match=r"max_iterations must be a non-negative integer in range"):
+            hooke.ImplicitEuler(max_iterations=big)
+        with pytest.raises(ValueError, match=r"iterations must be a non-negative integer in range"):
+            hooke.ProjectiveDynamics(iterations=big)
+        with pytest.raises(ValueError, match=r"constraint_iterations must be a non-negative integer in range"):
+            hooke.Verlet(constraint_iterations=big)
+
+
+def test_an_overflowing_implicit_system_says_so() -> None:
+    b = hooke.ModelBuilder()
+    b.add_cloth(rows=3, cols=3)
+    sim = hooke.Simulation(b.build(), integrator="implicit_euler", dt=1 / 60)
+    sim.set_spring_params(stiffness=1e300)
+    with pytest.raises(hooke.SolverError, match=r"the implicit Euler system overflows"):
+        sim.step(2)

@@ -12,6 +12,7 @@ True
 
 from __future__ import annotations
 
+import operator
 import os
 import warnings
 from typing import Optional, Union
@@ -79,7 +80,11 @@ def tet_box(size: tuple[float, float, float] = (1.0, 1.0, 1.0), divisions: tuple
     """A box of extents ``size`` [m] centred at the origin, filled with a conforming grid of
     ``divisions`` cubes of six tets each; its boundary is exactly the box, so contact normals
     on it are exact (a tetrahedralised surface has a jagged outer layer)."""
-    return _native.mesh_tet_box(tuple(float(s) for s in size), tuple(int(d) for d in divisions))
+    try:  # integers only: 2.5 is not silently 2, and 1e300 or inf is not an OverflowError
+        counts = tuple(operator.index(d) for d in divisions)
+    except TypeError:
+        raise TypeError(f"tet_box: divisions must be three integers, got {divisions!r}") from None
+    return _native.mesh_tet_box(tuple(float(s) for s in size), counts)
 
 
 def tetrahedralize(surface: TriMesh, spacing: float = 0.1, method: str = "bcc", seed: int = 0) -> TetMesh:

@@ -107,7 +107,11 @@ impl Budget {
     /// The largest excess `K + U_g - E0` [J] a state at time `t` may have.
     pub fn allowed(&self, t: f64) -> f64 {
         let dt = (t - self.t0).max(0.0);
-        FACTOR * (self.scale + self.weight * (self.extent + 0.5 * self.g * dt * dt))
+        // weightless (no free mass, or no gravity): gravity does no work, even when `dt^2`
+        // overflows (0 * inf would make the budget NaN and fail every state)
+        let work =
+            if self.weight == 0.0 { 0.0 } else { self.weight * (self.extent + 0.5 * self.g * dt * dt) };
+        FACTOR * (self.scale + work)
     }
 }
 
@@ -251,6 +255,22 @@ mod tests {
         let mu = Measure::of(&model, &up).excess(&bu);
         assert!((m0 + 5.0).abs() < 1e-12 && (mu + 5.0).abs() < 1e-12, "{m0} {mu}");
         assert!((bu.scale - b.scale).abs() < 1e-12 && (bu.allowed(2.0) - allowed).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_weightless_or_empty_model_passes_at_any_time() {
+        // found by benches/fuzz_args.py: an empty model stepped once at dt = 1e300 diverged
+        for model in [ModelBuilder::new().build().unwrap(), {
+            let mut b = ModelBuilder::new().with_gravity([0.0; 3]).unwrap();
+            b.add_particle([0.0; 3], 1.0, [0.0; 3]).unwrap();
+            b.build().unwrap()
+        }] {
+            let mut state = model.initial_state();
+            let b = Budget::new(&model, &state, &crate::forces::energy(&model, &state));
+            state.t = 1e300;
+            assert_eq!(b.allowed(state.t), b.allowed(0.0));
+            assert!(check(&model, &state, &b).is_none());
+        }
     }
 
     #[test]

@@ -23,7 +23,7 @@ impl Verlet {
     #[new]
     #[pyo3(signature = (constraint_iterations = 20, tolerance = 0.0, project_obstacles = true, projection = "shake"))]
     fn new(
-        constraint_iterations: i64,
+        constraint_iterations: i128,
         tolerance: f64,
         project_obstacles: bool,
         projection: &str,
@@ -87,8 +87,8 @@ impl ImplicitEuler {
     fn new(
         solver: &str,
         tolerance: f64,
-        max_iterations: i64,
-        newton_iterations: i64,
+        max_iterations: i128,
+        newton_iterations: i128,
         clamp_compression: bool,
         preconditioner: &str,
         on_unconverged: &str,
@@ -176,7 +176,7 @@ impl ProjectiveDynamics {
     #[new]
     #[pyo3(signature = (iterations = 10, acceleration = Some("chebyshev"), rho = None),
            text_signature = "(iterations=10, acceleration='chebyshev', rho=None)")]
-    fn new(iterations: i64, acceleration: Option<&str>, rho: Option<f64>) -> PyResult<Self> {
+    fn new(iterations: i128, acceleration: Option<&str>, rho: Option<f64>) -> PyResult<Self> {
         let iterations = crate::error::count("iterations", iterations)?;
         let acceleration = match acceleration {
             Some(name) => core::Acceleration::from_name(name).py()?,

@@ -476,7 +476,7 @@ impl Simulation {
     fn set_drag(
         &self,
         py: Python<'_>,
-        particles: Vec<i64>,
+        particles: Vec<i128>,
         weights: Vec<f64>,
         target: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         stiffness: Option<f64>,
@@ -561,7 +561,7 @@ impl Simulation {
         py: Python<'_>,
         stiffness: Option<f64>,
         damping: Option<f64>,
-        body: Option<i64>,
+        body: Option<i128>,
     ) -> PyResult<usize> {
         let which = match body {
             None => core::SpringSelection::All,
@@ -599,7 +599,7 @@ impl Simulation {
     fn pin(
         &self,
         py: Python<'_>,
-        particle: i64,
+        particle: i128,
         position: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
     ) -> PyResult<()> {
         let p = crate::convert::index(particle, "particle")?;
@@ -607,7 +607,7 @@ impl Simulation {
         self.change(py, "Simulation.pin", |s| s.pin(p, at.map(Into::into)))
     }
     /// Frees `particle`.
-    fn unpin(&self, py: Python<'_>, particle: i64) -> PyResult<()> {
+    fn unpin(&self, py: Python<'_>, particle: i128) -> PyResult<()> {
         let p = crate::convert::index(particle, "particle")?;
         self.change(py, "Simulation.unpin", |s| s.unpin(p))
     }

@@ -146,6 +146,21 @@ impl std::fmt::Debug for ImplicitEuler {
 }
 
 impl ImplicitEuler {
+    /// A failed solve of a system whose values overflowed is that overflow, not the solver's
+    /// complaint about it (an indefinite matrix, a breakdown at a NaN residual).
+    fn explain(&self, e: Error) -> Error {
+        let blocks = self.spring_b.iter().flat_map(|b| b.iter());
+        // squares of values beyond 1e150 overflow inside the solvers
+        if self.values.iter().chain(&self.rhs).chain(blocks).all(|v| v.abs() < 1e150) {
+            return e;
+        }
+        Error::Solver(
+            "the implicit Euler system overflows (values whose squares are beyond the range of float64): a stiffness or damping too \
+             large for dt (k dt^2, c dt), or positions or velocities too large"
+                .into(),
+        )
+    }
+
     /// Marks `stats` when a solve ended above the tolerance (and refuses the step when the
     /// options say so).
     fn check_converged(&self, stats: &mut StepStats, iterations: u32, residual: f64) -> Result<()> {
@@ -310,7 +325,7 @@ impl Integrator for ImplicitEuler {
             let r = (self.f[p] + self.kv[p] * h) * h;
             self.rhs[3 * a..3 * a + 3].copy_from_slice(r.as_slice());
         }
-        let (it, res) = self.solve(forces, &cur.x, &cur.v, h)?;
+        let (it, res) = self.solve(forces, &cur.x, &cur.v, h).map_err(|e| self.explain(e))?;
         stats.iterations += it;
         stats.residual = res;
         self.check_converged(&mut stats, it, res)?;
@@ -334,7 +349,7 @@ impl Integrator for ImplicitEuler {
             self.dv.fill(0.0); // the Newton correction has no useful warm start
             let solved = self.solve(forces, &x1, &v1, h);
             (self.x1, self.v1) = (x1, v1);
-            let (it, res) = solved?;
+            let (it, res) = solved.map_err(|e| self.explain(e))?;
             stats.iterations += it;
             stats.residual = res;
             self.check_converged(&mut stats, it, res)?;
