@@ -111,7 +111,7 @@ def run_target(name: str) -> Dict[str, Any]:
 
     fn, valid = _targets()[name]
     counts = {"ok": 0, "refused": 0, "error": 0, "bare": 0, "panic": 0, "long": 0}
-    signal.signal(signal.SIGALRM, _alarm)
+    previous = signal.signal(signal.SIGALRM, _alarm)
     bad: List[str] = []
     for slot in range(len(valid)):
         for value in HOSTILE:
@@ -131,6 +131,7 @@ def run_target(name: str) -> Dict[str, Any]:
                     counts[kind] += 1
                     if kind in ("error", "panic", "bare", "long"):
                         bad.append(f"{name}{tuple(args)!r}: {type(exc).__name__}: {exc}")
+    signal.signal(signal.SIGALRM, previous)
     return {"counts": counts, "bad": bad}
 
 

@@ -15,7 +15,7 @@ def benches():
     """The bench scripts as modules, imported as they import each other: from their folder."""
     sys.path.insert(0, str(BENCHES))
     try:
-        yield {name: importlib.import_module(name) for name in ("cloth", "implicit", "recording")}
+        yield {name: importlib.import_module(name) for name in ("cloth", "implicit", "recording", "fuzz_args")}
     finally:
         sys.path.remove(str(BENCHES))
 
@@ -60,3 +60,18 @@ def test_the_command_line_has_no_bench_command(capsys):
     with pytest.raises(SystemExit) as e:
         main(["bench"])
     assert e.value.code == 2 and "invalid choice: 'bench'" in capsys.readouterr().err
+
+
+def test_fuzz_args_classifies_every_hostile_case(benches):
+    fz = benches["fuzz_args"]
+    out = fz.run_target("pin")  # in this process: 19 hostile values in each of its 2 slots
+    counts = out["counts"]
+    assert sum(counts.values()) == 2 * len(fz.HOSTILE)
+    assert counts["refused"] > 0 and counts["panic"] == counts["bare"] == 0, out["bad"]
+    import hooke
+
+    assert fz._classify(OverflowError("x")) == "bare"
+    assert fz._classify(hooke.InternalError("x")) == "panic"
+    assert fz._classify(ValueError("x")) == "refused"
+    assert fz._classify(hooke.SolverError("x")) == "error"
+    assert fz._classify(KeyError("x")) == "panic"  # not a documented refusal
