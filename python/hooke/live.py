@@ -17,13 +17,14 @@ import os
 from typing import Any, Optional, Sequence, Union
 
 from . import _native
+from .recording import _NativeLog
 
 __all__ = ["LiveStream"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
 
-class LiveStream:
+class LiveStream(_NativeLog):
     """Serves ``sim``'s frames over the Foxglove WebSocket protocol on ``host``:``port``
     (``port=0`` picks a free port: read it back from ``.port``), and writes them to the MCAP
     file ``path`` too if given (the same bytes, encoded once).
@@ -62,11 +63,6 @@ class LiveStream:
         self._native = _native.NativeLiveStream(sim, port, host, self.path, compression, list(draw))
 
     @property
-    def sim(self) -> Any:
-        """The simulation this stream shows (fixed: a stream holds one model)."""
-        return self._sim
-
-    @property
     def port(self) -> int:
         """The port the server listens on."""
         return int(self._native.port)
@@ -76,38 +72,9 @@ class LiveStream:
         """``ws://host:port``: what Foxglove connects to."""
         return str(self._native.url)
 
-    @property
-    def frames(self) -> int:
-        """Frames logged so far."""
-        return int(self._native.frames)
-
-    @property
-    def closed(self) -> bool:
-        """Whether the server is stopped (and the file finished)."""
-        return bool(self._native.closed)
-
-    def log(self) -> None:
-        """Logs the simulation's current state (a scene update at most 60 times per simulated second)."""
-        self._native.log(self.sim)
-
-    def close(self) -> None:
-        """Logs the final state (unless just logged), stops the server and finishes the file. Idempotent."""
-        if self._native.closed:
-            return
-        try:
-            if self._native.last_logged_step != self.sim.steps:
-                self._native.log(self.sim, True)
-            elif not self._native.last_frame_has_scene:
-                self._native.log_scene(self.sim)
-        finally:
-            self._native.finish()
-
     def __enter__(self) -> "LiveStream":
         self.log()
         return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
 
     def __repr__(self) -> str:
         return f"LiveStream({self.url!r}, path={self.path!r}, frames={self.frames}, closed={self.closed})"

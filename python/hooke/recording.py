@@ -32,7 +32,51 @@ __all__ = ["Recorder", "Recording", "read_recording"]
 PathLike = Union[str, "os.PathLike[str]"]
 
 
-class Recorder:
+class _NativeLog:
+    """What a Recorder and a LiveStream share over their native half (``self._native``, which
+    logs ``self._sim``): the simulation, the frame count, ``log()`` and the closing rule (the
+    final state always logged with its scene, then the native half finished)."""
+
+    _native: Any
+    _sim: Any
+
+    @property
+    def sim(self) -> Any:
+        """The simulation logged (fixed: a file or a stream holds one model)."""
+        return self._sim
+
+    @property
+    def frames(self) -> int:
+        """Frames logged so far."""
+        return int(self._native.frames)
+
+    @property
+    def closed(self) -> bool:
+        """Whether it is finished (the file written, the server stopped)."""
+        return bool(self._native.closed)
+
+    def log(self) -> None:
+        """Logs the simulation's current state (a scene update at most 60 times per simulated
+        second)."""
+        self._native.log(self.sim)
+
+    def close(self) -> None:
+        """Logs the final state (unless just logged) and finishes. Idempotent."""
+        if self._native.closed:
+            return
+        try:
+            if self._native.last_logged_step != self.sim.steps:
+                self._native.log(self.sim, True)  # the final state always with its scene
+            elif not self._native.last_frame_has_scene:
+                self._native.log_scene(self.sim)
+        finally:
+            self._native.finish()
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+class Recorder(_NativeLog):
     """Writes ``sim``'s states to an MCAP file at ``path`` (overwritten).
 
     A context manager: it logs the state on entry, and on exit unless that state was just
@@ -116,43 +160,9 @@ class Recorder:
             k -= 1
         return max(step + 1, int(round(k * per)))
 
-    @property
-    def sim(self) -> Any:
-        """The simulation this recorder records (fixed: a recording holds one model)."""
-        return self._sim
-
-    @property
-    def frames(self) -> int:
-        """Frames logged so far."""
-        return int(self._native.frames)
-
-    @property
-    def closed(self) -> bool:
-        """Whether the file is finished."""
-        return bool(self._native.closed)
-
-    def log(self) -> None:
-        """Logs the simulation's current state."""
-        self._native.log(self.sim)
-
-    def close(self) -> None:
-        """Logs the final state (unless just logged) and finishes the file. Idempotent."""
-        if self._native.closed:
-            return
-        try:
-            if self._native.last_logged_step != self.sim.steps:
-                self._native.log(self.sim, True)  # the final state always with its scene
-            elif not self._native.last_frame_has_scene:
-                self._native.log_scene(self.sim)
-        finally:
-            self._native.finish()
-
     def __enter__(self) -> "Recorder":  # the first frame always has a scene update
         self.log()
         return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
 
     def __repr__(self) -> str:
         rate = f"every={self.every}" if self.every is not None else f"fps={self.fps:g}"
