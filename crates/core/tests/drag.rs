@@ -283,3 +283,40 @@ fn pins_hold_and_unpin_all_restores_the_built_pins() {
         assert!(sim.pin(99, None).is_err());
     }
 }
+
+#[test]
+fn the_coupled_cholesky_analysis_kept_between_steps_gives_the_bits_of_a_fresh_one() {
+    // a drag over three particles couples them: implicit Euler's Cholesky solver factorises
+    // the pattern plus the coupling blocks, and keeps that system's analysis while its sparsity
+    // repeats. A simulation whose integrator is rebuilt before every step analyses afresh
+    // each time; the two must agree to the bit.
+    use hooke_core::{ImplicitOptions, LinearSolver};
+    let cholesky = || {
+        IntegratorConfig::ImplicitEuler(ImplicitOptions {
+            solver: LinearSolver::Cholesky,
+            ..Default::default()
+        })
+    };
+    let start = |model: Model| {
+        let mut sim = Simulation::new(model, cholesky(), 1.0 / 120.0).unwrap();
+        sim.set_drag(&[40, 41, 52], &[0.2, 0.3, 0.5], Vector3::new(0.3, 0.4, 0.2), None, None, None).unwrap();
+        sim
+    };
+    let (mut kept, mut fresh) = (start(cloth(12, 0.5)), start(cloth(12, 0.5)));
+    for step in 0..60 {
+        if step == 30 {
+            // the pointer moves: same particles, same sparsity
+            for sim in [&mut kept, &mut fresh] {
+                sim.set_drag_target(Vector3::new(-0.2, 0.1, 0.4)).unwrap();
+            }
+        }
+        kept.step().unwrap();
+        fresh.set_integrator(cholesky()).unwrap();
+        fresh.step().unwrap();
+        assert!(kept.last_step().residual < 1e-12, "step {step}: residual {}", kept.last_step().residual);
+    }
+    assert_eq!(kept.state().x, fresh.state().x);
+    assert_eq!(kept.state().v, fresh.state().v);
+    // and the drag moved the cloth (the coupled path ran)
+    assert!((kept.state().x[52] - cloth(12, 0.5).initial_state().x[52]).norm() > 0.05);
+}
