@@ -10,6 +10,7 @@ mod mesh;
 mod model;
 mod options;
 mod recording;
+mod results;
 mod sim;
 
 use pyo3::prelude::*;
@@ -44,10 +45,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<options::Verlet>()?;
     m.add_class::<options::ImplicitEuler>()?;
     m.add_class::<options::ProjectiveDynamics>()?;
-    m.add_class::<sim::Energy>()?;
-    m.add_class::<sim::StepStats>()?;
-    m.add_class::<sim::Drag>()?;
-    m.add_class::<sim::Snapshot>()?;
+    m.add_class::<results::Energy>()?;
+    m.add_class::<results::StepStats>()?;
+    m.add_class::<results::Drag>()?;
+    m.add_class::<results::Snapshot>()?;
     m.add_class::<recording::NativeRecorder>()?;
     m.add_function(wrap_pyfunction!(recording::read_recording_raw, m)?)?;
     m.add_class::<live::NativeLiveStream>()?;

@@ -1,4 +1,4 @@
-//! `Simulation` and the small result types (`Energy`, `StepStats`, `Drag`, `Snapshot`).
+//! `Simulation` (its result types are in [`crate::results`]).
 //!
 //! The core simulation sits behind a mutex, so that one Python thread can step it (the GIL
 //! released) while another reads it: a reader waits for the step chunk in progress (at most
@@ -16,160 +16,12 @@ use pyo3::prelude::*;
 use crate::convert::{indices1_to_numpy, rows3, to_numpy_vec, to_numpy3, vec3};
 use crate::error::{IntoPyResult, guard};
 use crate::model::Model;
+use crate::results::{Drag, Energy, Snapshot, StepStats};
 
 /// How long [`Simulation::step`] runs without the GIL before it checks for signals (Ctrl-C).
 const SIGNAL_CHECK: std::time::Duration = std::time::Duration::from_millis(50);
 
-/// Energies of a state [J].
-#[pyclass(module = "hooke._native", frozen, get_all)]
-#[derive(Clone)]
-pub struct Energy {
-    /// Kinetic energy of the free particles.
-    kinetic: f64,
-    /// Elastic energy of springs and anchors.
-    spring: f64,
-    /// Gravitational potential energy (zero at y = 0 for gravity along -y).
-    gravity: f64,
-    /// Obstacle penalty (and contact) energy.
-    contact: f64,
-    /// The sum of the four.
-    total: f64,
-}
-
-#[pymethods]
-impl Energy {
-    /// `(kinetic, spring, gravity, contact, total)`, so that it unpacks like a named tuple.
-    fn __iter__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyIterator>> {
-        pyo3::types::PyTuple::new(py, self.values())?.into_any().try_iter()
-    }
-    fn __len__(&self) -> usize {
-        5
-    }
-    fn __getitem__(&self, index: isize) -> PyResult<f64> {
-        let v = self.values();
-        let i = if index < 0 { index + 5 } else { index };
-        usize::try_from(i).ok().and_then(|i| v.get(i).copied()).ok_or_else(|| {
-            pyo3::exceptions::PyIndexError::new_err(format!("Energy index {index} out of range"))
-        })
-    }
-    /// The energies as a dict.
-    fn as_dict(&self) -> std::collections::BTreeMap<&'static str, f64> {
-        [
-            ("kinetic", self.kinetic),
-            ("spring", self.spring),
-            ("gravity", self.gravity),
-            ("contact", self.contact),
-            ("total", self.total),
-        ]
-        .into_iter()
-        .collect()
-    }
-    fn __repr__(&self) -> String {
-        format!(
-            "Energy(kinetic={:.6e}, spring={:.6e}, gravity={:.6e}, contact={:.6e}, total={:.6e})",
-            self.kinetic, self.spring, self.gravity, self.contact, self.total
-        )
-    }
-}
-
-/// What the last step reported.
-#[pyclass(module = "hooke._native", frozen, get_all)]
-#[derive(Clone)]
-pub struct StepStats {
-    /// Solver or constraint iterations used.
-    iterations: u32,
-    /// Final relative residual of an iterative solver (0 if none).
-    residual: f64,
-    /// Largest remaining constraint violation [m].
-    constraint_error: f64,
-    /// Particles penetrating an obstacle after the step, plus collision contacts found at its start.
-    contacts: u32,
-    /// Wall time spent in collision detection during the step [s].
-    collision_seconds: f64,
-}
-
-#[pymethods]
-impl StepStats {
-    fn __repr__(&self) -> String {
-        format!(
-            "StepStats(iterations={}, residual={:e}, constraint_error={:e}, contacts={}, collision_seconds={:e})",
-            self.iterations, self.residual, self.constraint_error, self.contacts, self.collision_seconds
-        )
-    }
-}
-
 type Triplets<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
-
-impl Energy {
-    fn values(&self) -> [f64; 5] {
-        [self.kinetic, self.spring, self.gravity, self.contact, self.total]
-    }
-}
-
-impl From<core::Energy> for Energy {
-    fn from(e: core::Energy) -> Self {
-        Self {
-            kinetic: e.kinetic,
-            spring: e.spring,
-            gravity: e.gravity,
-            contact: e.contact,
-            total: e.total(),
-        }
-    }
-}
-
-/// The mouse spring of a simulation (`Simulation.drag`): `F = stiffness (target - point) -
-/// damping (velocity of point)`, at most `max_force`, shared by `particles` by `weights`.
-#[pyclass(module = "hooke._native", frozen, get_all)]
-pub struct Drag {
-    /// The grabbed point's particles.
-    particles: Py<PyArray1<i64>>,
-    /// Their weights (summing to 1).
-    weights: Py<PyArray1<f64>>,
-    /// Where the spring pulls [m], (3,).
-    target: Py<PyArray1<f64>>,
-    /// The grabbed point now [m], (3,).
-    point: Py<PyArray1<f64>>,
-    /// Stiffness [N/m].
-    stiffness: f64,
-    /// Damping [N s/m].
-    damping: f64,
-    /// Largest force [N].
-    max_force: f64,
-}
-
-#[pymethods]
-impl Drag {
-    fn __repr__(&self) -> String {
-        format!(
-            "Drag(stiffness={:e}, damping={:e}, max_force={:e})",
-            self.stiffness, self.damping, self.max_force
-        )
-    }
-}
-
-/// One consistent state of a simulation (`Simulation.snapshot()`), read in one go while
-/// another thread may be stepping it.
-#[pyclass(module = "hooke._native", frozen, get_all)]
-pub struct Snapshot {
-    /// Simulated time [s].
-    time: f64,
-    /// Steps taken.
-    steps: u64,
-    /// Positions [m], (N, 3).
-    positions: Py<PyArray2<f64>>,
-    /// Velocities [m/s], (N, 3).
-    velocities: Py<PyArray2<f64>>,
-    /// Energies of the state.
-    energy: Py<Energy>,
-}
-
-#[pymethods]
-impl Snapshot {
-    fn __repr__(&self) -> String {
-        format!("Snapshot(time={}, steps={})", self.time, self.steps)
-    }
-}
 
 /// What the mutex guards: the core simulation and what the binding keeps beside it.
 pub(crate) struct Inner {
