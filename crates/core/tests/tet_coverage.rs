@@ -176,9 +176,14 @@ fn check_closed(
         "{name}: tets / solid {} outside [1, {most}]",
         f.volume_ratio
     );
-    assert!(f.min_dihedral > 0.0, "{name}: worst dihedral {}", f.min_dihedral);
+    // bounded quality, both methods (the cubic lattice jittered by h/4 that Delaunay used
+    // before left slivers of 0.1 to 1.8 degrees)
+    assert!(f.min_dihedral >= MIN_DIHEDRAL, "{name}: worst dihedral {} degrees", f.min_dihedral);
     f
 }
+
+/// The worst dihedral angle [degrees] either method may leave.
+const MIN_DIHEDRAL: f64 = 5.0;
 
 fn measure(surface: &TriMesh, tets: &TetMesh, h: f64, samples: usize, rng: &mut Rng) -> Figures {
     assert!(tets.volumes().iter().all(|&v| v > 0.0), "a tet is not positive");
@@ -367,6 +372,7 @@ fn the_open_bunny_embeds_every_surface_vertex() {
     for method in METHODS {
         let t = tetrahedralize(&s, &options(h, method)).unwrap();
         assert_eq!(t.quality().inverted, 0);
+        assert!(t.quality().min_dihedral >= MIN_DIHEDRAL, "{method:?}: {:?}", t.quality());
         let e = embed(&vertices, &t).unwrap();
         let lowest = e.weights.iter().flatten().copied().fold(f64::INFINITY, f64::min);
         eprintln!("bunny {method:?}: {} tets, lowest weight {lowest:e}", t.tets.len());

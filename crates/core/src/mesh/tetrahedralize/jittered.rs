@@ -1,8 +1,8 @@
 //! Jittered lattice points joined by a Delaunay triangulation
 //! ([`Method::Delaunay`](super::Method::Delaunay)), seed part 11's "scatter points evenly (maybe
-//! randomly)": a cubic lattice at spacing `h`, each point moved by up to `h/4` per axis
-//! (deterministic for a seed, by `mix`), the points near the solid kept and joined by
-//! [`delaunay`], and the tets that meet the solid kept.
+//! randomly)": a body-centred cubic lattice of one point per `h^3`, each point moved by up to
+//! [`JITTER`] of a cube's edge per axis (deterministic for a seed, by `mix`), the points near
+//! the solid kept and joined by [`delaunay`], and the tets that meet the solid kept.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -29,34 +29,60 @@ pub(super) fn jittered_delaunay(
     h: f64,
     seed: u64,
 ) -> Result<(TetMesh, Vec<bool>)> {
-    let origin = lo - Vector3::repeat(1.5 * h);
-    let n = ((hi - origin).map(|e| (e / h).ceil() as usize + 2)).into_owned();
-    let (nx, ny, nz) = (n.x + 1, n.y + 1, n.z + 1);
-    let mut lattice = Vec::with_capacity(nx * ny * nz);
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                let index = (i + nx * (j + ny * k)) as u64;
-                let r = mix(seed ^ mix(index));
-                let u = |s: u32| ((r >> s) & 0xFFFF) as f64 / 65535.0 - 0.5; // in [-1/2, 1/2]
-                let jitter = Vector3::new(u(0), u(16), u(32)) * (0.5 * h);
-                lattice.push(origin + h * Vector3::new(i as f64, j as f64, k as f64) + jitter);
+    // a body-centred cubic lattice of one point per h^3 (cubes of hb = 2^(1/3) h, corners and
+    // centres), each point moved by up to JITTER hb per axis
+    let hb = h * 2f64.cbrt();
+    let origin = lo - Vector3::repeat(1.5 * hb);
+    let n = ((hi - origin).map(|e| (e / hb).ceil() as usize + 2)).into_owned();
+    let corner_dims = [n.x + 1, n.y + 1, n.z + 1];
+    let centre_dims = [n.x, n.y, n.z];
+    let corners = corner_dims.iter().product::<usize>();
+    let mut lattice = Vec::with_capacity(corners + centre_dims.iter().product::<usize>());
+    for (dims, shift) in [(corner_dims, 0.0), (centre_dims, 0.5)] {
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    let index = lattice.len() as u64;
+                    let r = mix(seed ^ mix(index));
+                    let u = |s: u32| ((r >> s) & 0xFFFF) as f64 / 65535.0 * 2.0 - 1.0; // in [-1, 1]
+                    let jitter = Vector3::new(u(0), u(16), u(32)) * (JITTER * hb);
+                    let cell = Vector3::new(i as f64, j as f64, k as f64).add_scalar(shift);
+                    lattice.push(origin + hb * cell + jitter);
+                }
             }
         }
     }
-    let c =
-        classify_grid(&s.winding, &triangle_boxes(s.surface), &lattice, origin, h, [nx, ny, nz], 0.25 * h);
-    check_encloses(&c.inside, c.ambiguous, c.max, h, s.closed)?;
-    let inside = c.inside;
+    let boxes = triangle_boxes(s.surface);
+    let margin = JITTER * hb;
+    let a = classify_grid(&s.winding, &boxes, &lattice[..corners], origin, hb, corner_dims, margin);
+    let centre_origin = origin + Vector3::repeat(0.5 * hb);
+    let b = classify_grid(&s.winding, &boxes, &lattice[corners..], centre_origin, hb, centre_dims, margin);
+    let inside: Vec<bool> = a.inside.iter().chain(&b.inside).copied().collect();
+    check_encloses(&inside, a.ambiguous + b.ambiguous, a.max.max(b.max), h, s.closed)?;
     // the points that the tets meeting the solid need: the inside ones and those in a cell of
     // `grid` that a triangle reaches (within about a spacing of the surface), and every point
-    // up to RINGS lattice steps from those, so that no tet meeting the solid spans a gap
-    // left in the points (a thin part or sharp corner without inside points, a concavity)
+    // up to RINGS lattice steps from those (on each sublattice, and each centre next to such a
+    // corner), so that no tet meeting the solid spans a gap left in the points (a thin part
+    // or sharp corner without inside points, a concavity)
     let mut used = inside.clone();
     for (p, u) in lattice.iter().zip(used.iter_mut()) {
         *u |= s.grid.near(p);
     }
-    dilate(&mut used, [nx, ny, nz], RINGS);
+    let (corner_used, centre_used) = used.split_at_mut(corners);
+    dilate(corner_used, corner_dims, RINGS);
+    dilate(centre_used, centre_dims, RINGS);
+    let corner = |i: usize, j: usize, k: usize| i + corner_dims[0] * (j + corner_dims[1] * k);
+    for k in 0..centre_dims[2] {
+        for j in 0..centre_dims[1] {
+            for i in 0..centre_dims[0] {
+                let c = i + centre_dims[0] * (j + centre_dims[1] * k);
+                if !centre_used[c] {
+                    centre_used[c] =
+                        (0..8).any(|m| corner_used[corner(i + (m & 1), j + (m >> 1 & 1), k + (m >> 2))]);
+                }
+            }
+        }
+    }
     let index: Vec<usize> = (0..lattice.len()).filter(|&p| used[p]).collect();
     let points: Vec<Vector3<f64>> = index.iter().map(|&p| lattice[p]).collect();
     let point_inside: Vec<bool> = index.iter().map(|&p| inside[p]).collect();
@@ -96,3 +122,14 @@ pub(super) fn jittered_delaunay(
 
 /// Lattice steps by which the Delaunay points near the solid are widened ([`dilate`]).
 const RINGS: usize = 1;
+
+/// How far each lattice point is moved, at most, along each axis [cube edges `hb`]. The BCC
+/// lattice's Delaunay triangulation is unique (the circumsphere of each of its tets holds
+/// its four points and no other; the next point lies 0.34 `hb` outside it), so points moved
+/// by a small fraction of an edge keep its well-shaped tets. Measured on a 12^3 block: worst
+/// dihedral angle 49 degrees at 0.05, 39 at 0.1, 3.4 at 0.15; the cubic lattice moved by a
+/// quarter spacing that this method used before left 0.5% of its tets under 5 degrees (0.1
+/// to 1.8 degrees at worst on meshed solids). At 0.1, 4 of 30 randomly rotated boxes still
+/// had one sliver (1.8 to 3.5 degrees) where the jitter flipped the lattice's tets; at 0.05
+/// none did (worst 12 degrees, where the layer's tets are).
+const JITTER: f64 = 0.05;

@@ -4,11 +4,14 @@
 //! - [`Method::Bcc`]: the body-centred cubic lattice (Molino et al. 2003): cube corners at
 //!   spacing `h` plus cube centres; every pair of neighbouring centres and each edge of the
 //!   square face between them make a tet (12 per cube, dihedral angles 60 and 90 degrees).
-//! - [`Method::Delaunay`]: a cubic lattice at spacing `h`, each point jittered by up to
-//!   `h/4` per axis (deterministic for a seed), joined by the exact-predicate Delaunay
-//!   triangulation of [`super::delaunay`]. Its points are those inside, those within a cell
-//!   or so of a surface triangle, and one lattice step around them, so that no tet that meets
-//!   the solid spans a gap in the points.
+//! - [`Method::Delaunay`]: a body-centred cubic lattice of one point per `h^3` (cubes of
+//!   `2^(1/3) h`), each point jittered by up to 5% of the cube's edge per axis
+//!   (deterministic for a seed), joined by the exact-predicate Delaunay triangulation of
+//!   [`super::delaunay`]. The BCC lattice's triangulation is unique and well shaped, and
+//!   this jitter keeps it so (a cubic lattice jittered by `h/4`, the rule before, left 0.5%
+//!   slivers under 5 degrees). Its points are those inside, those within a cell or so of a
+//!   surface triangle, and one lattice step around them, so that no tet that meets the solid
+//!   spans a gap in the points.
 //!
 //! Inside/outside is the generalised winding number ([`super::winding`]), `|w| >= 1/2`, so a
 //! scan with small holes still meshes.
