@@ -39,6 +39,7 @@ def place(mesh, bottom_y: float, x: float = 0.0, z: float = 0.0):
 
 FLOOR_FRICTION = [0.0]
 BODY_STIFFNESS = [5e3]
+BODY_DAMPING = [5.0]
 MESH = ["bcc"]
 
 
@@ -50,7 +51,7 @@ def builder(normal=(0.0, 1.0, 0.0), friction=None, gravity=(0.0, -9.81, 0.0)):
 
 
 def soft(b, mesh):
-    return b.add_soft_body(mesh, density=300.0, stiffness=BODY_STIFFNESS[0], damping=5.0)
+    return b.add_soft_body(mesh, density=300.0, stiffness=BODY_STIFFNESS[0], damping=BODY_DAMPING[0])
 
 
 def simulation(b, integrator: str):
@@ -250,11 +251,13 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--floor-friction", type=float, default=0.0)
     ap.add_argument("--body-stiffness", type=float, default=5e3)
+    ap.add_argument("--body-damping", type=float, default=5.0)
     ap.add_argument("--mesh", default="bcc", choices=["bcc", "grid"])
     a = ap.parse_args(argv)
     FLOOR_FRICTION[0] = a.floor_friction
     MESH[0] = a.mesh
     BODY_STIFFNESS[0] = a.body_stiffness
+    BODY_DAMPING[0] = a.body_damping
     for s in a.scenes:
         t0 = time.perf_counter()
         print(f"== {s} ({a.integrator})")

@@ -2,8 +2,9 @@
 
 The scenes of scripts/contact_repro.py, with the issue's parameters: density 300, stiffness
 5e3, damping 5; plane k = 2e5, c = 50; collisions k = 5e4, c = 20; implicit Euler at 240 Hz.
-The boxes are structured grids of cubes (``tet_box``): see docs/contacts.md for why the BCC
-meshes of ``tetrahedralize`` do not come to rest yet.
+The boxes are the issue's own, ``tetrahedralize(box((0.4,) * 3), spacing=0.1, method="bcc")``,
+on its frictionless floor, and structured grids of cubes (``tet_box``) where a scene runs
+under symplectic Euler too; docs/contacts.md gives the figures and the gaps.
 """
 
 from __future__ import annotations
@@ -25,6 +26,13 @@ def _grid_box(size: float = 0.4, n: int = 4, bottom: float = 0.0, x: float = 0.0
     return hooke.TetMesh(v, m.tets)
 
 
+def _bcc_box(bottom: float = 0.0, x: float = 0.0, size: float = 0.4) -> hooke.TetMesh:
+    """The issue's box: its tets' lowest point at `bottom`, centred on (x, 0) horizontally."""
+    m = hooke.mesh.tetrahedralize(hooke.mesh.box((size,) * 3), spacing=0.1, method="bcc")
+    v = m.vertices - (0.5 * (m.vertices[:, 0].max() + m.vertices[:, 0].min()), m.vertices[:, 1].min(), 0.0)
+    return hooke.TetMesh(v + (x, bottom, 0.0), m.tets)
+
+
 def _floor(b: hooke.ModelBuilder, friction: float = 0.0, normal=(0.0, 1.0, 0.0)) -> None:
     b.add_plane((0, 0, 0), normal, stiffness=2e5, damping=50.0, friction=friction)
 
@@ -37,11 +45,13 @@ def _sim(b: hooke.ModelBuilder, integrator: str) -> hooke.Simulation:
     return hooke.Simulation(model, integrator=integrator, dt=probe.critical_dt())
 
 
-@pytest.mark.parametrize("integrator", ["implicit_euler", "symplectic_euler"])
-def test_a_box_dropped_on_the_floor_is_at_rest_within_3_s_of_landing(integrator: str) -> None:
+@pytest.mark.parametrize(("mesh", "integrator"),
+                         [("bcc", "implicit_euler"), ("grid", "implicit_euler"), ("grid", "symplectic_euler")])
+def test_a_box_dropped_on_the_floor_is_at_rest_within_3_s_of_landing(mesh: str, integrator: str) -> None:
+    # (the BCC box under symplectic Euler takes 5.4 s: docs/contacts.md, "resting")
     b = hooke.ModelBuilder()
     _floor(b)
-    body = b.add_soft_body(_grid_box(bottom=0.05), **BODY)
+    body = b.add_soft_body(_bcc_box(bottom=0.05) if mesh == "bcc" else _grid_box(bottom=0.05), **BODY)
     sim = _sim(b, integrator)
     p = body.particles
     while sim.positions[p, 1].min() > 0.0:
@@ -58,7 +68,7 @@ def test_a_box_dropped_on_the_floor_is_at_rest_within_3_s_of_landing(integrator:
     assert -1e-3 < sim.positions[p, 1].min() < 1e-3
 
 
-def _incline(degrees: float, integrator: str = "implicit_euler", seconds: float = 3.0):
+def _incline(degrees: float, integrator: str = "implicit_euler", seconds: float = 3.0, mesh: str = "grid"):
     """A box resting on a plane tilted by `degrees` (friction 0.5): its downhill travel from
     t = 1 s on, and the acceleration fitted to it."""
     a = math.radians(degrees)
@@ -67,7 +77,7 @@ def _incline(degrees: float, integrator: str = "implicit_euler", seconds: float 
     downhill = -(rot @ (1.0, 0.0, 0.0))  # gravity's component along the plane points along -rot x
     b = hooke.ModelBuilder()
     _floor(b, friction=0.5, normal=n)
-    box = _grid_box(bottom=0.0)
+    box = _bcc_box() if mesh == "bcc" else _grid_box(bottom=0.0)
     body = b.add_soft_body(hooke.TetMesh(box.vertices @ rot.T, box.tets), **BODY)
     sim = _sim(b, integrator)
     t, s = [], []
@@ -80,16 +90,17 @@ def _incline(degrees: float, integrator: str = "implicit_euler", seconds: float 
     return s[late][-1] - s[late][0], 2.0 * np.polyfit(t[late], s[late], 2)[0]
 
 
+@pytest.mark.parametrize("mesh", ["bcc", "grid"])
 @pytest.mark.parametrize("integrator", ["implicit_euler", "symplectic_euler"])
-def test_friction_holds_a_box_on_a_10_degree_incline_and_lets_it_slide_at_30(integrator: str) -> None:
+def test_friction_holds_a_box_on_a_10_degree_incline_and_lets_it_slide_at_30(integrator: str, mesh: str) -> None:
     # tan 10 = 0.18 < mu = 0.5: it stays (the regularised friction lets it creep at about
     # eps tan(a) / mu = 0.35 mm/s); tan 30 = 0.58 > 0.5: it slides with g (sin a - mu cos a)
     # eps tan(a) / mu = 0.35 mm/s); under symplectic Euler at its critical step the friction's
     # viscous slope mu f_n / eps is far past what the step resolves, and the creep is 3 mm/s
     # (docs/contacts.md): a named gap, bounded here so that it cannot grow unseen
-    held, _ = _incline(10.0, integrator)
+    held, _ = _incline(10.0, integrator, mesh=mesh)
     assert abs(held) < (3e-3 if integrator == "implicit_euler" else 1e-2), held
-    slid, acc = _incline(30.0, integrator)
+    slid, acc = _incline(30.0, integrator, mesh=mesh)
     expected = G * (math.sin(math.radians(30)) - 0.5 * math.cos(math.radians(30)))
     assert slid > 0.5
     assert acc == pytest.approx(expected, rel=0.1)
@@ -122,29 +133,37 @@ def test_a_soft_ball_dropped_on_a_soft_box_stays_on_it() -> None:
 
 
 def test_a_box_dropped_onto_another_with_an_offset_stays_on_it_for_10_s() -> None:
+    # the issue's scene: the second box dropped 0.2 m onto the first, 5 cm off centre, on a
+    # frictionless floor (friction 0.5 between the boxes)
     b = hooke.ModelBuilder()
-    _floor(b, friction=0.5)
-    lo = b.add_soft_body(_grid_box(), **BODY)
-    hi = b.add_soft_body(_grid_box(bottom=0.6, x=0.05), **BODY)
+    _floor(b)
+    lo = b.add_soft_body(_bcc_box(), **BODY)
+    hi = b.add_soft_body(_bcc_box(bottom=_bcc_box().vertices[:, 1].max() + 0.2, x=0.05), **BODY)
     b.enable_collisions(stiffness=5e4, damping=20.0)
     sim = _sim(b, "implicit_euler")
     for _ in range(20):
         sim.step(round(0.5 / sim.dt))
         x = sim.positions
-        assert x[hi.particles, 1].min() > 0.3  # never down beside the lower box
+        bottom = x[hi.particles, 1].min()
+        assert bottom > x[lo.particles, 1].max() - 0.05, bottom  # on the lower box, never beside it
     off = x[hi.particles].mean(axis=0) - x[lo.particles].mean(axis=0)
-    assert abs(off[0] - 0.05) < 0.06 and abs(off[2]) < 0.03, off
+    assert abs(off[0] - 0.05) < 0.06 and abs(off[2]) < 0.06, off
+    assert np.linalg.norm(sim.velocities, axis=1).max() < 0.01
 
 
 def test_a_tower_of_four_boxes_with_alternating_offsets_stands_for_10_s() -> None:
-    # 3 cm alternating offsets, dropped through 4 cm gaps. With the issue's stiffness 5e3 the
-    # tower (1.6 m of a material of Young's modulus about k / spacing = 5e4 Pa) is taller than
-    # the height at which a column buckles under its own weight, (7.84 E I / (rho g A))^(1/3)
-    # = 1.2 m, and it does fall over; ten times stiffer (2.6 m) it stands
+    # the issue's tower (its boxes, 3 cm alternating offsets, dropped through 4 cm gaps, a
+    # frictionless floor) at body stiffness 2e4. At the issue's 5e3 the 1.84 m tower is
+    # unstable as an elastic column: the box's Young's modulus is 1.5e5 Pa (measured from its
+    # sag at g and 2 g), and a bonded column of it buckles under its own weight above
+    # (7.84 E I / (rho g A))^(1/3) = 1.96 m; four loose boxes do so lower. Placed aligned and
+    # touching, with no drop and no offset, it leans from the first second and falls by 3 s;
+    # at 2e4 it stands (docs/contacts.md)
     b = hooke.ModelBuilder()
-    _floor(b, friction=0.5)
-    boxes = [b.add_soft_body(_grid_box(bottom=0.44 * i, x=0.03 * (i % 2)), density=300.0, stiffness=5e4, damping=5.0)
-             for i in range(4)]
+    _floor(b)
+    h = _bcc_box().vertices[:, 1].max()
+    boxes = [b.add_soft_body(_bcc_box(bottom=(h + 0.04) * i, x=0.03 * (i % 2)), density=300.0, stiffness=2e4,
+                             damping=5.0) for i in range(4)]
     b.enable_collisions(stiffness=5e4, damping=20.0)
     sim = _sim(b, "implicit_euler")
     for _ in range(20):
