@@ -106,12 +106,11 @@ def test_friction_holds_a_box_on_a_10_degree_incline_and_lets_it_slide_at_30(int
     assert acc == pytest.approx(expected, rel=0.1)
 
 
-@pytest.mark.xfail(reason="known gap of issue 15 (docs/contacts.md): on the covering BCC box (every tet that meets "
-                   "the solid is kept) the ball rolls off its faceted top; it held on the old, under-covering mesh",
-                   strict=False)
 def test_a_soft_ball_dropped_on_a_soft_box_stays_on_it() -> None:
-    # the BCC box of the issue (tetrahedralize): on the flat top of a grid box the ball rests on
-    # one to four vertices and rolls off (docs/contacts.md, "point contacts")
+    # the BCC box of the issue (tetrahedralize), the ball dropped 5 cm, 3 cm off centre. It
+    # rolled off while the BCC lattice was shifted off the bodies' centres by fractions of a
+    # spacing: the lopsided meshes coupled the landing's compression into a diagonal shear,
+    # which friction turned into a 0.22 m/s roll (docs/contacts.md)
     b = hooke.ModelBuilder()
     _floor(b)
     m = hooke.mesh.tetrahedralize(hooke.mesh.box((0.4,) * 3), spacing=0.1, method="bcc")

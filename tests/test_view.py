@@ -231,7 +231,11 @@ def test_viewer_soft_body_drag_and_pin(tmp_path):
         top = np.array([0.0, 0.45, 0.0])
         v.on_drag(body, SimpleNamespace(phase="start", start_position=tuple(top), end_position=tuple(top),
                                         modifier=None))
-        assert len(sim.drag.particles) == 4
+        # the embedding tet's particles of non-zero weight (the top lies on an edge of the
+        # ball's symmetric lattice: two of them), reproducing the grabbed point
+        grabbed, w = np.asarray(sim.drag.particles), np.asarray(sim.drag.weights)
+        assert 1 <= len(grabbed) <= 4 and (w > 0).all() and abs(w.sum() - 1.0) < 1e-12
+        assert np.linalg.norm(w @ sim.positions[grabbed] - top) < 0.01
         target = top + (0.3, 0.2, 0.0)
         v.on_drag(body, SimpleNamespace(phase="update", start_position=tuple(top), end_position=tuple(target),
                                         modifier=None))

@@ -129,6 +129,60 @@ fn the_bcc_layer_follows_the_surface() {
 }
 
 #[test]
+fn surfaces_with_mirror_symmetries_get_meshes_with_them() {
+    // a box and a sphere centred anywhere (a 0.4 m box at spacing 0.1 puts lattice planes on
+    // its faces): the BCC mesh mirrored through each of the bounding box's mid-planes is the
+    // same set of vertices and the same tets. A lattice shifted off the centre by fractions of
+    // a spacing gave lopsided meshes, and a ball dropped on such a box crept along the
+    // lattice's diagonal and rolled off (tests/test_contact_rest.py)
+    let cases = [
+        (shapes::cuboid([0.4, 0.4, 0.4]).unwrap(), 0.1, Vector3::new(0.0, 0.0, 0.0)),
+        (shapes::cuboid([1.0, 0.6, 0.8]).unwrap(), 0.1, Vector3::new(3.1, -0.7, 12.0)),
+        (shapes::sphere(0.15, 3).unwrap(), 0.06, Vector3::new(0.03, 0.45, 0.0)),
+    ];
+    for (s, h, offset) in cases {
+        let s =
+            TriMesh::try_new(s.vertices.iter().map(|v| v + offset).collect(), s.triangles.clone()).unwrap();
+        let t = tetrahedralize(&s, &opts(h, Method::Bcc)).unwrap();
+        let (lo, hi) = t.bounds().unwrap();
+        let c = (lo + hi) / 2.0;
+        let key = |p: &Vector3<f64>| p.map(|x| (x / (1e-9 * h)).round() as i64);
+        let index: std::collections::HashMap<_, usize> =
+            t.vertices.iter().enumerate().map(|(i, p)| (key(p), i)).collect();
+        let tets: BTreeSet<[u32; 4]> = t
+            .tets
+            .iter()
+            .map(|q| {
+                let mut q = *q;
+                q.sort_unstable();
+                q
+            })
+            .collect();
+        for a in 0..3 {
+            let mirror = |p: &Vector3<f64>| {
+                let mut m = *p;
+                m[a] = 2.0 * c[a] - m[a];
+                m
+            };
+            let image: Vec<usize> = t
+                .vertices
+                .iter()
+                .map(|p| {
+                    *index
+                        .get(&key(&mirror(p)))
+                        .unwrap_or_else(|| panic!("{p} has no mirror image along {a}"))
+                })
+                .collect();
+            for q in &t.tets {
+                let mut m = q.map(|v| image[v as usize] as u32);
+                m.sort_unstable();
+                assert!(tets.contains(&m), "the mirror image of tet {q:?} along {a} is not a tet");
+            }
+        }
+    }
+}
+
+#[test]
 fn delaunay_tetrahedralisations_of_box_sphere_and_torus_are_sound() {
     for (name, s, h) in shapes_to_mesh() {
         let t = tetrahedralize(&s, &opts(h, Method::Delaunay)).unwrap();

@@ -15,12 +15,17 @@ use crate::mesh::{TetMesh, tet_volume6};
 
 /// BCC lattice: corners `(i, j, k)`, `0 <= i <= n`, then centres `(i, j, k)`, `0 <= i < n`.
 pub(super) fn bcc(s: &Prepared, lo: Vector3<f64>, hi: Vector3<f64>, h: f64) -> Result<(TetMesh, Vec<bool>)> {
-    // shifted off the bounds by fractions of a spacing, so that the lattice's planes (of
-    // corners and of centres) miss axis-aligned faces: a point on the surface has a winding
-    // number of 1/2, on the edge of either side, and tets by the centroid rule would follow
-    // rounding
-    let origin = lo - Vector3::new(1.5 - 0.2371, 1.5 - 0.3119, 1.5 - 0.2693) * h;
-    let n = ((hi - origin).map(|e| (e / h).ceil() as usize + 2)).into_owned();
+    // symmetric about the bounding box's centre (a cube centre there, corners half a spacing
+    // off it), so that a surface with mirror symmetries gets a mesh with them. The lattice
+    // used to be shifted by fractions of a spacing (0.24, 0.31, 0.27) so that its planes
+    // missed axis-aligned faces; the meshes it gave a box or a sphere were lopsided, and a
+    // ball dropped on a box crept along the lattice's diagonal (0.1 m in a second) and
+    // rolled off. Lattice points that now fall on a flat face (a 0.4 m box at spacing 0.1)
+    // count as outside, whichever way the winding number rounds (`classify_grid`).
+    let c = (lo + hi) * 0.5;
+    let m = ((hi - lo) * (0.5 / h)).map(|e| e.ceil() + 2.0);
+    let origin = c - (m.add_scalar(0.5)) * h;
+    let n = m.map(|e| 2 * e as usize + 1);
     let (nx, ny, nz) = (n.x, n.y, n.z);
     let corner = |i: usize, j: usize, k: usize| (i + (nx + 1) * (j + (ny + 1) * k)) as u32;
     let corners = (nx + 1) * (ny + 1) * (nz + 1);

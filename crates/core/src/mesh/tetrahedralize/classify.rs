@@ -126,12 +126,19 @@ pub(super) fn classify_grid(
     let mut max = corner_w.iter().copied().filter(|w| w.is_finite()).fold(0.0f64, f64::max);
     for (&p, w) in todo.iter().zip(winding.at_all(&todo_points)) {
         let w = w.abs();
-        inside[p] = w >= 0.5;
+        // a point on the surface (w = 1/2 to rounding, as where a lattice plane meets a flat
+        // face) is outside, whichever way rounding goes; a point off it by a thousandth of a
+        // spacing is far from the tie
+        inside[p] = w >= 0.5 + ON_SURFACE;
         ambiguous += (0.5..0.75).contains(&w) as usize;
         max = max.max(w);
     }
     Classified { inside, ambiguous, max }
 }
+
+/// How far above 1/2 a winding number must be for inside: far above the rounding of the
+/// solid-angle sum (about 1e-15 a triangle).
+const ON_SURFACE: f64 = 1e-9;
 
 /// Triangles' bounding boxes.
 pub(super) fn triangle_boxes(surface: &TriMesh) -> Vec<(Vector3<f64>, Vector3<f64>)> {

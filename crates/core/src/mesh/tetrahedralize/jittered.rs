@@ -32,8 +32,11 @@ pub(super) fn jittered_delaunay(
     // a body-centred cubic lattice of one point per h^3 (cubes of hb = 2^(1/3) h, corners and
     // centres), each point moved by up to JITTER hb per axis
     let hb = h * 2f64.cbrt();
-    let origin = lo - Vector3::repeat(1.5 * hb);
-    let n = ((hi - origin).map(|e| (e / hb).ceil() as usize + 2)).into_owned();
+    // centred on the bounding box as the BCC method's (the jitter then breaks the symmetry)
+    let c = (lo + hi) * 0.5;
+    let m = ((hi - lo) * (0.5 / hb)).map(|e| e.ceil() + 2.0);
+    let origin = c - (m.add_scalar(0.5)) * hb;
+    let n = m.map(|e| 2 * e as usize + 1);
     let corner_dims = [n.x + 1, n.y + 1, n.z + 1];
     let centre_dims = [n.x, n.y, n.z];
     let corners = corner_dims.iter().product::<usize>();
