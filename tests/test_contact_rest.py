@@ -45,10 +45,9 @@ def _sim(b: hooke.ModelBuilder, integrator: str) -> hooke.Simulation:
     return hooke.Simulation(model, integrator=integrator, dt=probe.critical_dt())
 
 
-@pytest.mark.parametrize(("mesh", "integrator"),
-                         [("bcc", "implicit_euler"), ("grid", "implicit_euler"), ("grid", "symplectic_euler")])
+@pytest.mark.parametrize("integrator", ["implicit_euler", "symplectic_euler"])
+@pytest.mark.parametrize("mesh", ["bcc", "grid"])
 def test_a_box_dropped_on_the_floor_is_at_rest_within_3_s_of_landing(mesh: str, integrator: str) -> None:
-    # (the BCC box under symplectic Euler takes 5.4 s: docs/contacts.md, "resting")
     b = hooke.ModelBuilder()
     _floor(b)
     body = b.add_soft_body(_bcc_box(bottom=0.05) if mesh == "bcc" else _grid_box(bottom=0.05), **BODY)
@@ -152,12 +151,12 @@ def test_a_box_dropped_onto_another_with_an_offset_stays_on_it_for_10_s() -> Non
 
 def test_a_tower_of_four_boxes_with_alternating_offsets_stands_for_10_s() -> None:
     # the tower (its boxes, 3 cm alternating offsets, dropped through 4 cm gaps, a
-    # frictionless floor) at body stiffness 2e4. At the 5e3 the 1.84 m tower is
-    # unstable as an elastic column: the box's Young's modulus is 1.5e5 Pa (measured from its
-    # sag at g and 2 g), and a bonded column of it buckles under its own weight above
-    # (7.84 E I / (rho g A))^(1/3) = 1.96 m; four loose boxes do so lower. Placed aligned and
-    # touching, with no drop and no offset, it leans from the first second and falls by 3 s;
-    # at 2e4 it stands (docs/contacts.md)
+    # frictionless floor) at body stiffness 2e4. At the 5e3 the 1.84 m tower is an
+    # unstable column: the box's Young's modulus is 1.24e5 Pa (measured from its sag at g and
+    # 2 g), and a bonded column of it buckles under its own weight above
+    # (7.84 E I / (rho g A))^(1/3) = 1.81 m; four loose boxes do so lower. Leaning by 1 mm per
+    # metre it tips over, the lean doubling every half second; at 2e4 it stands
+    # (docs/contacts.md)
     b = hooke.ModelBuilder()
     _floor(b)
     h = _bcc_box().vertices[:, 1].max()
