@@ -22,8 +22,10 @@ pub(super) fn bcc(s: &Prepared, lo: Vector3<f64>, hi: Vector3<f64>, h: f64) -> R
     // ball dropped on a box crept along the lattice's diagonal (0.1 m in a second) and
     // rolled off. Lattice points that now fall on a flat face (a 0.4 m box at spacing 0.1)
     // count as outside, whichever way the winding number rounds (`classify_grid`).
+    // (corners from c - (m + 1/2) h to c + (m + 1/2) h: at least 1.25 spacings beyond the
+    // bounds, more than a lattice tet reaches past the solid)
     let c = (lo + hi) * 0.5;
-    let m = ((hi - lo) * (0.5 / h)).map(|e| e.ceil() + 2.0);
+    let m = ((hi - lo) * (0.5 / h)).map(|e| (e + 0.75).ceil());
     let origin = c - (m.add_scalar(0.5)) * h;
     let n = m.map(|e| 2 * e as usize + 1);
     let (nx, ny, nz) = (n.x, n.y, n.z);

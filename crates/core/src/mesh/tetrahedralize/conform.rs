@@ -18,11 +18,12 @@ use crate::mesh::{TetMesh, tet_volume6};
 /// where the tets at sharp edges and corners keep their vertices. The thinner the layer, the
 /// lighter its vertices (mass is lumped by volume) and the smaller explicit integrators'
 /// critical step: a 0.2 m box at spacing 0.05 (k = 5e3, 300 kg/m^3) has a critical step of
-/// 9.1e-5 s at 0.3 (46% over its volume; 5.5e-5 s and 1% over under the previous rule, which
-/// left solid out, and 1.3e-4 s with the lattice's own layer of up to a spacing). Since
-/// the tets cover the solid (see the module's doc), every boundary vertex is outside it, and
-/// the whole layer adds to the volume: a box of 1 x 0.6 x 0.8 at spacing 0.1 comes out 24%
-/// over, a sphere of radius 0.5 18% (0.3 x spacing x area / volume: 23% and 18%).
+/// 1.6e-4 s at 0.3 on the centred lattice (49% over its volume; 9.1e-5 s and 46% over on
+/// the lattice shifted off centre, 5.5e-5 s and 1% over under the rule before the covering
+/// one, which left solid out). Since the tets cover the solid (see the module's doc), every
+/// boundary vertex is outside it, and the whole layer adds to the volume: a box of
+/// 1 x 0.6 x 0.8 at spacing 0.1 comes out 24% over, a sphere of radius 0.5 17%
+/// (0.3 x spacing x area / volume: 23% and 18%).
 pub const LAYER: f64 = 0.3;
 /// The dihedral angles [degrees] a tet moved by [`conform`] must keep within
 /// `[MIN_DIHEDRAL, 180 - MIN_DIHEDRAL]`.
