@@ -8,15 +8,15 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::Prepared;
-use super::classify::{check_encloses, classify_grid, triangle_boxes};
+use super::lattice::BccLattice;
 use crate::error::{Error, Result};
 use crate::mesh::embed::{INSIDE_TOLERANCE, barycentric};
 use crate::mesh::{TetMesh, tet_volume6};
 
 /// BCC lattice: corners `(i, j, k)`, `0 <= i <= n`, then centres `(i, j, k)`, `0 <= i < n`.
 pub(super) fn bcc(s: &Prepared, lo: Vector3<f64>, hi: Vector3<f64>, h: f64) -> Result<(TetMesh, Vec<bool>)> {
-    // symmetric about the bounding box's centre (a cube centre there, corners half a spacing
-    // off it), so that a surface with mirror symmetries gets a mesh with them. The lattice
+    // centred on the bounding box (`BccLattice::centred`), so that a surface with mirror
+    // symmetries gets a mesh with them. The lattice
     // used to be shifted by fractions of a spacing (0.24, 0.31, 0.27) so that its planes
     // missed axis-aligned faces; the meshes it gave a box or a sphere were lopsided, and a
     // ball dropped on a box crept along the lattice's diagonal (0.1 m in a second) and
@@ -24,35 +24,13 @@ pub(super) fn bcc(s: &Prepared, lo: Vector3<f64>, hi: Vector3<f64>, h: f64) -> R
     // count as outside, whichever way the winding number rounds (`classify_grid`).
     // (corners from c - (m + 1/2) h to c + (m + 1/2) h: at least 1.25 spacings beyond the
     // bounds, more than a lattice tet reaches past the solid)
-    let c = (lo + hi) * 0.5;
     let m = ((hi - lo) * (0.5 / h)).map(|e| (e + 0.75).ceil());
-    let origin = c - (m.add_scalar(0.5)) * h;
-    let n = m.map(|e| 2 * e as usize + 1);
+    let lattice = BccLattice::centred((lo + hi) * 0.5, m, h, |_| Vector3::zeros());
+    let inside = lattice.classify(s, 0.0, h)?;
+    let (origin, n, corners, points) = (lattice.origin, lattice.n, lattice.corners, lattice.points);
     let (nx, ny, nz) = (n.x, n.y, n.z);
     let corner = |i: usize, j: usize, k: usize| (i + (nx + 1) * (j + (ny + 1) * k)) as u32;
-    let corners = (nx + 1) * (ny + 1) * (nz + 1);
     let centre = |i: usize, j: usize, k: usize| (corners + i + nx * (j + ny * k)) as u32;
-    let mut points = Vec::with_capacity(corners + nx * ny * nz);
-    for k in 0..=nz {
-        for j in 0..=ny {
-            for i in 0..=nx {
-                points.push(origin + h * Vector3::new(i as f64, j as f64, k as f64));
-            }
-        }
-    }
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                points.push(origin + h * Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5));
-            }
-        }
-    }
-    let boxes = triangle_boxes(s.surface);
-    let a = classify_grid(&s.winding, &boxes, &points[..corners], origin, h, [nx + 1, ny + 1, nz + 1], 0.0);
-    let centre_origin = origin + Vector3::repeat(0.5 * h);
-    let b = classify_grid(&s.winding, &boxes, &points[corners..], centre_origin, h, [nx, ny, nz], 0.0);
-    let inside: Vec<bool> = a.inside.iter().chain(&b.inside).copied().collect();
-    check_encloses(&inside, a.ambiguous + b.ambiguous, a.max.max(b.max), h, s.closed)?;
     // Tet (axis a, cell c, m): centres c and c + e_a with the m-th edge of the face between them.
     let cells = nx * ny * nz;
     let tet_of = |a: usize, i: usize, j: usize, k: usize, m: usize| -> Option<[u32; 4]> {

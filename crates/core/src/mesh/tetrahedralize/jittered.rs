@@ -7,7 +7,7 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::classify::{check_encloses, classify_grid, triangle_boxes};
+use super::lattice::BccLattice;
 use super::{Prepared, dilate};
 use crate::error::{Error, Result};
 use crate::mesh::{TetMesh, delaunay::delaunay, embed, tet_volume6};
@@ -33,35 +33,15 @@ pub(super) fn jittered_delaunay(
     // centres), each point moved by up to JITTER hb per axis
     let hb = h * 2f64.cbrt();
     // centred on the bounding box as the BCC method's (the jitter then breaks the symmetry)
-    let c = (lo + hi) * 0.5;
     let m = ((hi - lo) * (0.5 / hb)).map(|e| e.ceil() + 2.0);
-    let origin = c - (m.add_scalar(0.5)) * hb;
-    let n = m.map(|e| 2 * e as usize + 1);
-    let corner_dims = [n.x + 1, n.y + 1, n.z + 1];
-    let centre_dims = [n.x, n.y, n.z];
-    let corners = corner_dims.iter().product::<usize>();
-    let mut lattice = Vec::with_capacity(corners + centre_dims.iter().product::<usize>());
-    for (dims, shift) in [(corner_dims, 0.0), (centre_dims, 0.5)] {
-        for k in 0..dims[2] {
-            for j in 0..dims[1] {
-                for i in 0..dims[0] {
-                    let index = lattice.len() as u64;
-                    let r = mix(seed ^ mix(index));
-                    let u = |s: u32| ((r >> s) & 0xFFFF) as f64 / 65535.0 * 2.0 - 1.0; // in [-1, 1]
-                    let jitter = Vector3::new(u(0), u(16), u(32)) * (JITTER * hb);
-                    let cell = Vector3::new(i as f64, j as f64, k as f64).add_scalar(shift);
-                    lattice.push(origin + hb * cell + jitter);
-                }
-            }
-        }
-    }
-    let boxes = triangle_boxes(s.surface);
-    let margin = JITTER * hb;
-    let a = classify_grid(&s.winding, &boxes, &lattice[..corners], origin, hb, corner_dims, margin);
-    let centre_origin = origin + Vector3::repeat(0.5 * hb);
-    let b = classify_grid(&s.winding, &boxes, &lattice[corners..], centre_origin, hb, centre_dims, margin);
-    let inside: Vec<bool> = a.inside.iter().chain(&b.inside).copied().collect();
-    check_encloses(&inside, a.ambiguous + b.ambiguous, a.max.max(b.max), h, s.closed)?;
+    let bcc = BccLattice::centred((lo + hi) * 0.5, m, hb, |index| {
+        let r = mix(seed ^ mix(index));
+        let u = |s: u32| ((r >> s) & 0xFFFF) as f64 / 65535.0 * 2.0 - 1.0; // in [-1, 1]
+        Vector3::new(u(0), u(16), u(32)) * (JITTER * hb)
+    });
+    let inside = bcc.classify(s, JITTER * hb, h)?;
+    let (corners, corner_dims, centre_dims) = (bcc.corners, bcc.corner_dims(), bcc.centre_dims());
+    let lattice = bcc.points;
     // the points that the tets meeting the solid need: the inside ones and those in a cell of
     // `grid` that a triangle reaches (within about a spacing of the surface), and every point
     // up to RINGS lattice steps from those (on each sublattice, and each centre next to such a

@@ -51,7 +51,9 @@
 //!   method, then the layer), and the lattice helpers both methods share (`dilate`, `compact`).
 //! - `classify`: the inside flags of a lattice's points by the winding number, decided block
 //!   by block away from the surface, and the check that the surface encloses a volume.
-//! - `bcc`: the body-centred cubic lattice and its 12 tets per cube ([`Method::Bcc`]).
+//! - `lattice`: the body-centred cubic lattice both methods start from, centred on the
+//!   surface's bounding box, and its points' inside flags.
+//! - `bcc`: the lattice's 12 tets per cube ([`Method::Bcc`]).
 //! - `jittered`: jittered lattice points joined by [`super::delaunay`] ([`Method::Delaunay`]).
 //! - `grid`: the surface's triangles binned in a grid, for "does this tet (or face) meet the
 //!   surface" queries.
@@ -65,6 +67,7 @@ mod classify;
 mod conform;
 mod grid;
 mod jittered;
+mod lattice;
 mod overlap;
 
 pub use conform::LAYER;
